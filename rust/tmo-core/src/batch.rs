@@ -1,0 +1,140 @@
+//! Batch evaluation: B mappings x n_sims simulations on a local rayon pool.
+//!
+//! Simulation s of mapping b uses the stream `sim_rng(seed, index_offset + b, s)`, so results are bit-identical
+//! whatever the number of threads, and a batch split into chunks (with matching offsets) gives the same results as
+//! the whole batch.
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::mapping::{check, MappingPlan};
+use crate::metrics::SimOutcome;
+use crate::problem::Problem;
+use crate::rng::sim_rng;
+use crate::sim::{simulate, SimOptions};
+
+/// How to run a batch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BatchOptions {
+    /// Simulations per mapping (N_e).
+    pub n_sims: u32,
+    /// Master seed.
+    pub seed: u64,
+    /// Worker threads (`None`: all cores; 1: run in the calling thread).
+    pub n_threads: Option<usize>,
+    /// Index of the batch's first mapping in the seed derivation (for chunked batches).
+    pub index_offset: u64,
+    /// What each simulation records.
+    pub sim: SimOptions,
+}
+
+impl Default for BatchOptions {
+    fn default() -> Self {
+        BatchOptions {
+            n_sims: 5,
+            seed: 0,
+            n_threads: None,
+            index_offset: 0,
+            sim: SimOptions::default(),
+        }
+    }
+}
+
+/// Outcomes of a batch, mapping-major: `outcomes[b * n_sims + s]`.
+#[derive(Debug, Clone)]
+pub struct BatchResult {
+    /// Number of mappings B.
+    pub n_mappings: usize,
+    /// Simulations per mapping.
+    pub n_sims: usize,
+    /// One outcome per (mapping, simulation).
+    pub outcomes: Vec<SimOutcome>,
+}
+
+impl BatchResult {
+    /// Mean throughput of each mapping.
+    pub fn mean_throughput(&self) -> Vec<f64> {
+        self.outcomes
+            .chunks(self.n_sims.max(1))
+            .map(|c| c.iter().map(SimOutcome::throughput).sum::<f64>() / c.len() as f64)
+            .collect()
+    }
+}
+
+/// Number of threads used for `n_threads` (`None` = all available cores).
+pub fn resolve_threads(n_threads: Option<usize>) -> usize {
+    n_threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1)
+}
+
+/// Evaluates `thetas`, a row-major `[B, M]` array of destinations, with `opts.n_sims` simulations each.
+///
+/// Every mapping is checked first (the error names the first invalid one). The floor's distance tables are built
+/// once and shared by all simulations.
+pub fn evaluate_batch(
+    problem: &Problem,
+    thetas: &[i64],
+    opts: &BatchOptions,
+) -> Result<BatchResult> {
+    let m = problem.floor().n_chutes();
+    if opts.n_sims == 0 {
+        return Err(Error::BadParameter {
+            name: "n_sims",
+            value: "0".into(),
+            fix: "use at least 1 simulation".into(),
+        });
+    }
+    if opts.n_threads == Some(0) {
+        return Err(Error::BadParameter {
+            name: "n_threads",
+            value: "0".into(),
+            fix: "use at least 1 thread".into(),
+        });
+    }
+    if thetas.len() % m != 0 {
+        return Err(Error::MappingLength {
+            at: String::new(),
+            got: thetas.len() % m,
+            expected: m,
+        });
+    }
+    let b = thetas.len() / m;
+    let plans: Vec<MappingPlan> = thetas
+        .chunks(m)
+        .enumerate()
+        .map(|(i, th)| {
+            check(th, problem, (b > 1).then_some(i))
+                .map(|t| MappingPlan::new(problem.floor(), &t, problem.n_destinations()))
+        })
+        .collect::<Result<_>>()?;
+    problem.floor().tables();
+    let n_sims = opts.n_sims as usize;
+    let run = |k: usize| {
+        let (bi, s) = (k / n_sims, k % n_sims);
+        let rng = sim_rng(opts.seed, opts.index_offset + bi as u64, s as u32);
+        simulate(problem, &plans[bi], rng, opts.sim)
+    };
+    let threads = resolve_threads(opts.n_threads);
+    let outcomes: Vec<SimOutcome> = if threads == 1 {
+        (0..b * n_sims).map(run).collect::<Result<_>>()?
+    } else {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("tmo-sim-{i}"))
+            .build()
+            .map_err(|e| Error::Internal(format!("cannot start {threads} threads: {e}")))?;
+        pool.install(|| {
+            (0..b * n_sims)
+                .into_par_iter()
+                .with_max_len(1)
+                .map(run)
+                .collect::<Result<_>>()
+        })?
+    };
+    Ok(BatchResult {
+        n_mappings: b,
+        n_sims,
+        outcomes,
+    })
+}

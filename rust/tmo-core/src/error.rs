@@ -1,0 +1,234 @@
+//! The one error type of tmo-core.
+//!
+//! Every fallible public function returns [`Result`]. Variants are grouped by [`ErrorKind`] so that bindings can map
+//! them onto typed exceptions (input errors become `ValueError` subclasses in Python). Messages name the offending
+//! value and say how to fix it.
+
+use thiserror::Error;
+
+/// Broad class of an [`Error`], used by bindings to choose an exception type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// A floor (map) that cannot be parsed or is not a usable sortation floor.
+    Floor,
+    /// A mapping that has the wrong shape or is not valid for its problem.
+    Mapping,
+    /// A bad problem definition, weight vector or simulation parameter.
+    Config,
+    /// A file could not be read or written.
+    Io,
+    /// An internal invariant was broken (a bug in tmo); never caused by user input.
+    Internal,
+}
+
+/// Everything that can go wrong in tmo-core.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// The floor has no rows or no columns.
+    #[error("floor is empty: give at least one non-empty row of cells")]
+    EmptyFloor,
+    /// A row whose length differs from the first row's.
+    #[error("ragged floor: row {row} has {len} cells but row 0 has {expected}; all rows must have the same length")]
+    RaggedRow {
+        /// 0-based row index.
+        row: usize,
+        /// Its length.
+        len: usize,
+        /// Length of row 0.
+        expected: usize,
+    },
+    /// A character that is not one of `. e w @ T`.
+    #[error(
+        "unknown cell character {ch:?} at row {row}, column {col}; use '.', 'e', 'w', '@' or 'T'"
+    )]
+    UnknownCell {
+        /// The character.
+        ch: char,
+        /// 0-based row.
+        row: usize,
+        /// 0-based column.
+        col: usize,
+    },
+    /// A floor too large for tmo's compact tables.
+    #[error("floor of {rows}x{cols} cells is too large; tmo supports at most {max} cells")]
+    FloorTooLarge {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        cols: usize,
+        /// Largest supported number of cells.
+        max: usize,
+    },
+    /// A floor without any `w` cell.
+    #[error("floor has no workstations: mark at least one cell 'w'")]
+    NoWorkstations,
+    /// A floor without any `@` cell.
+    #[error("floor has no chutes: mark at least one cell '@'")]
+    NoChutes,
+    /// A chute none of whose 4-neighbours is an endpoint.
+    #[error("chute {chute} (cell {cell}, row {row}, column {col}) has no endpoint: mark at least one of its 4-neighbours 'e'")]
+    ChuteWithoutEndpoint {
+        /// Chute index.
+        chute: usize,
+        /// Cell id.
+        cell: u32,
+        /// Row.
+        row: usize,
+        /// Column.
+        col: usize,
+    },
+    /// Traversable cells that cannot reach each other.
+    #[error("floor is not connected: cell {cell} (row {row}, column {col}) cannot reach cell {other}; every traversable cell must reach every workstation and endpoint")]
+    Disconnected {
+        /// An unreachable cell.
+        cell: u32,
+        /// Its row.
+        row: usize,
+        /// Its column.
+        col: usize,
+        /// A cell it cannot reach.
+        other: u32,
+    },
+    /// A floor file that could not be parsed.
+    #[error("cannot parse floor {source_name}: {message}")]
+    FloorFormat {
+        /// File name or other description of the input.
+        source_name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// More robots than traversable cells.
+    #[error("{n_agents} robots do not fit on the {free} traversable cells of the floor; use at most {free} robots")]
+    TooManyAgents {
+        /// Requested robots.
+        n_agents: usize,
+        /// Traversable cells.
+        free: usize,
+    },
+    /// A bad number of destinations.
+    #[error("n_destinations = {n} is invalid: {reason}")]
+    BadDestinationCount {
+        /// The value given.
+        n: usize,
+        /// Why.
+        reason: String,
+    },
+    /// A bad weight vector.
+    #[error("invalid destination weights: {0}")]
+    BadWeights(String),
+    /// A bad simulation parameter or problem size.
+    #[error("invalid parameter {name} = {value}: {fix}")]
+    BadParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// The value given, formatted.
+        value: String,
+        /// How to fix it.
+        fix: String,
+    },
+    /// An unknown preset name.
+    #[error("unknown preset {0:?}; choose one of \"paper\", \"published\", \"public-simulator\"")]
+    UnknownPreset(String),
+    /// An unknown study setup.
+    #[error("unknown setup {0}; the study has setups 1, 2, 3 and 4")]
+    UnknownSetup(usize),
+    /// A mapping of the wrong length.
+    #[error("mapping{at} has {got} entries but the floor has {expected} chutes; give one destination per chute")]
+    MappingLength {
+        /// " 3" style position in a batch, or empty.
+        at: String,
+        /// Entries given.
+        got: usize,
+        /// Chutes on the floor.
+        expected: usize,
+    },
+    /// Destinations outside `0..n`.
+    #[error("mapping{at} has destinations out of range 0..{n}: {details}; every entry must be in 0..{n}")]
+    DestinationOutOfRange {
+        /// Position in a batch, or empty.
+        at: String,
+        /// Number of destinations.
+        n: usize,
+        /// "chute i -> d" list (truncated).
+        details: String,
+    },
+    /// Destinations that receive no chute.
+    #[error("mapping{at} is invalid: destination(s) {details} have no chute; every destination 0..{n} needs at least one (repair the mapping)")]
+    DestinationWithoutChute {
+        /// Position in a batch, or empty.
+        at: String,
+        /// Number of destinations.
+        n: usize,
+        /// The destinations (truncated).
+        details: String,
+    },
+    /// Cell ids in a mapping file that are not chutes.
+    #[error("mapping names cell id(s) {details} that are not chutes of floor {floor}")]
+    NotAChute {
+        /// Floor name.
+        floor: String,
+        /// The ids (truncated).
+        details: String,
+    },
+    /// A chute listed twice or not at all in a mapping file.
+    #[error("mapping file is invalid: {0}")]
+    MappingFormat(String),
+    /// An I/O failure.
+    #[error("cannot access {path}: {source}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A plan that breaks the rules of motion: a bug in the planner.
+    #[error("internal error, please report it: {0}")]
+    Plan(#[from] crate::validate::PlanViolation),
+    /// Some other broken invariant.
+    #[error("internal error, please report it: {0}")]
+    Internal(String),
+}
+
+impl Error {
+    /// The broad class of this error.
+    pub fn kind(&self) -> ErrorKind {
+        use Error::*;
+        match self {
+            EmptyFloor
+            | RaggedRow { .. }
+            | UnknownCell { .. }
+            | FloorTooLarge { .. }
+            | NoWorkstations
+            | NoChutes
+            | ChuteWithoutEndpoint { .. }
+            | Disconnected { .. }
+            | FloorFormat { .. } => ErrorKind::Floor,
+            MappingLength { .. }
+            | DestinationOutOfRange { .. }
+            | DestinationWithoutChute { .. }
+            | NotAChute { .. }
+            | MappingFormat(_) => ErrorKind::Mapping,
+            TooManyAgents { .. }
+            | BadDestinationCount { .. }
+            | BadWeights(_)
+            | BadParameter { .. }
+            | UnknownPreset(_)
+            | UnknownSetup(_) => ErrorKind::Config,
+            Io { .. } => ErrorKind::Io,
+            Plan(_) | Internal(_) => ErrorKind::Internal,
+        }
+    }
+}
+
+/// Result alias used throughout tmo-core.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Formats at most `max` items of a list, with "... (k more)" when truncated.
+pub(crate) fn short_list<T: std::fmt::Display>(items: &[T], max: usize) -> String {
+    let mut s: Vec<String> = items.iter().take(max).map(|x| x.to_string()).collect();
+    if items.len() > max {
+        s.push(format!("... ({} more)", items.len() - max));
+    }
+    s.join(", ")
+}

@@ -1,0 +1,231 @@
+//! A parametric generator of sortation floors, which reproduces the study's four floors cell for cell.
+//!
+//! The pattern (SPEC section 1): `corner x corner` obstacle blocks in the four corners; workstations every
+//! `ws_spacing` cells along the bottom row and the left column starting at `ws_offset`, and at the 180-degree
+//! rotations of those positions on the top row and the right column; a rectangular block of chutes whose first chute
+//! is at (`margin`, `margin`), spaced `pitch` cells apart (2 = dense, 3 = sparse) and filling the floor up to
+//! `margin` cells from the far edges unless counts are given; every 4-neighbour of a chute is an endpoint.
+
+use crate::error::{Error, Result};
+use crate::floor::Floor;
+use crate::grid::{CellKind, Grid, ENDPOINT_DIRS};
+
+/// Parameters of a generated sortation floor. [`SortationSpec::new`] gives the study's conventions.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SortationSpec {
+    /// Floor name.
+    pub name: String,
+    /// Grid rows.
+    pub rows: usize,
+    /// Grid columns.
+    pub cols: usize,
+    /// Distance between neighbouring chutes (>= 2).
+    pub pitch: usize,
+    /// Row and column of the first chute, and the free margin kept at the far edges.
+    pub margin: usize,
+    /// Rows of chutes (`None`: as many as fit).
+    pub chute_rows: Option<usize>,
+    /// Columns of chutes (`None`: as many as fit).
+    pub chute_cols: Option<usize>,
+    /// Side of the obstacle blocks in the corners (0 = none).
+    pub corner: usize,
+    /// Position of the first workstation along the bottom row and the left column.
+    pub ws_offset: usize,
+    /// Spacing of workstations along the sides.
+    pub ws_spacing: usize,
+}
+
+impl SortationSpec {
+    /// The study's conventions (margin 6, corner 4, workstations from 5 every 6) for a `rows x cols` floor.
+    pub fn new(name: impl Into<String>, rows: usize, cols: usize, pitch: usize) -> Self {
+        SortationSpec {
+            name: name.into(),
+            rows,
+            cols,
+            pitch,
+            margin: 6,
+            chute_rows: None,
+            chute_cols: None,
+            corner: 4,
+            ws_offset: 5,
+            ws_spacing: 6,
+        }
+    }
+
+    fn bad(&self, name: &'static str, value: usize, fix: &str) -> Error {
+        Error::BadParameter {
+            name,
+            value: value.to_string(),
+            fix: format!("{fix} (floor {})", self.name),
+        }
+    }
+
+    /// Generates the floor's grid.
+    pub fn grid(&self) -> Result<Grid> {
+        let (rows, cols) = (self.rows, self.cols);
+        if self.pitch < 2 {
+            return Err(self.bad("pitch", self.pitch, "chutes need a pitch of at least 2"));
+        }
+        if self.ws_spacing == 0 {
+            return Err(self.bad("ws_spacing", 0, "use a workstation spacing of at least 1"));
+        }
+        if rows < 2 * self.margin + 1 || cols < 2 * self.margin + 1 || self.margin == 0 {
+            return Err(self.bad(
+                "margin",
+                self.margin,
+                "need 1 <= margin and 2 * margin + 1 <= rows, cols",
+            ));
+        }
+        if 2 * self.corner >= rows.min(cols) {
+            return Err(self.bad(
+                "corner",
+                self.corner,
+                "corner blocks must leave the sides free",
+            ));
+        }
+        let fit = |n: usize| (n - 1 - 2 * self.margin) / self.pitch + 1;
+        let n_r = self.chute_rows.unwrap_or_else(|| fit(rows));
+        let n_c = self.chute_cols.unwrap_or_else(|| fit(cols));
+        if n_r == 0 || self.margin + (n_r - 1) * self.pitch + 1 >= rows {
+            return Err(self.bad(
+                "chute_rows",
+                n_r,
+                "the chute rows must fit inside the floor with a free row after them",
+            ));
+        }
+        if n_c == 0 || self.margin + (n_c - 1) * self.pitch + 1 >= cols {
+            return Err(self.bad(
+                "chute_cols",
+                n_c,
+                "the chute columns must fit inside the floor with a free column after them",
+            ));
+        }
+        let mut cells = vec![CellKind::Floor; rows * cols];
+        let at = |r: usize, c: usize| r * cols + c;
+        for r in 0..self.corner {
+            for c in 0..self.corner {
+                for (rr, cc) in [
+                    (r, c),
+                    (r, cols - 1 - c),
+                    (rows - 1 - r, c),
+                    (rows - 1 - r, cols - 1 - c),
+                ] {
+                    cells[at(rr, cc)] = CellKind::Obstacle;
+                }
+            }
+        }
+        for c in (self.ws_offset..cols.saturating_sub(self.corner)).step_by(self.ws_spacing) {
+            cells[at(rows - 1, c)] = CellKind::Workstation;
+            cells[at(0, cols - 1 - c)] = CellKind::Workstation;
+        }
+        for r in (self.ws_offset..rows.saturating_sub(self.corner)).step_by(self.ws_spacing) {
+            cells[at(r, 0)] = CellKind::Workstation;
+            cells[at(rows - 1 - r, cols - 1)] = CellKind::Workstation;
+        }
+        let mut grid_chutes = Vec::new();
+        for i in 0..n_r {
+            for j in 0..n_c {
+                let (r, c) = (self.margin + i * self.pitch, self.margin + j * self.pitch);
+                cells[at(r, c)] = CellKind::Chute;
+                grid_chutes.push(at(r, c) as u32);
+            }
+        }
+        let mut grid = Grid::from_cells(rows, cols, cells.clone())?;
+        for &ch in &grid_chutes {
+            for d in ENDPOINT_DIRS {
+                if let Some(n) = grid.step(ch, d) {
+                    if cells[n as usize] == CellKind::Floor {
+                        cells[n as usize] = CellKind::Endpoint;
+                    }
+                }
+            }
+        }
+        grid = Grid::from_cells(rows, cols, cells)?;
+        Ok(grid)
+    }
+
+    /// Generates and validates the floor.
+    pub fn floor(&self) -> Result<Floor> {
+        Floor::new(self.name.clone(), self.grid()?)
+    }
+}
+
+/// The spec of the study's floor for setup `k` (1..=4).
+pub fn study_spec(k: usize) -> Result<SortationSpec> {
+    Ok(match k {
+        1 => SortationSpec::new("sortation_33_57", 33, 57, 2),
+        2 => SortationSpec::new("sortation_33_57_105-chutes", 33, 57, 3),
+        3 => SortationSpec::new("sortation_50_86", 50, 86, 2),
+        4 => SortationSpec::new("sortation_50_86-325-chutes", 50, 86, 3),
+        _ => return Err(Error::UnknownSetup(k)),
+    })
+}
+
+/// The study's floor for setup `k` (1..=4).
+pub fn study_floor(k: usize) -> Result<Floor> {
+    study_spec(k)?.floor()
+}
+
+/// A small dense floor for fast tests and demos: 17 x 23 cells, 32 chutes, 10 workstations.
+pub fn small_spec() -> SortationSpec {
+    SortationSpec {
+        name: "sortation_small".into(),
+        rows: 17,
+        cols: 23,
+        pitch: 2,
+        margin: 4,
+        chute_rows: None,
+        chute_cols: None,
+        corner: 2,
+        ws_offset: 3,
+        ws_spacing: 5,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn study_floors_have_the_published_counts() {
+        let expect = [
+            (253, 540, 24),
+            (105, 420, 24),
+            (703, 1462, 40),
+            (325, 1300, 40),
+        ];
+        for (k, (m, e, w)) in (1..=4).zip(expect) {
+            let f = study_floor(k).unwrap();
+            let n_e = f
+                .grid()
+                .cells()
+                .iter()
+                .filter(|&&c| c == CellKind::Endpoint)
+                .count();
+            assert_eq!(
+                (f.n_chutes(), n_e, f.workstations().len()),
+                (m, e, w),
+                "setup {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn small_floor_is_valid() {
+        let f = small_spec().floor().unwrap();
+        assert!(f.n_chutes() >= 20);
+        assert!(f.workstations().len() >= 6);
+    }
+
+    #[test]
+    fn bad_specs_are_errors() {
+        let mut s = small_spec();
+        s.pitch = 1;
+        assert!(s.floor().is_err());
+        let mut s = small_spec();
+        s.chute_rows = Some(50);
+        assert!(s.floor().is_err());
+        let s = SortationSpec::new("tiny", 5, 5, 2);
+        assert!(s.floor().is_err());
+    }
+}

@@ -1,0 +1,198 @@
+//! Reading and writing floors: the study's JSON format and MovingAI `.map` files (SPEC section 1).
+//!
+//! JSON: an object with `layout` (list of row strings) and optionally `name`, `n_row`, `n_col` (checked against the
+//! layout when present); other keys are ignored. MovingAI: `type`, `height H`, `width W`, `map`, then H rows written
+//! with tmo's characters.
+
+use std::path::Path;
+
+use serde_json::{json, Value};
+
+use crate::error::{Error, Result};
+use crate::floor::Floor;
+use crate::grid::CellKind;
+
+fn format_err(source_name: &str, message: impl Into<String>) -> Error {
+    Error::FloorFormat {
+        source_name: source_name.to_string(),
+        message: message.into(),
+    }
+}
+
+/// Parses a floor from the study's JSON text. `source_name` names the input in errors and is the default name.
+pub fn parse_json(text: &str, source_name: &str) -> Result<Floor> {
+    let v: Value = serde_json::from_str(text)
+        .map_err(|e| format_err(source_name, format!("invalid JSON: {e}")))?;
+    let obj = v
+        .as_object()
+        .ok_or_else(|| format_err(source_name, "expected a JSON object with a \"layout\" list"))?;
+    let layout = obj
+        .get("layout")
+        .and_then(Value::as_array)
+        .ok_or_else(|| format_err(source_name, "missing \"layout\": a list of row strings"))?;
+    let rows: Vec<&str> = layout
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            r.as_str()
+                .ok_or_else(|| format_err(source_name, format!("layout row {i} is not a string")))
+        })
+        .collect::<Result<_>>()?;
+    for (key, actual) in [
+        ("n_row", rows.len()),
+        ("n_col", rows.first().map_or(0, |r| r.chars().count())),
+    ] {
+        if let Some(n) = obj.get(key) {
+            let n = n
+                .as_u64()
+                .ok_or_else(|| format_err(source_name, format!("\"{key}\" is not an integer")))?;
+            if n as usize != actual {
+                return Err(format_err(
+                    source_name,
+                    format!("\"{key}\" is {n} but the layout has {actual}"),
+                ));
+            }
+        }
+    }
+    let name = obj
+        .get("name")
+        .and_then(Value::as_str)
+        .unwrap_or(source_name);
+    Floor::from_rows(name, &rows)
+}
+
+/// Parses a MovingAI `.map` text written with tmo's cell characters.
+pub fn parse_movingai(text: &str, source_name: &str) -> Result<Floor> {
+    let mut lines = text.lines();
+    let (mut height, mut width) = (None, None);
+    for line in lines.by_ref() {
+        let mut parts = line.split_whitespace();
+        match (parts.next(), parts.next()) {
+            (Some("map"), None) => break,
+            (Some("height"), Some(h)) => height = h.parse::<usize>().ok(),
+            (Some("width"), Some(w)) => width = w.parse::<usize>().ok(),
+            (Some("type"), _) | (None, _) => {}
+            _ => {
+                return Err(format_err(
+                    source_name,
+                    format!("unexpected header line {line:?}"),
+                ))
+            }
+        }
+    }
+    let (Some(h), Some(w)) = (height, width) else {
+        return Err(format_err(
+            source_name,
+            "header needs \"height H\" and \"width W\" before \"map\"",
+        ));
+    };
+    let rows: Vec<&str> = lines.filter(|l| !l.trim().is_empty()).collect();
+    if rows.len() != h {
+        return Err(format_err(
+            source_name,
+            format!("header says height {h} but {} rows follow", rows.len()),
+        ));
+    }
+    if let Some(r) = rows.first() {
+        if r.chars().count() != w {
+            return Err(format_err(
+                source_name,
+                format!("header says width {w} but row 0 has {} cells", r.len()),
+            ));
+        }
+    }
+    let name = Path::new(source_name)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or(source_name);
+    Floor::from_rows(name, &rows)
+}
+
+/// Reads a floor file: `.map` as MovingAI, anything else as the study's JSON.
+pub fn read_floor(path: impl AsRef<Path>) -> Result<Floor> {
+    let path = path.as_ref();
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: shown.clone(),
+        source,
+    })?;
+    if path.extension().is_some_and(|e| e == "map") {
+        parse_movingai(&text, &shown)
+    } else {
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or(&shown);
+        parse_json(&text, stem).map_err(|e| match e {
+            Error::FloorFormat { message, .. } => format_err(&shown, message),
+            other => other,
+        })
+    }
+}
+
+/// The floor in the study's JSON format (pretty-printed, one row string per line).
+pub fn to_json(floor: &Floor) -> String {
+    let n_endpoint = floor
+        .grid()
+        .cells()
+        .iter()
+        .filter(|&&c| c == CellKind::Endpoint)
+        .count();
+    let v = json!({
+        "name": floor.name(),
+        "n_row": floor.rows(),
+        "n_col": floor.cols(),
+        "n_endpoint": n_endpoint,
+        "layout": floor.grid().to_rows(),
+    });
+    let mut s = serde_json::to_string_pretty(&v).expect("a JSON value always serialises");
+    s.push('\n');
+    s
+}
+
+/// The floor as a MovingAI `.map` text with tmo's characters.
+pub fn to_movingai(floor: &Floor) -> String {
+    let mut s = format!(
+        "type octile\nheight {}\nwidth {}\nmap\n",
+        floor.rows(),
+        floor.cols()
+    );
+    for row in floor.grid().to_rows() {
+        s.push_str(&row);
+        s.push('\n');
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generator::small_spec;
+
+    #[test]
+    fn json_and_movingai_roundtrip() {
+        let f = small_spec().floor().unwrap();
+        let g = parse_json(&to_json(&f), "x").unwrap();
+        assert_eq!(g.grid(), f.grid());
+        assert_eq!(g.name(), f.name());
+        let h = parse_movingai(&to_movingai(&f), "dir/small.map").unwrap();
+        assert_eq!(h.grid(), f.grid());
+        assert_eq!(h.name(), "small");
+    }
+
+    #[test]
+    fn format_errors() {
+        assert!(matches!(
+            parse_json("[1]", "x"),
+            Err(Error::FloorFormat { .. })
+        ));
+        assert!(matches!(
+            parse_json("{\"layout\": [1]}", "x"),
+            Err(Error::FloorFormat { .. })
+        ));
+        let e = parse_json("{\"n_row\": 3, \"layout\": [\"w.e@\"]}", "x").unwrap_err();
+        assert!(e.to_string().contains("n_row"), "{e}");
+        assert!(matches!(
+            parse_json("{\"layout\": [\"w.e@\", \"..\"]}", "x"),
+            Err(Error::RaggedRow { .. })
+        ));
+        assert!(parse_movingai("type octile\nheight 2\nwidth 4\nmap\nw.e@\n", "m").is_err());
+    }
+}

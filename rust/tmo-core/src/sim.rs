@@ -1,0 +1,279 @@
+//! The lifelong sortation simulator (SPEC section 4): PIBT for motion, greedy target assignment, chutes that close
+//! after N_p packages, recirculation.
+//!
+//! # Order of random draws (one ChaCha8 stream per simulation, see [`crate::rng`])
+//! 1. The traversable cells are shuffled (Fisher-Yates, `rand`'s `SliceRandom::shuffle`); robot k starts on the k-th.
+//! 2. Before every task-generation pass (the start's included), if `weight_noise_sigma > 0`, N normal draws, one per
+//!    destination in index order.
+//! 3. In a task-generation pass, robot by robot: for a drop task with an empty recirculation queue, one destination
+//!    draw (`WeightedIndex`); then, for every new task, one `u32` whose top 24 bits are the PIBT tie-breaker.
+//! 4. In the chute update of a step, one exponential draw per closure in ascending chute index (none when
+//!    `closed_noise_mean = 0`).
+
+use std::collections::VecDeque;
+
+use rand::distr::weighted::WeightedIndex;
+use rand::seq::SliceRandom;
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::assign::Assigner;
+use crate::chute::Chutes;
+use crate::error::Result;
+use crate::grid::CellKind;
+use crate::mapping::MappingPlan;
+use crate::metrics::SimOutcome;
+use crate::pibt::Pibt;
+use crate::problem::Problem;
+use crate::rng::SimRng;
+use crate::validate::PlanValidator;
+
+/// What a simulation records besides its counts, and whether it validates its plans.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SimOptions {
+    /// Count robot-steps per cell.
+    pub record_visits: bool,
+    /// Record every robot's cell at every step.
+    pub record_positions: bool,
+    /// Check every step with the plan validator (always on in debug builds).
+    pub check_plan: bool,
+}
+
+/// What a robot is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Task {
+    /// Heading to a workstation to pick up a package.
+    Pickup,
+    /// Carrying a package of `dest` to an endpoint of `chute`.
+    Drop { dest: u32, chute: u32 },
+}
+
+/// Packs the fixed part of a PIBT priority key: assignment step (earlier first) and inverted tie-breaker (larger
+/// first). The distance to goal goes in bits 24..40 at sort time.
+#[inline]
+fn key_base(t_assign: u32, tiebreak24: u32) -> u64 {
+    ((t_assign as u64) << 40) | (0xFF_FFFF - tiebreak24) as u64
+}
+
+/// Sorts `order` by `key` with insertion sort: the order changes little from step to step.
+fn insertion_sort(order: &mut [u32], key: &[u64]) {
+    for i in 1..order.len() {
+        let a = order[i];
+        let ka = key[a as usize];
+        let mut j = i;
+        while j > 0 && key[order[j - 1] as usize] > ka {
+            order[j] = order[j - 1];
+            j -= 1;
+        }
+        order[j] = a;
+    }
+}
+
+/// Destination sampler: fixed weights, or weights re-noised before every pass.
+struct Sampler {
+    base: Vec<f64>,
+    fixed: WeightedIndex<f64>,
+    noisy: Option<WeightedIndex<f64>>,
+    noise: Option<Normal<f64>>,
+    scratch: Vec<f64>,
+}
+
+impl Sampler {
+    fn new(weights: &[f64], sigma: f64) -> Self {
+        let n = weights.len();
+        let fixed = WeightedIndex::new(&weights[..n - 1]).expect("problem weights are checked");
+        let noise =
+            (sigma > 0.0).then(|| Normal::new(0.0, sigma).expect("sigma is finite and > 0"));
+        Sampler {
+            base: weights.to_vec(),
+            fixed,
+            noisy: None,
+            noise,
+            scratch: vec![0.0; n],
+        }
+    }
+
+    fn renoise(&mut self, rng: &mut SimRng) {
+        let Some(noise) = self.noise else { return };
+        for (s, &w) in self.scratch.iter_mut().zip(&self.base) {
+            *s = (w + noise.sample(rng)).max(0.0);
+        }
+        let n = self.scratch.len();
+        self.noisy = WeightedIndex::new(&self.scratch[..n - 1]).ok();
+    }
+
+    fn sample(&self, rng: &mut SimRng) -> u32 {
+        self.noisy.as_ref().unwrap_or(&self.fixed).sample(rng) as u32
+    }
+}
+
+/// Runs one simulation of `plan` on `problem` with random stream `rng`.
+pub fn simulate(
+    problem: &Problem,
+    plan: &MappingPlan,
+    mut rng: SimRng,
+    opts: SimOptions,
+) -> Result<SimOutcome> {
+    let floor = problem.floor();
+    let grid = floor.grid();
+    let tables = floor.tables();
+    let cfg = problem.config();
+    let n_a = problem.n_agents();
+    let n_dest = problem.n_destinations();
+    let horizon = problem.horizon();
+    let n_ws = floor.workstations().len();
+    let recirc_dest = (n_dest - 1) as u32;
+    let check = opts.check_plan || cfg!(debug_assertions);
+
+    // chutes: closed time base per chute from its destination's spread
+    let recirc: Vec<bool> = plan
+        .dest_of_chute
+        .iter()
+        .map(|&d| d == recirc_dest)
+        .collect();
+    let base_time: Vec<f64> = plan
+        .dest_of_chute
+        .iter()
+        .map(|&d| cfg.closed_coef * plan.spread[d as usize].powi(2) + cfg.closed_base)
+        .collect();
+    let mut chutes = Chutes::new(recirc, base_time, cfg.chute_capacity, cfg.closed_noise_mean);
+    let mut assigner = Assigner::new(cfg.alpha, tables.n_targets());
+    let mut sampler = Sampler::new(problem.weights(), cfg.weight_noise_sigma);
+    let mut queue: VecDeque<u32> = VecDeque::new();
+    let recirc_cands = plan.candidates_of(n_dest - 1);
+
+    // start
+    let mut cells = floor.traversable().to_vec();
+    cells.shuffle(&mut rng);
+    let mut pos: Vec<u32> = cells[..n_a].to_vec();
+    drop(cells);
+    let mut goal = vec![0u32; n_a];
+    let mut dist = vec![0u16; n_a];
+    let mut task = vec![Task::Pickup; n_a];
+    let mut key_fixed = vec![0u64; n_a];
+    let mut key = vec![0u64; n_a];
+    let mut pibt = Pibt::new(grid.len(), grid.cols(), n_a);
+    pibt.place(&pos);
+    let mut out = SimOutcome {
+        horizon,
+        ..Default::default()
+    };
+    let mut visits = opts.record_visits.then(|| vec![0u32; grid.len()]);
+    let mut positions = opts.record_positions.then(|| {
+        let mut p = Vec::with_capacity((horizon as usize + 1) * n_a);
+        p.extend_from_slice(&pos);
+        p
+    });
+    let mut validator = check.then(|| PlanValidator::new(grid.len()));
+    let mut prev = if check { pos.clone() } else { Vec::new() };
+
+    // assigns a new task to robot i (standing on pos[i]) at assignment step t_assign
+    macro_rules! new_task {
+        ($i:expr, $needs_package:expr, $t_assign:expr) => {{
+            let i = $i;
+            let v = pos[i];
+            if $needs_package {
+                let d = match queue.pop_front() {
+                    Some(d) => d,
+                    None => sampler.sample(&mut rng),
+                };
+                let chosen = assigner.drop(tables, v, plan.candidates_of(d as usize), |c| {
+                    chutes.is_open(c)
+                });
+                let c = match chosen {
+                    Some(c) => c,
+                    None => assigner
+                        .drop(tables, v, recirc_cands, |_| true)
+                        .expect("a valid mapping gives recirculation a chute"),
+                };
+                if cfg.reserve_on_assignment {
+                    chutes.add_package(c.chute);
+                }
+                task[i] = Task::Drop {
+                    dest: d,
+                    chute: c.chute,
+                };
+                goal[i] = c.target;
+            } else {
+                task[i] = Task::Pickup;
+                goal[i] = assigner.workstation(tables, v, n_ws);
+            }
+            dist[i] = tables.dist(goal[i], v);
+            let tb = rng.next_u32() >> 8;
+            key_fixed[i] = key_base($t_assign, tb);
+        }};
+    }
+
+    sampler.renoise(&mut rng);
+    for i in 0..n_a {
+        let on_ws = grid.kind(pos[i]) == CellKind::Workstation;
+        new_task!(i, on_ws, 0);
+    }
+    let mut order: Vec<u32> = (0..n_a as u32).collect();
+    let mut finished: Vec<u32> = Vec::new();
+
+    for t in 0..horizon {
+        // 1. plan
+        for i in 0..n_a {
+            key[i] = key_fixed[i] | ((dist[i] as u64) << 24);
+        }
+        insertion_sort(&mut order, &key);
+        pibt.plan(&pos, &goal, &order, tables);
+        // 2. move
+        if check {
+            prev.copy_from_slice(&pos);
+        }
+        pibt.apply(&mut pos, &mut dist);
+        if let Some(v) = validator.as_mut() {
+            v.check_step(grid, t as usize, &prev, &pos)?;
+        }
+        if let Some(vis) = visits.as_mut() {
+            for &p in &pos {
+                vis[p as usize] += 1;
+            }
+        }
+        if let Some(p) = positions.as_mut() {
+            p.extend_from_slice(&pos);
+        }
+        finished.clear();
+        finished.extend((0..n_a as u32).filter(|&i| dist[i as usize] == 0));
+        // 3. finish tasks
+        for &i in &finished {
+            let i = i as usize;
+            assigner.arrived(goal[i]);
+            match task[i] {
+                Task::Pickup => out.pickups += 1,
+                Task::Drop { dest, chute } => {
+                    if !cfg.reserve_on_assignment {
+                        chutes.add_package(chute);
+                    }
+                    if plan.dest_of_chute[chute as usize] == recirc_dest {
+                        out.recirculated += 1;
+                        let back = if cfg.legacy_recirculation && dest >= 1 {
+                            1
+                        } else {
+                            dest
+                        };
+                        queue.push_back(back);
+                    } else {
+                        out.sorted += 1;
+                    }
+                }
+            }
+        }
+        // 4. chutes
+        chutes.update(t, horizon, &mut rng);
+        // 5. new tasks
+        sampler.renoise(&mut rng);
+        for &i in &finished {
+            let i = i as usize;
+            let needs_package = task[i] == Task::Pickup;
+            new_task!(i, needs_package, t + 1);
+        }
+    }
+    out.closures = chutes.closures;
+    out.closed_chute_steps = chutes.closed_steps;
+    out.visits = visits;
+    out.positions = positions;
+    Ok(out)
+}
