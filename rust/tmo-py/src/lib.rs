@@ -1,1 +1,25 @@
-//! x
+//! `tmo._core`: the thin PyO3 layer over `tmo-core`. Functions here only convert and check inputs, release the GIL,
+//! call the core and convert outputs. The public API is the `tmo` Python package.
+
+mod batch;
+mod config;
+mod errors;
+mod floor;
+mod problem;
+
+use pyo3::prelude::*;
+
+/// The native module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<floor::PyFloor>()?;
+    m.add_class::<config::PySimConfig>()?;
+    m.add_class::<problem::PyProblem>()?;
+    m.add_function(wrap_pyfunction!(floor::load_floor, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::evaluate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::check_positions, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::seven_two_one, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::mapping_violations, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

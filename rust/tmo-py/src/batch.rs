@@ -1,0 +1,181 @@
+//! `tmo._core.evaluate_batch` and the other batch entry points: convert, release the GIL, call the core, convert.
+
+use numpy::ndarray::{Array2, Array3, Array4};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use tmo_core::batch::{evaluate_batch as core_batch, BatchOptions};
+use tmo_core::sim::SimOptions;
+use tmo_core::SimOutcome;
+
+use crate::errors::py_result;
+use crate::floor::PyFloor;
+use crate::problem::PyProblem;
+
+/// Runs B x n_sims simulations and returns a dict of numpy arrays (see `tmo/_core.pyi`).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (problem, thetas, *, n_sims = 5, seed = 0, n_threads = None, index_offset = 0,
+                    record_visits = false, record_positions = false, check_plan = false))]
+pub fn evaluate_batch<'py>(
+    py: Python<'py>,
+    problem: &PyProblem,
+    thetas: PyReadonlyArray2<'py, i64>,
+    n_sims: u32,
+    seed: u64,
+    n_threads: Option<usize>,
+    index_offset: u64,
+    record_visits: bool,
+    record_positions: bool,
+    check_plan: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let flat: Vec<i64> = thetas.as_array().iter().copied().collect();
+    let (b, m) = thetas.as_array().dim();
+    let p = problem.inner.clone();
+    if m != p.floor().n_chutes() {
+        let expected = p.floor().n_chutes();
+        return py_result(Err(tmo_core::Error::MappingLength {
+            at: "s".into(),
+            got: m,
+            expected,
+        }));
+    }
+    let opts = BatchOptions {
+        n_sims,
+        seed,
+        n_threads,
+        index_offset,
+        sim: SimOptions {
+            record_visits,
+            record_positions,
+            check_plan,
+        },
+    };
+    let res = py_result(py.detach(move || core_batch(&p, &flat, &opts)))?;
+    let s = res.n_sims;
+    let out = PyDict::new(py);
+    let counts: [(&str, fn(&SimOutcome) -> u64); 5] = [
+        ("pickups", |o| o.pickups),
+        ("sorted", |o| o.sorted),
+        ("recirculated", |o| o.recirculated),
+        ("closures", |o| o.closures),
+        ("closed_chute_steps", |o| o.closed_chute_steps),
+    ];
+    for (name, f) in counts {
+        let v: Vec<i64> = res.outcomes.iter().map(|o| f(o) as i64).collect();
+        out.set_item(
+            name,
+            Array2::from_shape_vec((b, s), v)
+                .expect("B x S values")
+                .into_pyarray(py),
+        )?;
+    }
+    let metrics: [(&str, fn(&SimOutcome) -> f64); 4] = [
+        ("throughput", SimOutcome::throughput),
+        ("recirculation_rate", SimOutcome::recirculation_rate),
+        ("sorted_per_step", SimOutcome::sorted_per_step),
+        ("recirculated_share", SimOutcome::recirculated_share),
+    ];
+    for (name, f) in metrics {
+        let v: Vec<f64> = res.outcomes.iter().map(f).collect();
+        out.set_item(
+            name,
+            Array2::from_shape_vec((b, s), v)
+                .expect("B x S values")
+                .into_pyarray(py),
+        )?;
+    }
+    let n_cells = problem.inner.floor().grid().len();
+    if record_visits {
+        let v: Vec<u32> = res
+            .outcomes
+            .iter()
+            .flat_map(|o| o.visits.clone().unwrap_or_default())
+            .collect();
+        out.set_item(
+            "visits",
+            Array3::from_shape_vec((b, s, n_cells), v)
+                .expect("visits")
+                .into_pyarray(py),
+        )?;
+    }
+    if record_positions {
+        let (t, a) = (
+            problem.inner.horizon() as usize + 1,
+            problem.inner.n_agents(),
+        );
+        let v: Vec<u32> = res
+            .outcomes
+            .iter()
+            .flat_map(|o| o.positions.clone().unwrap_or_default())
+            .collect();
+        out.set_item(
+            "positions",
+            Array4::from_shape_vec((b, s, t, a), v)
+                .expect("positions")
+                .into_pyarray(py),
+        )?;
+    }
+    Ok(out)
+}
+
+/// Checks a recorded run `[T + 1, N_a]` of cell ids with the plan validator; returns None or a description.
+#[pyfunction]
+pub fn check_positions(
+    py: Python<'_>,
+    floor: &PyFloor,
+    positions: PyReadonlyArray2<'_, i64>,
+) -> PyResult<Option<String>> {
+    let (_, a) = positions.as_array().dim();
+    let n = floor.inner.grid().len() as i64;
+    let flat: Vec<u32> = positions
+        .as_array()
+        .iter()
+        .map(|&x| {
+            if (0..n).contains(&x) {
+                x as u32
+            } else {
+                u32::MAX
+            }
+        })
+        .collect();
+    let f = floor.inner.clone();
+    Ok(py.detach(move || {
+        tmo_core::validate::check_positions(f.grid(), a, &flat)
+            .err()
+            .map(|e| e.to_string())
+    }))
+}
+
+/// The study's 7:2:1 destination weights over `n` entries (normalised), intended or legacy.
+#[pyfunction]
+#[pyo3(signature = (n, *, legacy = false))]
+pub fn seven_two_one<'py>(
+    py: Python<'py>,
+    n: usize,
+    legacy: bool,
+) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    py_result(tmo_core::weights::seven_two_one(n, legacy)).map(|w| w.into_pyarray(py))
+}
+
+/// Every violation of `theta` for a problem, as (kind, chute, destination) tuples with -1 where not applicable.
+#[pyfunction]
+pub fn mapping_violations(
+    problem: &PyProblem,
+    theta: PyReadonlyArray1<'_, i64>,
+) -> Vec<(String, i64, i64)> {
+    let th: Vec<i64> = theta.as_array().to_vec();
+    let p = &problem.inner;
+    tmo_core::mapping::violations(&th, p.floor().n_chutes(), p.n_destinations())
+        .into_iter()
+        .map(|v| match v {
+            tmo_core::mapping::Violation::Length { got, expected } => {
+                ("length".into(), got as i64, expected as i64)
+            }
+            tmo_core::mapping::Violation::OutOfRange { chute, dest } => {
+                ("out_of_range".into(), chute as i64, dest)
+            }
+            tmo_core::mapping::Violation::NoChute { dest } => ("no_chute".into(), -1, dest as i64),
+        })
+        .collect()
+}

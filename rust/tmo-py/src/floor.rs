@@ -1,0 +1,225 @@
+//! `tmo._core.Floor`: a validated sortation floor shared with the core.
+
+use std::sync::Arc;
+
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+use tmo_core::generator::{self, SortationSpec};
+use tmo_core::{map_io, Floor};
+
+use crate::errors::py_result;
+
+/// A sortation floor (see `tmo/_core.pyi` for the documentation of every member).
+#[pyclass(frozen, module = "tmo._core", name = "Floor")]
+pub struct PyFloor {
+    pub inner: Arc<Floor>,
+}
+
+impl PyFloor {
+    pub fn wrap(f: Floor) -> Self {
+        PyFloor { inner: Arc::new(f) }
+    }
+}
+
+fn ids<'py>(py: Python<'py>, v: &[u32]) -> Bound<'py, PyArray1<i64>> {
+    v.iter()
+        .map(|&x| x as i64)
+        .collect::<Vec<_>>()
+        .into_pyarray(py)
+}
+
+#[pymethods]
+impl PyFloor {
+    #[staticmethod]
+    #[pyo3(signature = (layout, name = "floor"))]
+    fn from_layout(layout: Vec<String>, name: &str) -> PyResult<Self> {
+        py_result(Floor::from_rows(name, &layout)).map(PyFloor::wrap)
+    }
+
+    #[staticmethod]
+    #[pyo3(signature = (text, name = "floor"))]
+    fn from_json(text: &str, name: &str) -> PyResult<Self> {
+        py_result(map_io::parse_json(text, name)).map(PyFloor::wrap)
+    }
+
+    #[staticmethod]
+    fn study(k: usize) -> PyResult<Self> {
+        py_result(generator::study_floor(k)).map(PyFloor::wrap)
+    }
+
+    #[staticmethod]
+    fn small() -> PyResult<Self> {
+        py_result(generator::small_spec().floor()).map(PyFloor::wrap)
+    }
+
+    #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (rows, cols, *, pitch = 2, name = None, margin = 6, chute_rows = None, chute_cols = None,
+                        corner = 4, ws_offset = 5, ws_spacing = 6))]
+    fn generate(
+        rows: usize,
+        cols: usize,
+        pitch: usize,
+        name: Option<String>,
+        margin: usize,
+        chute_rows: Option<usize>,
+        chute_cols: Option<usize>,
+        corner: usize,
+        ws_offset: usize,
+        ws_spacing: usize,
+    ) -> PyResult<Self> {
+        let spec = SortationSpec {
+            name: name.unwrap_or_else(|| format!("sortation_{rows}_{cols}_p{pitch}")),
+            rows,
+            cols,
+            pitch,
+            margin,
+            chute_rows,
+            chute_cols,
+            corner,
+            ws_offset,
+            ws_spacing,
+        };
+        py_result(spec.floor()).map(PyFloor::wrap)
+    }
+
+    #[getter]
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    #[getter]
+    fn rows(&self) -> usize {
+        self.inner.rows()
+    }
+
+    #[getter]
+    fn cols(&self) -> usize {
+        self.inner.cols()
+    }
+
+    #[getter]
+    fn layout(&self) -> Vec<String> {
+        self.inner.grid().to_rows()
+    }
+
+    #[getter]
+    fn n_chutes(&self) -> usize {
+        self.inner.n_chutes()
+    }
+
+    #[getter]
+    fn chutes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        ids(py, self.inner.chutes())
+    }
+
+    #[getter]
+    fn workstations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        ids(py, self.inner.workstations())
+    }
+
+    #[getter]
+    fn endpoints<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        ids(py, &self.inner.targets()[self.inner.workstations().len()..])
+    }
+
+    #[getter]
+    fn n_traversable(&self) -> usize {
+        self.inner.traversable().len()
+    }
+
+    fn endpoints_of(&self, chute: usize) -> PyResult<Vec<i64>> {
+        if chute >= self.inner.n_chutes() {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                "chute index {chute} out of range: floor {} has {} chutes",
+                self.inner.name(),
+                self.inner.n_chutes()
+            )));
+        }
+        Ok(self
+            .inner
+            .endpoints_of(chute)
+            .iter()
+            .map(|&x| x as i64)
+            .collect())
+    }
+
+    fn chute_index(&self, cell: i64) -> Option<usize> {
+        u32::try_from(cell)
+            .ok()
+            .and_then(|c| self.inner.chute_index(c))
+    }
+
+    fn coords(&self, cell: u32) -> PyResult<(usize, usize)> {
+        if cell as usize >= self.inner.grid().len() {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                "cell id {cell} is outside the floor"
+            )));
+        }
+        Ok(self.inner.grid().coords(cell))
+    }
+
+    fn distance(&self, cell: u32, target: u32) -> PyResult<Option<u32>> {
+        let t = self.inner.target_of_cell(target);
+        if cell as usize >= self.inner.grid().len() || t == tmo_core::floor::NONE {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "distance({cell}, {target}): the second cell must be a workstation or chute endpoint of the floor"
+            )));
+        }
+        let d = self.inner.tables().dist(t, cell);
+        Ok((d != tmo_core::dist::INF).then_some(d as u32))
+    }
+
+    fn to_json(&self) -> String {
+        map_io::to_json(&self.inner)
+    }
+
+    fn to_movingai(&self) -> String {
+        map_io::to_movingai(&self.inner)
+    }
+
+    fn table_bytes(&self, py: Python<'_>) -> usize {
+        let f = self.inner.clone();
+        py.detach(|| f.tables().memory_bytes())
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<PyFloor>().is_ok_and(|o| {
+            let o = o.get();
+            o.inner.name() == self.inner.name() && o.inner.grid() == self.inner.grid()
+        })
+    }
+
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.inner.name().hash(&mut h);
+        self.inner.grid().to_rows().hash(&mut h);
+        h.finish()
+    }
+
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Vec<String>, String))> {
+        let ctor = slf.get_type().getattr("from_layout")?;
+        let f = &slf.get().inner;
+        Ok((ctor, (f.grid().to_rows(), f.name().to_string())))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Floor(name={:?}, rows={}, cols={}, chutes={}, workstations={})",
+            self.inner.name(),
+            self.inner.rows(),
+            self.inner.cols(),
+            self.inner.n_chutes(),
+            self.inner.workstations().len()
+        )
+    }
+}
+
+/// Reads a floor file (the study's JSON, or MovingAI `.map`).
+#[pyfunction]
+pub fn load_floor(path: std::path::PathBuf) -> PyResult<PyFloor> {
+    py_result(map_io::read_floor(path)).map(PyFloor::wrap)
+}

@@ -1,0 +1,134 @@
+//! `tmo._core.Problem`: floor, destinations, robots, horizon, weights and configuration.
+
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+use tmo_core::Problem;
+
+use crate::config::PySimConfig;
+use crate::errors::py_result;
+use crate::floor::PyFloor;
+
+/// A task-mapping problem (documented in `tmo/_core.pyi`).
+#[pyclass(frozen, module = "tmo._core", name = "Problem")]
+pub struct PyProblem {
+    pub inner: Problem,
+}
+
+#[pymethods]
+impl PyProblem {
+    #[new]
+    #[pyo3(signature = (floor, n_destinations, n_agents, horizon = 5000, weights = None, config = None))]
+    fn new(
+        floor: &PyFloor,
+        n_destinations: usize,
+        n_agents: usize,
+        horizon: u32,
+        weights: Option<PyReadonlyArray1<'_, f64>>,
+        config: Option<&PySimConfig>,
+    ) -> PyResult<Self> {
+        let w: Option<Vec<f64>> = weights.map(|w| w.as_array().to_vec());
+        let cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
+        let inner = Problem::new(
+            floor.inner.clone(),
+            n_destinations,
+            n_agents,
+            horizon,
+            w.as_deref(),
+            cfg,
+        );
+        py_result(inner).map(|inner| PyProblem { inner })
+    }
+
+    #[staticmethod]
+    #[pyo3(signature = (k, preset = "paper"))]
+    fn setup(k: usize, preset: &str) -> PyResult<Self> {
+        py_result(Problem::setup(k, preset)).map(|inner| PyProblem { inner })
+    }
+
+    #[getter]
+    fn floor(&self) -> PyFloor {
+        PyFloor {
+            inner: self.inner.floor().clone(),
+        }
+    }
+
+    #[getter]
+    fn n_destinations(&self) -> usize {
+        self.inner.n_destinations()
+    }
+
+    #[getter]
+    fn n_chutes(&self) -> usize {
+        self.inner.floor().n_chutes()
+    }
+
+    #[getter]
+    fn n_agents(&self) -> usize {
+        self.inner.n_agents()
+    }
+
+    #[getter]
+    fn horizon(&self) -> u32 {
+        self.inner.horizon()
+    }
+
+    #[getter]
+    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.weights().to_vec().into_pyarray(py)
+    }
+
+    #[getter]
+    fn config(&self) -> PySimConfig {
+        PySimConfig {
+            inner: self.inner.config().clone(),
+        }
+    }
+
+    #[pyo3(signature = (*, n_agents = None, horizon = None, config = None))]
+    fn replace(
+        &self,
+        n_agents: Option<usize>,
+        horizon: Option<u32>,
+        config: Option<&PySimConfig>,
+    ) -> PyResult<Self> {
+        let p = &self.inner;
+        let cfg = config.map_or_else(|| p.config().clone(), |c| c.inner.clone());
+        py_result(p.with(
+            n_agents.unwrap_or(p.n_agents()),
+            horizon.unwrap_or(p.horizon()),
+            cfg,
+        ))
+        .map(|inner| PyProblem { inner })
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let p = &slf.get().inner;
+        let args = (
+            PyFloor {
+                inner: p.floor().clone(),
+            },
+            p.n_destinations(),
+            p.n_agents(),
+            p.horizon(),
+            p.weights().to_vec().into_pyarray(py),
+            PySimConfig {
+                inner: p.config().clone(),
+            },
+        );
+        (slf.get_type(), args)
+            .into_pyobject(py)
+            .map(|t| t.into_any())
+    }
+
+    fn __repr__(&self) -> String {
+        let p = &self.inner;
+        format!(
+            "Problem(floor={:?}, n_destinations={}, n_agents={}, horizon={})",
+            p.floor().name(),
+            p.n_destinations(),
+            p.n_agents(),
+            p.horizon()
+        )
+    }
+}

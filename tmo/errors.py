@@ -1,0 +1,45 @@
+"""Exceptions raised by tmo.
+
+Every error tmo raises is a :class:`TmoError`. Errors caused by bad input (a floor, a mapping, a parameter) are
+also :class:`ValueError`, so ``except ValueError`` keeps working; file errors are also :class:`OSError`.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ConfigError",
+    "FloorError",
+    "InputError",
+    "InternalError",
+    "MappingError",
+    "TmoError",
+    "TmoIOError",
+]
+
+
+class TmoError(Exception):
+    """Base class of every tmo error."""
+
+
+class InputError(TmoError, ValueError):
+    """Bad input: the message names the value and how to fix it."""
+
+
+class FloorError(InputError):
+    """A floor that cannot be parsed or is not a usable sortation floor."""
+
+
+class MappingError(InputError):
+    """A mapping of the wrong shape, with out-of-range destinations, or not valid for its problem."""
+
+
+class ConfigError(InputError):
+    """A bad problem definition, weight vector or simulation parameter."""
+
+
+class TmoIOError(TmoError, OSError):
+    """A file that cannot be read or written."""
+
+
+class InternalError(TmoError):
+    """A broken internal invariant (a bug in tmo): please report it."""

@@ -1,0 +1,190 @@
+"""Batch evaluation of mappings: many simulations in parallel in the Rust core, results as numpy arrays."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from tmo import _core
+from tmo._core import Problem
+from tmo.errors import ConfigError, MappingError
+from tmo.mapping import Mapping
+
+__all__ = ["COUNTS", "METRICS", "BatchResult", "evaluate", "evaluate_batch"]
+
+#: Raw per-simulation counts of a :class:`BatchResult` (integer arrays ``[B, n_sims]``).
+COUNTS = ("pickups", "sorted", "recirculated", "closures", "closed_chute_steps")
+#: Derived per-simulation metrics of a :class:`BatchResult` (float arrays ``[B, n_sims]``).
+METRICS = ("throughput", "recirculation_rate", "sorted_per_step", "recirculated_share")
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Results of :func:`evaluate_batch`: every count and metric as an array ``[B, n_sims]``.
+
+    Attributes:
+        pickups: Packages picked up at workstations.
+        sorted: Packages dropped into non-recirculation chutes.
+        recirculated: Packages dropped into recirculation chutes.
+        closures: Chute closures.
+        closed_chute_steps: Closed chute-steps (each closure's closed time, cut at the horizon).
+        throughput: (pickups + sorted) / T, the study's objective.
+        recirculation_rate: recirculated / (pickups + sorted + recirculated), as the study reports it.
+        sorted_per_step: sorted / T.
+        recirculated_share: recirculated / (sorted + recirculated).
+        horizon: T of the simulations.
+        seed: Master seed used.
+        visits: ``[B, n_sims, rows * cols]`` robot-steps per cell, if recorded.
+        positions: ``[B, n_sims, T + 1, N_a]`` robot cells at every step, if recorded.
+    """
+
+    pickups: IntArray
+    sorted: IntArray
+    recirculated: IntArray
+    closures: IntArray
+    closed_chute_steps: IntArray
+    throughput: FloatArray
+    recirculation_rate: FloatArray
+    sorted_per_step: FloatArray
+    recirculated_share: FloatArray
+    horizon: int
+    seed: int
+    visits: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
+    positions: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
+
+    @property
+    def n_mappings(self) -> int:
+        """Number of mappings B."""
+        return int(self.throughput.shape[0])
+
+    @property
+    def n_sims(self) -> int:
+        """Simulations per mapping."""
+        return int(self.throughput.shape[1])
+
+    def mean(self, metric: str = "throughput") -> FloatArray:
+        """Per-mapping mean ``[B]`` of a count or metric over its simulations."""
+        return np.asarray(self._get(metric), dtype=np.float64).mean(axis=1)
+
+    def sem(self, metric: str = "throughput") -> FloatArray:
+        """Per-mapping standard error of the mean ``[B]`` (0 for a single simulation)."""
+        x = np.asarray(self._get(metric), dtype=np.float64)
+        if x.shape[1] < 2:
+            return np.zeros(x.shape[0])
+        return np.asarray(x.std(axis=1, ddof=1) / np.sqrt(x.shape[1]), dtype=np.float64)
+
+    def _get(self, metric: str) -> npt.NDArray[np.generic]:
+        if metric not in COUNTS + METRICS:
+            raise ValueError(f"unknown metric {metric!r}; choose one of {', '.join(COUNTS + METRICS)}")
+        return np.asarray(getattr(self, metric))
+
+    def summary(self) -> str:
+        """One line per mapping: mean ± standard error of throughput and recirculation rate."""
+        tp, tps = self.mean(), self.sem()
+        rr, rrs = self.mean("recirculation_rate"), self.sem("recirculation_rate")
+        return "\n".join(
+            f"mapping {b}: throughput {tp[b]:.3f} ± {tps[b]:.3f}, recirculation {100 * rr[b]:.2f}% "
+            f"± {100 * rrs[b]:.2f}% ({self.n_sims} simulations)"
+            for b in range(self.n_mappings)
+        )
+
+
+def _as_thetas(
+    mappings: Sequence[Mapping] | npt.ArrayLike, problem: Problem | None
+) -> tuple[IntArray, Problem]:
+    """Normalises the inputs of :func:`evaluate_batch` to a ``[B, M]`` int64 array and its problem."""
+    if isinstance(mappings, Sequence) and len(mappings) > 0 and all(isinstance(m, Mapping) for m in mappings):
+        maps: Sequence[Mapping] = mappings  # type: ignore[assignment]
+        prob = problem if problem is not None else maps[0].problem
+        for i, m in enumerate(maps):
+            if m.problem is not prob and m.problem.floor != prob.floor:
+                raise MappingError(
+                    f"mapping {i} belongs to floor {m.problem.floor.name}, not {prob.floor.name}"
+                )
+        return np.stack([m.theta for m in maps]).astype(np.int64), prob
+    if problem is None:
+        raise TypeError("evaluate_batch(array) needs problem=: pass a tmo.Problem, or a list of tmo.Mapping")
+    arr = np.asarray(mappings)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[0] == 0:
+        raise MappingError(f"mappings must be a non-empty [B, M] integer array, got shape {arr.shape}")
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise MappingError(f"mappings must hold integer destinations, got dtype {arr.dtype}")
+    return np.ascontiguousarray(arr, dtype=np.int64), problem
+
+
+def evaluate_batch(
+    mappings: Sequence[Mapping] | npt.ArrayLike,
+    problem: Problem | None = None,
+    *,
+    n_sims: int = 5,
+    seed: int = 0,
+    n_threads: int | None = None,
+    index_offset: int = 0,
+    record_visits: bool = False,
+    record_positions: bool = False,
+    check_plan: bool = False,
+) -> BatchResult:
+    """Simulates every mapping ``n_sims`` times in parallel and returns all counts and metrics.
+
+    The GIL is released for the whole batch, which runs on a local pool of ``n_threads`` threads. Simulation ``s``
+    of mapping ``b`` uses the random stream named by ``(seed, index_offset + b, s)``, so results are bit-identical
+    for any number of threads, and a batch split into chunks with matching ``index_offset`` gives the same results.
+
+    Args:
+        mappings: A list of :class:`tmo.Mapping` (then ``problem`` may be omitted) or an integer array ``[B, M]``
+            (or ``[M]`` for one mapping) of destinations.
+        problem: The problem; required for arrays.
+        n_sims: Simulations per mapping (the study's N_e = 5).
+        seed: Master seed.
+        n_threads: Worker threads; ``None`` uses all cores.
+        index_offset: Index of the first mapping in the seed derivation (for chunked batches).
+        record_visits: Also return robot-steps per cell (``visits``).
+        record_positions: Also return every robot's cell at every step (``positions``; large).
+        check_plan: Check every step with the plan validator (raises :class:`tmo.errors.InternalError` on a
+            violation, which would be a bug).
+
+    Returns:
+        A :class:`BatchResult` with arrays ``[B, n_sims]``.
+
+    Raises:
+        MappingError: If a mapping is invalid (the message names the first invalid one).
+        ConfigError: If ``n_sims`` or ``n_threads`` is not positive.
+    """
+    thetas, prob = _as_thetas(mappings, problem)
+    for name, value in (("n_sims", n_sims), ("n_threads", 1 if n_threads is None else n_threads)):
+        if value < 1:
+            raise ConfigError(f"invalid parameter {name} = {value}: use at least 1")
+    raw = _core.evaluate_batch(
+        prob,
+        thetas,
+        n_sims=n_sims,
+        seed=seed,
+        n_threads=n_threads,
+        index_offset=index_offset,
+        record_visits=record_visits,
+        record_positions=record_positions,
+        check_plan=check_plan,
+    )
+    return BatchResult(**raw, horizon=prob.horizon, seed=seed)
+
+
+def evaluate(
+    mapping: Mapping | npt.ArrayLike,
+    problem: Problem | None = None,
+    *,
+    n_sims: int = 5,
+    seed: int = 0,
+    n_threads: int | None = None,
+    **kwargs: bool,
+) -> BatchResult:
+    """Evaluates a single mapping: :func:`evaluate_batch` with a batch of one."""
+    batch: Sequence[Mapping] | npt.ArrayLike = [mapping] if isinstance(mapping, Mapping) else mapping
+    return evaluate_batch(batch, problem, n_sims=n_sims, seed=seed, n_threads=n_threads, **kwargs)

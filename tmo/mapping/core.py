@@ -1,0 +1,196 @@
+"""The :class:`Mapping` type: a destination per chute, bound to its problem, with the study's JSON format.
+
+A mapping is an integer array ``theta[M]``: ``theta[i]`` is the destination of chute ``i`` (chute-index order,
+i.e. ascending cell id). The study's JSON format is ``{"<destination>": [chute cell id, ...], ...}``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping as MappingABC
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from tmo._core import Problem, mapping_violations
+from tmo.errors import MappingError, TmoIOError
+
+__all__ = ["Mapping", "random_valid"]
+
+
+def _describe(problem: Problem, theta: npt.NDArray[np.int64]) -> str | None:
+    """Returns a description of the first problems of ``theta``, or None if it is valid."""
+    found = mapping_violations(problem, theta)
+    if not found:
+        return None
+    kind, a, b = found[0]
+    if kind == "length":
+        return f"mapping has {a} entries but the floor has {b} chutes; give one destination per chute"
+    bad = [f"chute {c} -> {d}" for k, c, d in found if k == "out_of_range"]
+    if bad:
+        more = f" ... ({len(bad) - 5} more)" if len(bad) > 5 else ""
+        n = problem.n_destinations
+        return f"destinations out of range 0..{n}: {', '.join(bad[:5])}{more}"
+    missing = [d for k, _, d in found if k == "no_chute"]
+    more = f" ... ({len(missing) - 8} more)" if len(missing) > 8 else ""
+    return (
+        f"destination(s) {', '.join(map(str, missing[:8]))}{more} have no chute; every destination needs at "
+        "least one (repair the mapping)"
+    )
+
+
+class Mapping:
+    """A valid destination-to-chute mapping bound to its :class:`tmo.Problem`.
+
+    Args:
+        theta: Integer array ``[M]``: the destination (``0..N-1``, ``N-1`` = recirculation) of each chute.
+        problem: The problem the mapping belongs to.
+
+    Raises:
+        MappingError: If ``theta`` has the wrong length, out-of-range entries, or leaves a destination without chute.
+    """
+
+    __slots__ = ("_problem", "_theta")
+
+    def __init__(self, theta: npt.ArrayLike, problem: Problem) -> None:
+        arr = np.asarray(theta)
+        if arr.ndim != 1 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+            raise MappingError(
+                f"a mapping is a 1-D integer array of destinations, got shape {arr.shape} and dtype {arr.dtype}"
+            )
+        arr = arr.astype(np.int64, copy=True)
+        problem_msg = _describe(problem, arr)
+        if problem_msg is not None:
+            raise MappingError(f"invalid mapping: {problem_msg}")
+        arr.setflags(write=False)
+        self._theta = arr
+        self._problem = problem
+
+    @property
+    def theta(self) -> npt.NDArray[np.int64]:
+        """Read-only ``[M]`` array of destinations, in chute-index order."""
+        return self._theta
+
+    @property
+    def problem(self) -> Problem:
+        """The problem this mapping belongs to."""
+        return self._problem
+
+    def to_array(self) -> npt.NDArray[np.int64]:
+        """Returns a writable copy of the ``[M]`` destination array."""
+        return self._theta.copy()
+
+    def chutes_of(self, destination: int) -> npt.NDArray[np.int64]:
+        """Chute indices assigned to ``destination``, ascending."""
+        return np.flatnonzero(self._theta == destination)
+
+    def to_dict(self) -> dict[str, list[int]]:
+        """The study's JSON object: destination (as a string key) to chute cell ids, ascending."""
+        chutes = self._problem.floor.chutes
+        return {str(d): chutes[self.chutes_of(d)].tolist() for d in range(self._problem.n_destinations)}
+
+    def to_json(self) -> str:
+        """The study's JSON text (see :meth:`to_dict`)."""
+        return json.dumps(self.to_dict())
+
+    def save(self, path: str | Path) -> None:
+        """Writes the mapping: ``.npy`` as an array, anything else as the study's JSON."""
+        path = Path(path)
+        try:
+            if path.suffix == ".npy":
+                np.save(path, self._theta)
+            else:
+                path.write_text(self.to_json() + "\n")
+        except OSError as e:
+            raise TmoIOError(f"cannot write mapping to {path}: {e}") from e
+
+    @classmethod
+    def from_dict(cls, data: MappingABC[Any, Any], problem: Problem) -> Mapping:
+        """Builds a mapping from the study's JSON object ``{"<destination>": [chute cell id, ...]}``.
+
+        Raises:
+            MappingError: If a cell id is not a chute of the floor, a chute is listed twice or not at all, or the
+                result is not a valid mapping for ``problem``.
+        """
+        floor = problem.floor
+        theta = np.full(floor.n_chutes, -1, dtype=np.int64)
+        not_chutes: list[int] = []
+        for key, cells in data.items():
+            try:
+                dest = int(key)
+            except (TypeError, ValueError):
+                raise MappingError(f"mapping key {key!r} is not a destination index") from None
+            for cell in cells:
+                idx = floor.chute_index(int(cell))
+                if idx is None:
+                    not_chutes.append(int(cell))
+                    continue
+                if theta[idx] != -1:
+                    raise MappingError(
+                        f"chute cell {cell} is listed for destinations {theta[idx]} and {dest}"
+                    )
+                theta[idx] = dest
+        if not_chutes:
+            shown = ", ".join(map(str, not_chutes[:8])) + (" ..." if len(not_chutes) > 8 else "")
+            raise MappingError(f"mapping names cell id(s) {shown} that are not chutes of floor {floor.name}")
+        missing = np.flatnonzero(theta == -1)
+        if missing.size:
+            cells = floor.chutes[missing[:8]].tolist()
+            raise MappingError(f"mapping gives no destination to {missing.size} chute(s), e.g. cells {cells}")
+        return cls(theta, problem)
+
+    @classmethod
+    def from_json(cls, text: str, problem: Problem) -> Mapping:
+        """Parses the study's JSON text (see :meth:`from_dict`)."""
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise MappingError(f"mapping is not valid JSON: {e}") from e
+        if not isinstance(data, dict):
+            raise MappingError('a JSON mapping is an object {"<destination>": [chute cell ids]}')
+        return cls.from_dict(data, problem)
+
+    @classmethod
+    def load(cls, path: str | Path, problem: Problem) -> Mapping:
+        """Reads a mapping file: ``.npy`` as an array, anything else as the study's JSON."""
+        path = Path(path)
+        try:
+            if path.suffix == ".npy":
+                return cls(np.load(path), problem)
+            return cls.from_json(path.read_text(), problem)
+        except OSError as e:
+            raise TmoIOError(f"cannot read mapping {path}: {e}") from e
+
+    def __len__(self) -> int:
+        return int(self._theta.size)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Mapping):
+            return NotImplemented
+        return bool(np.array_equal(self._theta, other._theta)) and self._problem.floor == other._problem.floor
+
+    def __hash__(self) -> int:
+        return hash(self._theta.tobytes())
+
+    def __repr__(self) -> str:
+        return f"Mapping(M={self._theta.size}, N={self._problem.n_destinations}, floor={self._problem.floor.name!r})"
+
+
+def random_valid(problem: Problem, seed: int = 0) -> Mapping:
+    """A random valid mapping: every destination gets one chute at a random place, the rest are drawn from the weights.
+
+    This is valid by construction and needs no repair; the study's *sampled* mapping (independent draws, then
+    repair) is :func:`tmo.mapping.sampled` once repair is available.
+
+    Args:
+        problem: The problem.
+        seed: Seed of the ``numpy`` generator used.
+    """
+    rng = np.random.default_rng(seed)
+    m, n = problem.n_chutes, problem.n_destinations
+    theta = rng.choice(n, size=m, p=problem.weights)
+    first = rng.permutation(m)[:n]
+    theta[first] = np.arange(n)
+    return Mapping(theta, problem)
