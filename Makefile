@@ -3,7 +3,7 @@
 #   make install   create .venv (if missing), install the Python tools, build the extension (release)
 #   make lint      cargo fmt --check, clippy -D warnings, ruff check, ruff format --check, mypy, stubtest
 #   make test      cargo test --workspace, pytest -q
-#   make check     lint + test + maps-check: the gate (.ci/run calls it)
+#   make check     lint + test + maps-check: the gate (.ci/run calls it); reports every failing step
 #   make bench     criterion benches of tmo-core and the Python evaluate_batch benchmark
 #   make demo      evaluate a random valid mapping on the bundled small floor and print its throughput
 #   make maps      regenerate maps/ from the generator
@@ -22,7 +22,12 @@ PY_PACKAGES := maturin==1.16.0 numpy==2.4.6 click==8.5.1 pytest==9.2.0 hypothesi
 export PYO3_PYTHON := $(CURDIR)/$(PY)
 export VIRTUAL_ENV := $(CURDIR)/$(VENV)
 
-.PHONY: install lint test check maps-check bench demo maps fmt clean
+# The gate's steps are separate targets so that `make check` (which runs them with -k) reports every failing step,
+# not just the first.
+LINT_STEPS := fmt-check clippy ruff ruff-format mypy stubtest
+TEST_STEPS := cargo-test pytest
+
+.PHONY: install lint test check maps-check bench demo maps fmt clean $(LINT_STEPS) $(TEST_STEPS)
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -35,16 +40,31 @@ $(VENV)/.packages: Makefile | $(PY)
 install: $(VENV)/.packages
 	$(VENV)/bin/maturin develop --release
 
-lint: install
+lint: $(LINT_STEPS)
+test: $(TEST_STEPS)
+
+fmt-check:
 	cargo fmt --all --check
+
+clippy: $(VENV)/.packages
 	cargo clippy --workspace --all-targets -- -D warnings
+
+ruff: $(VENV)/.packages
 	$(VENV)/bin/ruff check .
+
+ruff-format: $(VENV)/.packages
 	$(VENV)/bin/ruff format --check .
+
+mypy: install
 	$(PY) -m mypy
+
+stubtest: install
 	$(PY) -m mypy.stubtest tmo._core
 
-test: install
+cargo-test: $(VENV)/.packages
 	cargo test --workspace
+
+pytest: install
 	$(PY) -m pytest -q
 
 # maps/ must be exactly what the generator writes.
@@ -54,7 +74,11 @@ maps-check: install
 	diff -r maps/ target/maps-check/ --exclude=README.md
 	@echo "maps/ matches the generator"
 
-check: lint test maps-check
+# The one gate: every step of lint and test, and maps-check; keeps going after a failure, fails if any step failed.
+check:
+	@$(MAKE) --no-print-directory -k lint test maps-check \
+		&& echo "make check: every step passed" \
+		|| { echo "make check: FAILED (the failing steps are the 'Error' lines above)"; exit 1; }
 
 bench: install
 	cargo bench -p tmo-core
