@@ -1,7 +1,7 @@
 """tmo: fast simulation and optimisation of destination-to-chute task mappings in robotic sortation systems.
 
-The Rust core simulates a sortation floor (lifelong PIBT, greedy target assignment, chutes that close, recirculation)
-and runs many simulations in parallel; this package is its typed Python surface.
+The Rust core simulates a sortation floor (lifelong PIBT, greedy target assignment, chutes that close,
+recirculation) and runs many simulations in parallel; this package is its typed Python surface.
 
 Example:
     >>> import tmo
@@ -12,9 +12,9 @@ Example:
 """
 
 from tmo import mapping
-from tmo._core import Floor, Problem, SimConfig, __version__, check_positions, load_floor, seven_two_one
+from tmo._core import Floor, Problem, SimConfig, __version__, load_floor, seven_two_one
 from tmo.errors import ConfigError, FloorError, InputError, InternalError, MappingError, TmoError, TmoIOError
-from tmo.evaluate import BatchResult, evaluate, evaluate_batch
+from tmo.evaluate import BatchResult, check_positions, evaluate, evaluate_batch
 from tmo.mapping import Mapping
 
 __all__ = [

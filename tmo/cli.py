@@ -88,8 +88,11 @@ def floors(write: Path | None, show: str | None) -> None:
 )
 @click.option("--destinations", type=click.IntRange(min=2), help="N incl. recirculation (floor files only).")
 @click.option("--sims", default=5, show_default=True, type=click.IntRange(min=1), help="Simulations.")
-@click.option("--seed", default=0, show_default=True, type=int, help="Master seed.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Master seed.")
 @click.option("--threads", type=click.IntRange(min=1), help="Worker threads (default: all cores).")
+@click.option(
+    "--check-plan", is_flag=True, help="Check every step with the plan validator (slower; for debugging)."
+)
 def evaluate(
     mapping: Path | None,
     setup: int | None,
@@ -101,6 +104,7 @@ def evaluate(
     sims: int,
     seed: int,
     threads: int | None,
+    check_plan: bool,
 ) -> None:
     """Simulate MAPPING (JSON or .npy; default: a random valid mapping) and print its throughput."""
     problem = _problem(setup, floor, preset, agents, horizon, destinations)
@@ -108,7 +112,7 @@ def evaluate(
     what = str(mapping) if mapping is not None else f"a random valid mapping (seed {seed})"
     click.echo(f"{problem!r}\nevaluating {what} with {sims} simulations ...")
     t0 = time.perf_counter()
-    res = evaluate_batch([m], n_sims=sims, seed=seed, n_threads=threads)
+    res = evaluate_batch([m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan)
     dt = time.perf_counter() - t0
     click.echo(res.summary())
     click.echo(f"{sims} simulations in {dt:.2f} s ({dt / sims:.3f} s each)")

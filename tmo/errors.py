@@ -1,7 +1,7 @@
 """Exceptions raised by tmo.
 
-Every error tmo raises is a :class:`TmoError`. Errors caused by bad input (a floor, a mapping, a parameter) are
-also :class:`ValueError`, so ``except ValueError`` keeps working; file errors are also :class:`OSError`.
+Every error tmo raises is a :class:`TmoError`. Errors caused by bad input (a floor, a mapping, a parameter)
+are also :class:`ValueError`, so ``except ValueError`` keeps working; file errors are also :class:`OSError`.
 """
 
 from __future__ import annotations

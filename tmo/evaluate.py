@@ -9,11 +9,11 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo import _core
-from tmo._core import Problem
-from tmo.errors import ConfigError, MappingError
+from tmo._core import Floor, Problem
+from tmo.errors import ConfigError, InputError, MappingError
 from tmo.mapping import Mapping
 
-__all__ = ["COUNTS", "METRICS", "BatchResult", "evaluate", "evaluate_batch"]
+__all__ = ["COUNTS", "METRICS", "BatchResult", "check_positions", "evaluate", "evaluate_batch"]
 
 #: Raw per-simulation counts of a :class:`BatchResult` (integer arrays ``[B, n_sims]``).
 COUNTS = ("pickups", "sorted", "recirculated", "closures", "closed_chute_steps")
@@ -70,7 +70,8 @@ class BatchResult:
 
     def mean(self, metric: str = "throughput") -> FloatArray:
         """Per-mapping mean ``[B]`` of a count or metric over its simulations."""
-        return np.asarray(self._get(metric), dtype=np.float64).mean(axis=1)
+        x = np.asarray(self._get(metric), dtype=np.float64)
+        return np.asarray(x.mean(axis=1), dtype=np.float64)
 
     def sem(self, metric: str = "throughput") -> FloatArray:
         """Per-mapping standard error of the mean ``[B]`` (0 for a single simulation)."""
@@ -134,13 +135,14 @@ def evaluate_batch(
 ) -> BatchResult:
     """Simulates every mapping ``n_sims`` times in parallel and returns all counts and metrics.
 
-    The GIL is released for the whole batch, which runs on a local pool of ``n_threads`` threads. Simulation ``s``
-    of mapping ``b`` uses the random stream named by ``(seed, index_offset + b, s)``, so results are bit-identical
-    for any number of threads, and a batch split into chunks with matching ``index_offset`` gives the same results.
+    The GIL is released for the whole batch, which runs on a local pool of ``n_threads`` threads. Simulation
+    ``s`` of mapping ``b`` uses the random stream named by ``(seed, index_offset + b, s)``, so results are
+    bit-identical for any number of threads, and a batch split into chunks with matching ``index_offset``
+    gives the same results.
 
     Args:
-        mappings: A list of :class:`tmo.Mapping` (then ``problem`` may be omitted) or an integer array ``[B, M]``
-            (or ``[M]`` for one mapping) of destinations.
+        mappings: A list of :class:`tmo.Mapping` (then ``problem`` may be omitted) or an integer array
+            ``[B, M]`` (or ``[M]`` for one mapping) of destinations.
         problem: The problem; required for arrays.
         n_sims: Simulations per mapping (the study's N_e = 5).
         seed: Master seed.
@@ -188,3 +190,29 @@ def evaluate(
     """Evaluates a single mapping: :func:`evaluate_batch` with a batch of one."""
     batch: Sequence[Mapping] | npt.ArrayLike = [mapping] if isinstance(mapping, Mapping) else mapping
     return evaluate_batch(batch, problem, n_sims=n_sims, seed=seed, n_threads=n_threads, **kwargs)
+
+
+def check_positions(floor: Floor, positions: npt.ArrayLike) -> str | None:
+    """Checks a recorded run (e.g. ``res.positions[b, s]``) with the plan validator.
+
+    The first row must be conflict-free; each later row must follow from the previous one by moves to equal or
+    4-adjacent traversable cells, with no two robots on one cell and no two robots swapping cells.
+
+    Args:
+        floor: The floor of the run.
+        positions: ``[T + 1, N_a]`` integer cell ids (any integer dtype, e.g. the ``uint32`` arrays that
+            :func:`evaluate_batch` records).
+
+    Returns:
+        None if the run is valid, else a description of the first violation (step, robots and cells).
+
+    Raises:
+        InputError: If ``positions`` is not a 2-D integer array.
+    """
+    arr = np.asarray(positions)
+    if arr.ndim != 2 or not np.issubdtype(arr.dtype, np.integer):
+        raise InputError(
+            "positions must be a [T + 1, N_a] integer array of cell ids, "
+            f"got shape {arr.shape} and dtype {arr.dtype}"
+        )
+    return _core.check_positions(floor, np.ascontiguousarray(arr, dtype=np.int64))

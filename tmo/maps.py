@@ -1,7 +1,7 @@
 """The bundled floors: the study's four sortation floors and a small test floor, all made by tmo's generator.
 
-The project's ``maps/`` folder holds these floors as files, written by :func:`write_maps` (``tmo floors --write
-maps``); they are identical cell for cell to the study's floors.
+The project's ``maps/`` folder holds these floors as files, written by :func:`write_maps` (``tmo floors
+--write maps``); they are identical cell for cell to the study's floors.
 """
 
 from __future__ import annotations

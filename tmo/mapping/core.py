@@ -7,6 +7,7 @@ i.e. ascending cell id). The study's JSON format is ``{"<destination>": [chute c
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from collections.abc import Mapping as MappingABC
 from pathlib import Path
 from typing import Any
@@ -49,7 +50,8 @@ class Mapping:
         problem: The problem the mapping belongs to.
 
     Raises:
-        MappingError: If ``theta`` has the wrong length, out-of-range entries, or leaves a destination without chute.
+        MappingError: If ``theta`` has the wrong length, out-of-range entries, or leaves a destination without
+            chute.
     """
 
     __slots__ = ("_problem", "_theta")
@@ -58,7 +60,8 @@ class Mapping:
         arr = np.asarray(theta)
         if arr.ndim != 1 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
             raise MappingError(
-                f"a mapping is a 1-D integer array of destinations, got shape {arr.shape} and dtype {arr.dtype}"
+                "a mapping is a 1-D integer array of destinations, "
+                f"got shape {arr.shape} and dtype {arr.dtype}"
             )
         arr = arr.astype(np.int64, copy=True)
         problem_msg = _describe(problem, arr)
@@ -110,32 +113,53 @@ class Mapping:
     def from_dict(cls, data: MappingABC[Any, Any], problem: Problem) -> Mapping:
         """Builds a mapping from the study's JSON object ``{"<destination>": [chute cell id, ...]}``.
 
+        Args:
+            data: Destination index (an ``int`` or a decimal string) to the cell ids of its chutes.
+            problem: The problem the mapping belongs to.
+
+        Returns:
+            The mapping.
+
         Raises:
-            MappingError: If a cell id is not a chute of the floor, a chute is listed twice or not at all, or the
-                result is not a valid mapping for ``problem``.
+            MappingError: If a key is not a destination of ``problem``, a cell id is not a chute of the floor,
+                a chute is listed twice or not at all, or the result is not a valid mapping for ``problem``.
         """
         floor = problem.floor
-        theta = np.full(floor.n_chutes, -1, dtype=np.int64)
+        theta = np.zeros(floor.n_chutes, dtype=np.int64)
+        assigned = np.zeros(floor.n_chutes, dtype=bool)
         not_chutes: list[int] = []
         for key, cells in data.items():
             try:
                 dest = int(key)
             except (TypeError, ValueError):
                 raise MappingError(f"mapping key {key!r} is not a destination index") from None
+            if not 0 <= dest < problem.n_destinations:
+                raise MappingError(
+                    f"mapping key {key!r} is out of range: destinations are 0..{problem.n_destinations - 1}"
+                )
+            if isinstance(cells, (str, bytes)) or not isinstance(cells, Iterable):
+                raise MappingError(f"mapping entry {key!r} must be a list of chute cell ids, got {cells!r}")
             for cell in cells:
-                idx = floor.chute_index(int(cell))
-                if idx is None:
-                    not_chutes.append(int(cell))
-                    continue
-                if theta[idx] != -1:
+                try:
+                    cell_id = int(cell)
+                except (TypeError, ValueError):
                     raise MappingError(
-                        f"chute cell {cell} is listed for destinations {theta[idx]} and {dest}"
+                        f"mapping entry {key!r} holds {cell!r}, which is not a cell id"
+                    ) from None
+                idx = floor.chute_index(cell_id) if 0 <= cell_id < 2**63 else None
+                if idx is None:
+                    not_chutes.append(cell_id)
+                    continue
+                if assigned[idx]:
+                    raise MappingError(
+                        f"chute cell {cell_id} is listed for destinations {theta[idx]} and {dest}"
                     )
                 theta[idx] = dest
+                assigned[idx] = True
         if not_chutes:
             shown = ", ".join(map(str, not_chutes[:8])) + (" ..." if len(not_chutes) > 8 else "")
             raise MappingError(f"mapping names cell id(s) {shown} that are not chutes of floor {floor.name}")
-        missing = np.flatnonzero(theta == -1)
+        missing = np.flatnonzero(~assigned)
         if missing.size:
             cells = floor.chutes[missing[:8]].tolist()
             raise MappingError(f"mapping gives no destination to {missing.size} chute(s), e.g. cells {cells}")
@@ -175,11 +199,12 @@ class Mapping:
         return hash(self._theta.tobytes())
 
     def __repr__(self) -> str:
-        return f"Mapping(M={self._theta.size}, N={self._problem.n_destinations}, floor={self._problem.floor.name!r})"
+        p = self._problem
+        return f"Mapping(M={self._theta.size}, N={p.n_destinations}, floor={p.floor.name!r})"
 
 
 def random_valid(problem: Problem, seed: int = 0) -> Mapping:
-    """A random valid mapping: every destination gets one chute at a random place, the rest are drawn from the weights.
+    """A random valid mapping: one chute per destination at random places, the rest drawn from the weights.
 
     This is valid by construction and needs no repair; the study's *sampled* mapping (independent draws, then
     repair) is :func:`tmo.mapping.sampled` once repair is available.

@@ -1,0 +1,44 @@
+"""Test helpers: tiny hand-written floors, the study's setups, and `sim`, which always validates plans."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import tmo
+
+REPO = Path(__file__).resolve().parents[1]
+REFERENCE_MAPS = REPO.parent / "shared" / "reference" / "maps"
+
+#: The study's setups: file name, M chutes, `e` cells, `w` cells, N destinations, N_a robots (SPEC section 1).
+STUDY = {
+    1: ("sortation_33_57", 253, 540, 24, 100, 600),
+    2: ("sortation_33_57_105-chutes", 105, 420, 24, 42, 600),
+    3: ("sortation_50_86", 703, 1462, 40, 300, 1200),
+    4: ("sortation_50_86-325-chutes", 325, 1300, 40, 139, 1200),
+}
+
+#: Two chutes (cells 11, 13) sharing endpoint 12, two workstations (0, 24).
+TINY = ["w....", ".e.e.", "e@e@e", ".e.e.", "....w"]
+
+#: One workstation (4), chutes 0 and 2 sharing the single endpoint 1: a lone robot finishes one task per step.
+SHUTTLE = ["@e@", ".w."]
+
+#: Chutes at cells 1, 2, 4, 7; chutes 0 and 2 are served by endpoint 5, chutes 1 and 3 by endpoint 6.
+FOUR = ["T@@T", "@ee@", "TwTT"]
+
+#: Three chutes with dead-end endpoints 1 (chute 0), 5 (chute 1) and 10 (chute 2); workstation 3.
+DEAD_END = ["@e.w.e@", "TTTeTTT", "TTT@TTT"]
+
+
+def sim(mappings: Any, problem: tmo.Problem | None = None, **kwargs: Any) -> tmo.BatchResult:
+    """`tmo.evaluate_batch` with the plan validator on every step (every simulated test goes through here)."""
+    assert "check_plan" not in kwargs
+    return tmo.evaluate_batch(mappings, problem, check_plan=True, **kwargs)
+
+
+def fixed_closure(capacity: int, steps: int, **kwargs: Any) -> tmo.SimConfig:
+    """A configuration whose chutes close after `capacity` packages for exactly `steps` timesteps."""
+    return tmo.SimConfig(
+        chute_capacity=capacity, closed_base=float(steps), closed_coef=0.0, closed_noise_mean=0.0, **kwargs
+    )

@@ -1,0 +1,557 @@
+"""The native module of tmo: the thin PyO3 layer over the Rust core ``tmo-core``.
+
+Functions here only convert and check inputs, release the GIL, call the core and convert outputs. The public
+API is the :mod:`tmo` package, which re-exports these classes and wraps :func:`evaluate_batch`; this stub is
+where the native members are documented.
+
+Cell ids are ``row * cols + col`` with row 0 the first layout string. Chute *indices* are positions in
+:attr:`Floor.chutes` (ascending cell id). Destinations are ``0..N-1`` by descending volume, ``N-1`` being
+recirculation.
+"""
+
+from collections.abc import Sequence
+from os import PathLike
+from typing import Any, ClassVar, final
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "Floor",
+    "Problem",
+    "SimConfig",
+    "__version__",
+    "check_positions",
+    "evaluate_batch",
+    "load_floor",
+    "mapping_violations",
+    "seven_two_one",
+]
+
+#: Version of the native module (the ``tmo-py`` crate), e.g. ``"0.1.0"``.
+__version__: str
+
+@final
+class Floor:
+    """A validated sortation floor: a grid of cells plus its chutes, their endpoints and the workstations.
+
+    Cell characters: ``.`` floor, ``e`` endpoint (drop-off beside a chute), ``w`` workstation (pick-up),
+    ``@`` chute, ``T`` obstacle; only ``.``, ``e`` and ``w`` are traversable. A floor is valid when it has at
+    least one workstation and one chute, every chute has an ``e`` 4-neighbour, and all traversable cells are
+    connected.
+
+    Floors are immutable, compare equal when their names and layouts are equal, hash accordingly and pickle by
+    layout. There is no constructor: use :meth:`from_layout`, :meth:`from_json`, :meth:`generate`,
+    :meth:`study`, :meth:`small` or :func:`load_floor`.
+
+    Example:
+        >>> f = Floor.from_layout(["w....", ".e.e.", "e@e@e", ".e.e.", "....w"], name="tiny")
+        >>> f.chutes.tolist(), f.endpoints_of(0)
+        ([11, 13], [12, 6, 10, 16])
+    """
+
+    @staticmethod
+    def from_layout(layout: Sequence[str], name: str = "floor") -> Floor:
+        """Parses and validates a floor from its row strings.
+
+        Args:
+            layout: One string per row, all of the same length, written with ``. e w @ T``.
+            name: Name of the floor.
+
+        Returns:
+            The floor.
+
+        Raises:
+            FloorError: On an empty layout, ragged rows, an unknown character, no workstation, no chute, a
+                chute without endpoint or a disconnected floor; the message names the cell and the fix.
+        """
+
+    @staticmethod
+    def from_json(text: str, name: str = "floor") -> Floor:
+        """Parses a floor from the study's JSON format.
+
+        The object needs ``layout`` (a list of row strings); ``name`` (default: ``name``), ``n_row`` and
+        ``n_col`` are used when present (the sizes are checked against the layout); other keys are ignored.
+
+        Args:
+            text: The JSON text.
+            name: Name used in error messages, and for the floor when the JSON has no ``name``.
+
+        Returns:
+            The floor.
+
+        Raises:
+            FloorError: On invalid JSON, a missing or malformed ``layout``, sizes that disagree with the
+                layout, or an invalid floor (see :meth:`from_layout`).
+        """
+
+    @staticmethod
+    def study(k: int) -> Floor:
+        """The generated floor of the study's setup ``k``.
+
+        Args:
+            k: Setup number: 1 (33x57, 253 chutes), 2 (33x57, 105 chutes), 3 (50x86, 703 chutes) or 4
+                (50x86, 325 chutes). Each is identical cell for cell to the study's published floor.
+
+        Returns:
+            The floor, named like the study's file (e.g. ``"sortation_33_57"``).
+
+        Raises:
+            ConfigError: If ``k`` is not 1-4.
+        """
+
+    @staticmethod
+    def small() -> Floor:
+        """A small dense floor for fast tests and demos (``"sortation_small"``, 17x23 cells, 40 chutes).
+
+        Returns:
+            The floor.
+        """
+
+    @staticmethod
+    def generate(
+        rows: int,
+        cols: int,
+        *,
+        pitch: int = 2,
+        name: str | None = None,
+        margin: int = 6,
+        chute_rows: int | None = None,
+        chute_cols: int | None = None,
+        corner: int = 4,
+        ws_offset: int = 5,
+        ws_spacing: int = 6,
+    ) -> Floor:
+        """Generates a sortation floor in the study's pattern.
+
+        ``corner x corner`` obstacle blocks in the four corners; workstations every ``ws_spacing`` cells along
+        the bottom row and the left column from ``ws_offset`` on, and at the 180-degree rotations of those
+        positions on the top row and the right column; a rectangular block of chutes whose first chute is at
+        (``margin``, ``margin``), spaced ``pitch`` apart, every 4-neighbour of a chute an endpoint. The
+        defaults are the study's conventions: ``Floor.generate(33, 57)`` has the layout of :meth:`study`
+        ``(1)`` (but is named ``"sortation_33_57_p2"``).
+
+        Args:
+            rows: Grid rows.
+            cols: Grid columns.
+            pitch: Distance between neighbouring chutes (2 = dense, 3 = sparse; at least 2).
+            name: Floor name (default ``"sortation_{rows}_{cols}_p{pitch}"``).
+            margin: Row and column of the first chute, and the free margin kept at the far edges (at least 1).
+            chute_rows: Rows of chutes (default: as many as fit).
+            chute_cols: Columns of chutes (default: as many as fit).
+            corner: Side of the corner obstacle blocks (0 = none).
+            ws_offset: Position of the first workstation along the bottom row and the left column.
+            ws_spacing: Spacing of the workstations along the sides (at least 1).
+
+        Returns:
+            The floor.
+
+        Raises:
+            ConfigError: If a parameter does not fit the floor (the message names it).
+            FloorError: If the generated grid is not a valid floor.
+        """
+
+    @property
+    def name(self) -> str:
+        """Name of the floor."""
+
+    @property
+    def rows(self) -> int:
+        """Number of rows."""
+
+    @property
+    def cols(self) -> int:
+        """Number of columns."""
+
+    @property
+    def layout(self) -> list[str]:
+        """The row strings (``rows`` strings of ``cols`` characters)."""
+
+    @property
+    def n_chutes(self) -> int:
+        """Number of chutes M."""
+
+    @property
+    def chutes(self) -> NDArray[np.int64]:
+        """Chute cell ids in chute-index order (ascending id), shape ``[M]``."""
+
+    @property
+    def workstations(self) -> NDArray[np.int64]:
+        """Workstation cell ids, ascending, shape ``[W]``."""
+
+    @property
+    def endpoints(self) -> NDArray[np.int64]:
+        """Cell ids of every endpoint beside some chute, ascending (an endpoint shared by two chutes once)."""
+
+    @property
+    def n_traversable(self) -> int:
+        """Number of traversable cells (``.``, ``e``, ``w``): the most robots the floor can hold."""
+
+    def endpoints_of(self, chute: int) -> list[int]:
+        """The endpoint cell ids of a chute, in east, north, west, south order.
+
+        Args:
+            chute: Chute index (position in :attr:`chutes`).
+
+        Returns:
+            The chute's ``e`` 4-neighbours (1 to 4 cell ids).
+
+        Raises:
+            IndexError: If ``chute`` is not in ``0..M-1``.
+        """
+
+    def chute_index(self, cell: int) -> int | None:
+        """The chute index of a cell id.
+
+        Args:
+            cell: A cell id.
+
+        Returns:
+            Its position in :attr:`chutes`, or None if the cell is not a chute.
+        """
+
+    def coords(self, cell: int) -> tuple[int, int]:
+        """The ``(row, col)`` of a cell id.
+
+        Args:
+            cell: A cell id in ``0..rows*cols-1``.
+
+        Returns:
+            Row and column.
+
+        Raises:
+            IndexError: If the cell is outside the floor.
+        """
+
+    def distance(self, cell: int, target: int) -> int | None:
+        """Shortest-path length (in moves) from a cell to a target cell, from the floor's distance tables.
+
+        Args:
+            cell: Any cell id.
+            target: A workstation or chute endpoint.
+
+        Returns:
+            The distance, or None if ``cell`` cannot reach ``target`` (e.g. it is a chute or an obstacle).
+
+        Raises:
+            ValueError: If ``cell`` is outside the floor or ``target`` is not a workstation or endpoint.
+        """
+
+    def to_json(self) -> str:
+        """The floor in the study's JSON format.
+
+        Keys ``name``, ``n_row``, ``n_col``, ``n_endpoint`` (the count of ``e`` cells; reading ignores it) and
+        ``layout``.
+        """
+
+    def to_movingai(self) -> str:
+        """The floor as a MovingAI ``.map`` text written with tmo's cell characters."""
+
+    def table_bytes(self) -> int:
+        """Memory held by the floor's distance tables in bytes (builds them if needed)."""
+
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+@final
+class SimConfig:
+    """Parameters of the simulator; the defaults are the preset ``"paper"`` (the study's values).
+
+    All fields are keyword-only and validated; a config is immutable (use :meth:`replace`), compares by value
+    and pickles.
+
+    Args:
+        alpha: Congestion weight of target assignment: a robot picks the target minimising
+            ``L(v, g) + alpha * N_r(g)``.
+        chute_capacity: N_p, the package count at which a chute closes (at least 1).
+        closed_base: Closed time ``s(x) = closed_coef * x**2 + closed_base`` (plus noise), ``x`` the spread of
+            the chute's destination (mean distance of its chutes from their centroid).
+        closed_coef: See ``closed_base``.
+        closed_noise_mean: Mean of the exponential noise added to each drawn closed time (0 = none).
+        legacy_weights: Use the study code's legacy 7:2:1 weights when a problem is given no weights.
+        legacy_recirculation: A recirculated package of destination ``d >= 1`` comes back as destination 1.
+        weight_noise_sigma: Standard deviation of the Gaussian noise added to the weights before every
+            task-generation pass (0 = none).
+        reserve_on_assignment: Count a package toward its chute's capacity when the drop is assigned, not when
+            it happens.
+
+    Raises:
+        ConfigError: If a float is negative or not finite, or ``chute_capacity`` is 0.
+    """
+
+    def __new__(
+        cls,
+        *,
+        alpha: float = 8.0,
+        chute_capacity: int = 50,
+        closed_base: float = 50.0,
+        closed_coef: float = 2.0,
+        closed_noise_mean: float = 100.0,
+        legacy_weights: bool = False,
+        legacy_recirculation: bool = False,
+        weight_noise_sigma: float = 0.0,
+        reserve_on_assignment: bool = False,
+    ) -> SimConfig: ...
+    @staticmethod
+    def preset(name: str) -> SimConfig:
+        """A named preset.
+
+        Args:
+            name: ``"paper"`` (the defaults), ``"published"`` (legacy weights and legacy recirculation) or
+                ``"public-simulator"`` (also a fixed 50-step closure and weight noise 0.01).
+
+        Returns:
+            The configuration.
+
+        Raises:
+            ConfigError: If the name is unknown.
+        """
+
+    @staticmethod
+    def presets() -> list[str]:
+        """Names accepted by :meth:`preset`."""
+
+    @property
+    def alpha(self) -> float:
+        """Congestion weight of target assignment."""
+
+    @property
+    def chute_capacity(self) -> int:
+        """N_p: packages after which a chute closes."""
+
+    @property
+    def closed_base(self) -> float:
+        """Constant term of the closed time."""
+
+    @property
+    def closed_coef(self) -> float:
+        """Coefficient of the squared destination spread in the closed time."""
+
+    @property
+    def closed_noise_mean(self) -> float:
+        """Mean of the exponential closed-time noise."""
+
+    @property
+    def legacy_weights(self) -> bool:
+        """Whether problems built without weights use the legacy 7:2:1 weights."""
+
+    @property
+    def legacy_recirculation(self) -> bool:
+        """Whether recirculated packages of destinations ``>= 1`` come back as destination 1."""
+
+    @property
+    def weight_noise_sigma(self) -> float:
+        """Standard deviation of the weight noise."""
+
+    @property
+    def reserve_on_assignment(self) -> bool:
+        """Whether packages count toward chute capacity at assignment."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field by name (the keyword arguments that rebuild this config)."""
+
+    def replace(self, **changes: Any) -> SimConfig:
+        """A copy with some fields changed.
+
+        Args:
+            **changes: New field values by name.
+
+        Returns:
+            The new, validated configuration.
+
+        Raises:
+            TypeError: If a name is not a field.
+            ConfigError: If a new value is invalid.
+        """
+
+    def __eq__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Problem:
+    """A task-mapping problem: a floor, N destinations, N_a robots, a horizon T, weights and a configuration.
+
+    Args:
+        floor: The floor (its chutes are the M chutes to map).
+        n_destinations: N, recirculation included (``2 <= N <= M``).
+        n_agents: Robots N_a (``1 <= N_a <=`` :attr:`Floor.n_traversable`).
+        horizon: Timesteps T of a simulation.
+        weights: ``[N]`` float64 destination weights, recirculation last (any scale; normalised over all N
+            entries). Default: the 7:2:1 weights, legacy if ``config.legacy_weights``.
+        config: Simulator parameters (default: ``SimConfig()``).
+
+    Raises:
+        ConfigError: For a bad N, too many or zero robots, a zero horizon, weights of the wrong length or with
+            negative, NaN or infinite entries, or all-zero package weights.
+    """
+
+    def __new__(
+        cls,
+        floor: Floor,
+        n_destinations: int,
+        n_agents: int,
+        horizon: int = 5000,
+        weights: NDArray[np.float64] | None = None,
+        config: SimConfig | None = None,
+    ) -> Problem: ...
+    @staticmethod
+    def setup(k: int, preset: str = "paper") -> Problem:
+        """The study's setup ``k``: its floor, N, N_a, the 7:2:1 weights and T = 5000.
+
+        Args:
+            k: Setup 1 (N = 100, N_a = 600), 2 (42, 600), 3 (300, 1200) or 4 (139, 1200).
+            preset: A :meth:`SimConfig.preset` name; ``"published"`` and ``"public-simulator"`` use the legacy
+                weights.
+
+        Returns:
+            The problem.
+
+        Raises:
+            ConfigError: For an unknown setup or preset.
+        """
+
+    @property
+    def floor(self) -> Floor:
+        """The floor."""
+
+    @property
+    def n_destinations(self) -> int:
+        """N, recirculation (destination ``N-1``) included."""
+
+    @property
+    def n_chutes(self) -> int:
+        """M, the floor's number of chutes."""
+
+    @property
+    def n_agents(self) -> int:
+        """Robots N_a."""
+
+    @property
+    def horizon(self) -> int:
+        """Timesteps T of a simulation."""
+
+    @property
+    def weights(self) -> NDArray[np.float64]:
+        """``[N]`` destination weights normalised over all N entries (the volume).
+
+        Packages are drawn from entries ``0..N-2`` (renormalised); entry ``N-1`` is recirculation.
+        """
+
+    @property
+    def config(self) -> SimConfig:
+        """The simulator configuration."""
+
+    def replace(
+        self, *, n_agents: int | None = None, horizon: int | None = None, config: SimConfig | None = None
+    ) -> Problem:
+        """A copy with other robots, horizon or configuration; floor, N and weights are kept.
+
+        Args:
+            n_agents: New N_a.
+            horizon: New T.
+            config: New configuration (its ``legacy_weights`` does not change the kept weights).
+
+        Returns:
+            The new problem.
+
+        Raises:
+            ConfigError: If a new value is invalid.
+        """
+
+def load_floor(path: str | PathLike[str]) -> Floor:
+    """Reads a floor file: ``.map`` as MovingAI, anything else as the study's JSON.
+
+    Args:
+        path: The file. Without a ``name`` in the JSON, the floor is named after the file's stem.
+
+    Returns:
+        The floor.
+
+    Raises:
+        TmoIOError: If the file cannot be read.
+        FloorError: If it cannot be parsed or is not a valid floor.
+    """
+
+def evaluate_batch(
+    problem: Problem,
+    thetas: NDArray[np.int64],
+    *,
+    n_sims: int = 5,
+    seed: int = 0,
+    n_threads: int | None = None,
+    index_offset: int = 0,
+    record_visits: bool = False,
+    record_positions: bool = False,
+    check_plan: bool = False,
+) -> dict[str, NDArray[Any]]:
+    """Runs ``B x n_sims`` simulations with the GIL released and returns their results as numpy arrays.
+
+    Simulation ``s`` of mapping ``b`` uses the ChaCha8 stream keyed by ``seed`` with stream id
+    ``(index_offset + b) << 32 | s``: results are identical for any ``n_threads``, and chunks of a batch with
+    matching ``index_offset`` give the same results as the whole batch. Prefer :func:`tmo.evaluate_batch`.
+
+    Args:
+        problem: The problem.
+        thetas: ``[B, M]`` int64 destinations per chute.
+        n_sims: Simulations per mapping (at least 1).
+        seed: Master seed.
+        n_threads: Threads of the local pool (None = all cores; 1 runs in the calling thread).
+        index_offset: Index of the first mapping in the seed derivation.
+        record_visits: Also return ``"visits"``, ``[B, n_sims, rows*cols]`` uint32 robot-steps per cell.
+        record_positions: Also return ``"positions"``, ``[B, n_sims, T+1, N_a]`` uint32 robot cells at
+            ``t = 0`` and after every step.
+        check_plan: Check every step with the plan validator.
+
+    Returns:
+        ``[B, n_sims]`` arrays: int64 ``"pickups"``, ``"sorted"``, ``"recirculated"``, ``"closures"``,
+        ``"closed_chute_steps"`` and float64 ``"throughput"``, ``"recirculation_rate"``,
+        ``"sorted_per_step"``, ``"recirculated_share"``, plus the recorded arrays asked for.
+
+    Raises:
+        MappingError: If ``M`` is wrong or a mapping is invalid (the message names the first invalid one).
+        ConfigError: If ``n_sims`` or ``n_threads`` is 0.
+        InternalError: If ``check_plan`` finds a broken plan (a bug in tmo).
+    """
+
+def check_positions(floor: Floor, positions: NDArray[np.int64]) -> str | None:
+    """Checks a recorded run with the plan validator.
+
+    The first row must be conflict-free; each later row must follow from the previous one by moves to equal or
+    4-adjacent traversable cells with no two robots on one cell and no two robots swapping cells.
+
+    Args:
+        floor: The floor of the run.
+        positions: ``[T+1, N_a]`` int64 cell ids (use :func:`tmo.check_positions` for other integer dtypes).
+
+    Returns:
+        None if the run is valid, else a description of the first violation (step, robots and cells).
+    """
+
+def seven_two_one(n: int, *, legacy: bool = False) -> NDArray[np.float64]:
+    """The study's 7:2:1 destination weights over ``n`` entries, normalised to sum 1.
+
+    10% of the entries carry 70% of the volume, the next 20% carry 20% and the rest 10%, with ``1/(i+1)``
+    weighting inside each tier.
+
+    Args:
+        n: Number of entries (N, recirculation included).
+        legacy: Reproduce the study code, which leaves entry ``floor(0.3 n)`` at zero (e.g. 30 for n = 100).
+
+    Returns:
+        ``[n]`` weights.
+
+    Raises:
+        ConfigError: If ``n`` is 0.
+    """
+
+def mapping_violations(problem: Problem, theta: NDArray[np.int64]) -> list[tuple[str, int, int]]:
+    """Every way in which ``theta`` is not a valid mapping for ``problem``.
+
+    Args:
+        problem: The problem.
+        theta: ``[M]`` int64 destinations per chute.
+
+    Returns:
+        An empty list for a valid mapping, else tuples ``("length", got, expected)`` (reported alone),
+        ``("out_of_range", chute, destination)`` and ``("no_chute", -1, destination)``.
+    """
