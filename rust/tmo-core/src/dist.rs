@@ -3,8 +3,9 @@
 //! Two layouts serve the two hot loops of the simulator:
 //! - `by_cell[cell * n_targets + t]`: the path length L(cell, target t) (`u16`, [`INF`] for non-traversable cells),
 //!   so target assignment reads one contiguous row per robot;
-//! - `closer[t * n_cells + cell]`: a 4-bit mask of which neighbours of `cell` (bit 0 west, 1 east, 2 south,
-//!   3 north) are one step closer to target t, so a PIBT step needs a single byte per robot.
+//! - `closer`: for each target t and cell, a 4-bit mask of which neighbours of the cell (bit 0 west, 1 east,
+//!   2 south, 3 north) are one step closer to t, two cells per byte (`t * half + cell / 2`, low nibble for even
+//!   cells), so a PIBT step reads half a byte per robot and the table stays small enough for the L2 cache.
 //!
 //! On a 4-connected grid every neighbour is exactly one step closer or one step farther, so the mask and the
 //! traversable-neighbour mask together give the whole candidate order of PIBT.
@@ -21,6 +22,7 @@ pub const INF: u16 = u16::MAX;
 #[derive(Debug)]
 pub struct DistTables {
     n_cells: usize,
+    half: usize,
     n_targets: usize,
     by_cell: Vec<u16>,
     closer: Vec<u8>,
@@ -64,7 +66,8 @@ impl DistTables {
             }
         }
         let mut by_cell = vec![INF; n_cells * n_targets];
-        let mut closer = vec![0u8; n_cells * n_targets];
+        let half = n_cells.div_ceil(2);
+        let mut closer = vec![0u8; half * n_targets];
         let mut row = vec![INF; n_cells];
         for (t, &target) in targets.iter().enumerate() {
             bfs(floor, target, &mut row);
@@ -81,16 +84,22 @@ impl DistTables {
                         }
                     }
                 }
-                closer[t * n_cells + v] = m;
+                closer[t * half + v / 2] |= m << ((v & 1) * 4);
             }
         }
         DistTables {
             n_cells,
+            half,
             n_targets,
             by_cell,
             closer,
             trav_mask,
         }
+    }
+
+    /// Number of cells of the floor.
+    pub fn n_cells(&self) -> usize {
+        self.n_cells
     }
 
     /// Number of targets.
@@ -114,7 +123,7 @@ impl DistTables {
     /// Mask of the neighbours of `cell` one step closer to target `t` (bit 0 W, 1 E, 2 S, 3 N).
     #[inline]
     pub fn closer_mask(&self, t: u32, cell: u32) -> u8 {
-        self.closer[t as usize * self.n_cells + cell as usize]
+        (self.closer[t as usize * self.half + cell as usize / 2] >> ((cell & 1) * 4)) & 0xF
     }
 
     /// Mask of the traversable neighbours of `cell` (same bit order).

@@ -5,7 +5,7 @@
 use crate::error::{Error, Result};
 
 /// Largest number of cells a floor may have (distances and ids fit in compact integer tables).
-pub const MAX_CELLS: usize = 65_535;
+pub const MAX_CELLS: usize = 65_534;
 
 /// What a cell of the floor is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

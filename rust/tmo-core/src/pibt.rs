@@ -5,133 +5,181 @@
 //! robots are allowed, swaps are not.
 //!
 //! Notation follows the paper: `q_from[i]` is robot i's cell now, `q_to[i]` its cell at the next step
-//! (`NO_CELL` while unplanned), `occ_now` / `occ_next` map cells to the robot there now / reserved for next step.
+//! ([`NO_CELL`] while unplanned), `occ_now` / `occ_next` map cells to the robot there now / reserved for next step.
 //! A robot's candidates are its traversable neighbours in W, E, S, N order and staying, sorted stably by distance
 //! to its goal: on a grid that is the closer neighbours (W, E, S, N), stay, the farther ones (W, E, S, N). The order
-//! is read from a 256-entry table indexed by (closer mask, traversable mask), so the kernel never sorts.
+//! is read from a 256-entry table indexed by the robot's [`cand_index`], so the kernel never sorts.
+//!
+//! Cell and robot ids are `u16` and every per-cell or per-robot table has 2^16 slots, so indexing needs no bounds
+//! checks (the floor has at most [`crate::grid::MAX_CELLS`] cells). An empty cell holds the robot id `n_agents`,
+//! whose `q_to` slot is a sentinel that is neither a cell nor [`NO_CELL`]: the kernel has no "is there a robot"
+//! branches.
 
 use crate::dist::DistTables;
 
-/// No robot on a cell.
-pub const NO_AGENT: u32 = u32::MAX;
 /// A robot not yet planned this step.
-pub const NO_CELL: u32 = u32::MAX;
+pub const NO_CELL: u16 = u16::MAX;
+/// `q_to` of the "no robot" slot: never equal to a cell (so no swap is detected) nor to [`NO_CELL`] (so it is never
+/// recursed into).
+const SENTINEL_TO: u16 = u16::MAX - 1;
+/// Slots of every table: one per possible `u16` id.
+const SLOTS: usize = 1 << 16;
 
 /// Index of "stay" among the move codes (0 W, 1 E, 2 S, 3 N, 4 stay).
 const STAY: u8 = 4;
 
-/// The candidate order of one (closer mask, traversable mask) pair.
+/// A table with one slot per possible `u16` id.
+type Table<T> = Box<[T; SLOTS]>;
+
+fn table<T: Copy>(value: T) -> Table<T> {
+    vec![value; SLOTS]
+        .into_boxed_slice()
+        .try_into()
+        .unwrap_or_else(|_| unreachable!("the vector has SLOTS entries"))
+}
+
+/// The candidate order of one (closer mask, traversable mask) pair: `(move code, change of distance to goal)`.
 #[derive(Debug, Clone, Copy, Default)]
 struct CandOrder {
     /// Number of candidates (1..=5).
     n: u8,
-    /// Candidates `0..n_closer` are one step closer; `n_closer` is "stay"; later ones are one step farther.
-    n_closer: u8,
-    /// Move codes.
-    moves: [u8; 5],
+    /// Moves in order; the distance change is -1 for the closer ones, 0 for "stay", +1 for the farther ones.
+    cands: [(u8, i8); 5],
 }
 
 fn cand_table() -> Box<[CandOrder; 256]> {
     let mut table = Box::new([CandOrder::default(); 256]);
     for (idx, entry) in table.iter_mut().enumerate() {
-        let closer = (idx & 0xF) as u8;
         let trav = (idx >> 4) as u8;
-        let closer = closer & trav;
+        let closer = (idx & 0xF) as u8 & trav;
         let mut o = CandOrder::default();
-        for b in 0..4u8 {
-            if closer & (1 << b) != 0 {
-                o.moves[o.n as usize] = b;
-                o.n += 1;
-            }
+        let push = |o: &mut CandOrder, m: u8, d: i8| {
+            o.cands[o.n as usize] = (m, d);
+            o.n += 1;
+        };
+        for b in (0..4u8).filter(|b| closer & (1 << b) != 0) {
+            push(&mut o, b, -1);
         }
-        o.n_closer = o.n;
-        o.moves[o.n as usize] = STAY;
-        o.n += 1;
-        for b in 0..4u8 {
-            if trav & (1 << b) != 0 && closer & (1 << b) == 0 {
-                o.moves[o.n as usize] = b;
-                o.n += 1;
-            }
+        push(&mut o, STAY, 0);
+        for b in (0..4u8).filter(|b| trav & (1 << b) != 0 && closer & (1 << b) == 0) {
+            push(&mut o, b, 1);
         }
         *entry = o;
     }
     table
 }
 
+/// The index into the candidate-order table of a robot at `cell` heading to target `t`: its closer-neighbour mask
+/// and traversable-neighbour mask in one byte.
+#[inline]
+pub fn cand_index(tables: &DistTables, t: u32, cell: u32) -> u8 {
+    tables.closer_mask(t, cell) | (tables.trav_mask(cell) << 4)
+}
+
 /// Planner state, allocated once per simulation and reset by [`Pibt::apply`] after each step.
-#[derive(Debug)]
 pub struct Pibt {
-    offsets: [i64; 5],
+    offsets: [i32; 8],
     table: Box<[CandOrder; 256]>,
-    occ_now: Vec<u32>,
-    occ_next: Vec<u32>,
-    /// Planned next cell of each robot.
-    pub q_to: Vec<u32>,
-    /// Change of each robot's distance to its goal under the plan (-1, 0, +1).
-    pub delta: Vec<i8>,
+    n_agents: u16,
+    q_from: Table<u16>,
+    q_to: Table<u16>,
+    delta: Table<i8>,
+    cand: Table<u8>,
+    occ_now: Table<u16>,
+    occ_next: Table<u16>,
+}
+
+impl std::fmt::Debug for Pibt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pibt")
+            .field("n_agents", &self.n_agents)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Pibt {
-    /// A planner for `n_agents` robots on a grid of `n_cells` cells with `cols` columns.
-    pub fn new(n_cells: usize, cols: usize, n_agents: usize) -> Self {
-        let c = cols as i64;
-        Pibt {
-            offsets: [-1, 1, c, -c, 0],
+    /// A planner for robots at `q_from` (cell ids) on a grid with `cols` columns.
+    ///
+    /// # Panics
+    /// If there are 2^16 - 1 robots or more, or a cell id does not fit in `u16` (floors are checked for both).
+    pub fn new(cols: usize, q_from: &[u32]) -> Self {
+        let n_agents = u16::try_from(q_from.len())
+            .ok()
+            .filter(|&n| n < u16::MAX)
+            .expect("at most 65534 robots");
+        let c = cols as i32;
+        let mut p = Pibt {
+            offsets: [-1, 1, c, -c, 0, 0, 0, 0],
             table: cand_table(),
-            occ_now: vec![NO_AGENT; n_cells],
-            occ_next: vec![NO_AGENT; n_cells],
-            q_to: vec![NO_CELL; n_agents],
-            delta: vec![0; n_agents],
-        }
-    }
-
-    /// Records the robots' start cells.
-    pub fn place(&mut self, q_from: &[u32]) {
-        self.occ_now.fill(NO_AGENT);
+            n_agents,
+            q_from: table(0),
+            q_to: table(NO_CELL),
+            delta: table(0),
+            cand: table(0),
+            occ_now: table(n_agents),
+            occ_next: table(n_agents),
+        };
+        p.q_to[n_agents as usize] = SENTINEL_TO;
         for (i, &v) in q_from.iter().enumerate() {
-            self.occ_now[v as usize] = i as u32;
+            let v = u16::try_from(v)
+                .ok()
+                .filter(|&v| v < SENTINEL_TO)
+                .expect("cell ids fit in u16");
+            p.q_from[i] = v;
+            p.occ_now[v as usize] = i as u16;
         }
+        p
     }
 
-    /// Plans one step: robots in `order` (highest priority first), each toward target `goal[i]`.
-    pub fn plan(&mut self, q_from: &[u32], goal: &[u32], order: &[u32], tables: &DistTables) {
+    /// Sets robot `i`'s candidate order ([`cand_index`] of its cell and goal).
+    #[inline]
+    pub fn set_cand(&mut self, i: usize, cand: u8) {
+        self.cand[i as u16 as usize] = cand;
+    }
+
+    /// Plans one step: robots in `order` (highest priority first).
+    pub fn plan(&mut self, order: &[u32]) {
         for &i in order {
-            if self.q_to[i as usize] == NO_CELL {
-                self.func_pibt(i, q_from, goal, tables);
+            let i = i as u16;
+            let iu = i as usize;
+            if self.q_to[iu] != NO_CELL {
+                continue;
             }
+            // fast path: the best candidate is free and nobody stands on it (what func_pibt would choose)
+            let v = self.q_from[iu];
+            let (mv, d) = self.table[self.cand[iu] as usize].cands[0];
+            let u = (v as i32 + self.offsets[(mv & 7) as usize]) as u16;
+            if self.occ_next[u as usize] == self.n_agents
+                && self.occ_now[u as usize] == self.n_agents
+            {
+                self.occ_next[u as usize] = i;
+                self.q_to[iu] = u;
+                self.delta[iu] = d;
+                continue;
+            }
+            self.func_pibt(i);
         }
     }
 
-    fn func_pibt(&mut self, i: u32, q_from: &[u32], goal: &[u32], tables: &DistTables) -> bool {
+    fn func_pibt(&mut self, i: u16) -> bool {
         let iu = i as usize;
-        let v = q_from[iu];
-        let closer = tables.closer_mask(goal[iu], v);
-        let trav = tables.trav_mask(v);
-        let order = self.table[(closer | (trav << 4)) as usize];
-        for k in 0..order.n {
-            let u = (v as i64 + self.offsets[order.moves[k as usize] as usize]) as u32;
-            if self.occ_next[u as usize] != NO_AGENT {
+        let v = self.q_from[iu];
+        let order = self.table[self.cand[iu] as usize];
+        for &(mv, d) in &order.cands[..order.n as usize] {
+            let u = (v as i32 + self.offsets[(mv & 7) as usize]) as u16;
+            if self.occ_next[u as usize] != self.n_agents {
                 continue;
             }
             let j = self.occ_now[u as usize];
-            // avoid swapping with the robot standing on u
-            if j != NO_AGENT && self.q_to[j as usize] == v {
+            // avoid swapping with the robot standing on u (the empty slot's sentinel never matches a cell)
+            if self.q_to[j as usize] == v {
                 continue;
             }
             self.occ_next[u as usize] = i;
             self.q_to[iu] = u;
-            self.delta[iu] = if k < order.n_closer {
-                -1
-            } else if k == order.n_closer {
-                0
-            } else {
-                1
-            };
-            if j != NO_AGENT
-                && j != i
-                && self.q_to[j as usize] == NO_CELL
-                && !self.func_pibt(j, q_from, goal, tables)
-            {
+            self.delta[iu] = d;
+            // q_to[i] is set now, so staying (j == i) never recurses; the empty slot is never NO_CELL
+            if self.q_to[j as usize] == NO_CELL && !self.func_pibt(j) {
                 continue;
             }
             return true;
@@ -142,13 +190,30 @@ impl Pibt {
         false
     }
 
-    /// Executes the plan: moves every robot, updates its distance to goal and resets the planner for the next step.
-    pub fn apply(&mut self, q_from: &mut [u32], dist: &mut [u16]) {
-        for (i, v) in q_from.iter_mut().enumerate() {
-            self.occ_now[*v as usize] = NO_AGENT;
-            *v = self.q_to[i];
-            self.q_to[i] = NO_CELL;
-            dist[i] = (dist[i] as i32 + self.delta[i] as i32) as u16;
+    /// Robot `i`'s planned next cell, if it has been planned this step.
+    pub fn planned(&self, i: usize) -> Option<u32> {
+        let u = self.q_to[i as u16 as usize];
+        (u != NO_CELL).then_some(u as u32)
+    }
+
+    /// Executes the plan: moves every robot (also in `pos`), updates its distance to its goal target `goal[i]` in
+    /// `dist` and its candidate order, and resets the planner for the next step.
+    pub fn apply(&mut self, pos: &mut [u32], dist: &mut [u16], goal: &[u32], tables: &DistTables) {
+        for (((i, p), d), &g) in (0..self.n_agents)
+            .zip(pos.iter_mut())
+            .zip(dist.iter_mut())
+            .zip(goal)
+        {
+            let iu = i as usize;
+            let v = self.q_from[iu];
+            let u = self.q_to[iu];
+            self.occ_now[v as usize] = self.n_agents;
+            // branch-free: a robot that stays has delta 0 and keeps its candidate order
+            self.q_from[iu] = u;
+            *p = u as u32;
+            *d = (*d as i32 + self.delta[iu] as i32) as u16;
+            self.cand[iu] = cand_index(tables, g, u as u32);
+            self.q_to[iu] = NO_CELL;
         }
         std::mem::swap(&mut self.occ_now, &mut self.occ_next);
     }
@@ -163,11 +228,33 @@ mod tests {
         let t = cand_table();
         // closer: E and N; traversable: all
         let o = t[(0b1010 | (0b1111 << 4)) as usize];
-        assert_eq!((o.n, o.n_closer), (5, 2));
-        assert_eq!(o.moves, [1, 3, STAY, 0, 2]);
+        assert_eq!(o.n, 5);
+        assert_eq!(o.cands, [(1, -1), (3, -1), (STAY, 0), (0, 1), (2, 1)]);
         // dead end with only west traversable and farther
         let o = t[(0b1 << 4) as usize];
-        assert_eq!((o.n, o.n_closer), (2, 0));
-        assert_eq!(&o.moves[..2], &[STAY, 0]);
+        assert_eq!(o.n, 2);
+        assert_eq!(&o.cands[..2], &[(STAY, 0), (0, 1)]);
+    }
+
+    #[test]
+    fn two_robots_in_a_corridor_never_swap() {
+        use crate::floor::Floor;
+        let f = Floor::from_rows("c", &["w....e@"]).unwrap();
+        let tables = f.tables();
+        // robot 0 at cell 1 heading east to the endpoint (cell 5), robot 1 at cell 2 heading west to the workstation
+        let mut pos = vec![1u32, 2];
+        let mut dist = vec![tables.dist(1, 1), tables.dist(0, 2)];
+        let mut p = Pibt::new(f.cols(), &pos);
+        p.set_cand(0, cand_index(tables, 1, 1));
+        p.set_cand(1, cand_index(tables, 0, 2));
+        p.plan(&[0, 1]);
+        assert_eq!(
+            (p.planned(0), p.planned(1)),
+            (Some(2), Some(3)),
+            "robot 1 is pushed back east"
+        );
+        p.apply(&mut pos, &mut dist, &[1, 0], tables);
+        assert_eq!(pos, vec![2, 3]);
+        assert_eq!(dist, vec![3, 3]);
     }
 }

@@ -23,7 +23,7 @@ use crate::error::Result;
 use crate::grid::CellKind;
 use crate::mapping::MappingPlan;
 use crate::metrics::SimOutcome;
-use crate::pibt::Pibt;
+use crate::pibt::{cand_index, Pibt};
 use crate::problem::Problem;
 use crate::rng::SimRng;
 use crate::validate::PlanValidator;
@@ -55,17 +55,19 @@ fn key_base(t_assign: u32, tiebreak24: u32) -> u64 {
     ((t_assign as u64) << 40) | (0xFF_FFFF - tiebreak24) as u64
 }
 
-/// Sorts `order` by `key` with insertion sort: the order changes little from step to step.
-fn insertion_sort(order: &mut [u32], key: &[u64]) {
+/// Sorts `order` by `keys` (`keys[p]` is the key of robot `order[p]`) with insertion sort, stably: robots whose
+/// goal changed were moved to the end already, so the order changes only locally from step to step.
+fn insertion_sort(order: &mut [u32], keys: &mut [u64]) {
     for i in 1..order.len() {
-        let a = order[i];
-        let ka = key[a as usize];
+        let (a, ka) = (order[i], keys[i]);
         let mut j = i;
-        while j > 0 && key[order[j - 1] as usize] > ka {
+        while j > 0 && keys[j - 1] > ka {
             order[j] = order[j - 1];
+            keys[j] = keys[j - 1];
             j -= 1;
         }
         order[j] = a;
+        keys[j] = ka;
     }
 }
 
@@ -151,9 +153,7 @@ pub fn simulate(
     let mut dist = vec![0u16; n_a];
     let mut task = vec![Task::Pickup; n_a];
     let mut key_fixed = vec![0u64; n_a];
-    let mut key = vec![0u64; n_a];
-    let mut pibt = Pibt::new(grid.len(), grid.cols(), n_a);
-    pibt.place(&pos);
+    let mut keys = vec![0u64; n_a];
     let mut out = SimOutcome {
         horizon,
         ..Default::default()
@@ -166,6 +166,8 @@ pub fn simulate(
     });
     let mut validator = check.then(|| PlanValidator::new(grid.len()));
     let mut prev = if check { pos.clone() } else { Vec::new() };
+
+    let mut pibt = Pibt::new(grid.cols(), &pos);
 
     // assigns a new task to robot i (standing on pos[i]) at assignment step t_assign
     macro_rules! new_task {
@@ -199,6 +201,7 @@ pub fn simulate(
                 goal[i] = assigner.workstation(tables, v, n_ws);
             }
             dist[i] = tables.dist(goal[i], v);
+            pibt.set_cand(i, cand_index(tables, goal[i], v));
             let tb = rng.next_u32() >> 8;
             key_fixed[i] = key_base($t_assign, tb);
         }};
@@ -211,19 +214,21 @@ pub fn simulate(
     }
     let mut order: Vec<u32> = (0..n_a as u32).collect();
     let mut finished: Vec<u32> = Vec::new();
+    let mut reassigned = vec![false; n_a];
+    order.sort_by_key(|&i| key_fixed[i as usize] | ((dist[i as usize] as u64) << 24));
 
     for t in 0..horizon {
         // 1. plan
-        for i in 0..n_a {
-            key[i] = key_fixed[i] | ((dist[i] as u64) << 24);
+        for (k, &i) in keys.iter_mut().zip(&order) {
+            *k = key_fixed[i as usize] | ((dist[i as usize] as u64) << 24);
         }
-        insertion_sort(&mut order, &key);
-        pibt.plan(&pos, &goal, &order, tables);
+        insertion_sort(&mut order, &mut keys);
+        pibt.plan(&order);
         // 2. move
         if check {
             prev.copy_from_slice(&pos);
         }
-        pibt.apply(&mut pos, &mut dist);
+        pibt.apply(&mut pos, &mut dist, &goal, tables);
         if let Some(v) = validator.as_mut() {
             v.check_step(grid, t as usize, &prev, &pos)?;
         }
@@ -269,6 +274,16 @@ pub fn simulate(
             let i = i as usize;
             let needs_package = task[i] == Task::Pickup;
             new_task!(i, needs_package, t + 1);
+            reassigned[i] = true;
+        }
+        // robots with new goals have the latest assignment step: move them to the end of the priority order
+        if !finished.is_empty() {
+            order.retain(|&i| !reassigned[i as usize]);
+            for &i in &finished {
+                reassigned[i as usize] = false;
+            }
+            finished.sort_by_key(|&i| key_fixed[i as usize] | ((dist[i as usize] as u64) << 24));
+            order.extend_from_slice(&finished);
         }
     }
     out.closures = chutes.closures;
