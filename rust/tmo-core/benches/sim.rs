@@ -1,1 +1,113 @@
-fn main() {}
+//! Criterion benchmarks: one PIBT step, whole study simulations, distance-table construction.
+//!
+//! `cargo bench -p tmo-core` (figures in `benches/README.md`). Throughput is reported in robot-steps.
+
+use std::hint::black_box;
+use std::sync::Arc;
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use rand::seq::SliceRandom;
+use rand::RngExt;
+use tmo_core::mapping::MappingPlan;
+use tmo_core::pibt::{cand_index, Pibt};
+use tmo_core::rng::sim_rng;
+use tmo_core::sim::{simulate, SimOptions};
+use tmo_core::{generator, Problem};
+
+/// A valid mapping: destination i for chute i < N, then destinations drawn from the weights.
+fn sampled_theta(problem: &Problem, seed: u64) -> Vec<u32> {
+    let (m, n) = (problem.floor().n_chutes(), problem.n_destinations());
+    let mut rng = sim_rng(seed, 0, 0);
+    let cum: Vec<f64> = problem
+        .weights()
+        .iter()
+        .scan(0.0, |s, w| Some(*s + w).inspect(|x| *s = *x))
+        .collect();
+    (0..m)
+        .map(|i| {
+            if i < n {
+                i as u32
+            } else {
+                let u: f64 = rng.random();
+                cum.iter().position(|&c| u < c).unwrap_or(n - 1) as u32
+            }
+        })
+        .collect()
+}
+
+fn bench_pibt_step(c: &mut Criterion) {
+    let floor = Arc::new(generator::study_floor(1).unwrap());
+    let tables = floor.tables();
+    let n_a = 600;
+    let mut rng = sim_rng(3, 0, 0);
+    let mut cells = floor.traversable().to_vec();
+    cells.shuffle(&mut rng);
+    let mut pos: Vec<u32> = cells[..n_a].to_vec();
+    let n_t = floor.targets().len() as u32;
+    let mut goal: Vec<u32> = (0..n_a).map(|_| rng.random_range(0..n_t)).collect();
+    let mut dist: Vec<u16> = (0..n_a).map(|i| tables.dist(goal[i], pos[i])).collect();
+    let mut order: Vec<u32> = (0..n_a as u32).collect();
+    order.shuffle(&mut rng);
+    let mut pibt = Pibt::new(floor.cols(), &pos);
+    for i in 0..n_a {
+        pibt.set_cand(i, cand_index(tables, goal[i], pos[i]));
+    }
+    let mut g = c.benchmark_group("pibt");
+    g.throughput(Throughput::Elements(n_a as u64));
+    g.bench_function("step_setup1_600_robots", |b| {
+        b.iter(|| {
+            pibt.plan(black_box(&order));
+            pibt.apply(&mut pos, &mut dist, &goal, tables);
+            // robots that arrived get a new random goal, so the floor stays busy
+            for i in 0..n_a {
+                if dist[i] == 0 {
+                    goal[i] = rng.random_range(0..n_t);
+                    dist[i] = tables.dist(goal[i], pos[i]);
+                    pibt.set_cand(i, cand_index(tables, goal[i], pos[i]));
+                }
+            }
+        })
+    });
+    g.finish();
+}
+
+fn bench_simulation(c: &mut Criterion) {
+    let mut g = c.benchmark_group("simulation");
+    g.sample_size(10);
+    for setup in [1, 3] {
+        let problem = Problem::setup(setup, "paper").unwrap();
+        let theta = sampled_theta(&problem, 1);
+        let plan = MappingPlan::new(problem.floor(), &theta, problem.n_destinations());
+        problem.floor().tables();
+        g.throughput(Throughput::Elements(
+            problem.n_agents() as u64 * problem.horizon() as u64,
+        ));
+        g.bench_function(
+            format!("setup{setup}_{}_robots_5000_steps", problem.n_agents()),
+            |b| {
+                let mut k = 0u32;
+                b.iter(|| {
+                    k += 1;
+                    simulate(&problem, &plan, sim_rng(0, 0, k), SimOptions::default()).unwrap()
+                })
+            },
+        );
+    }
+    g.finish();
+}
+
+fn bench_tables(c: &mut Criterion) {
+    let mut g = c.benchmark_group("tables");
+    g.sample_size(10);
+    g.bench_function("build_setup1", |b| {
+        b.iter_batched(
+            || generator::study_floor(1).unwrap(),
+            |f| tmo_core::dist::DistTables::build(&f),
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_pibt_step, bench_simulation, bench_tables);
+criterion_main!(benches);

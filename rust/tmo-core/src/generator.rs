@@ -76,6 +76,9 @@ impl SortationSpec {
                 "need 1 <= margin and 2 * margin + 1 <= rows, cols",
             ));
         }
+        if self.ws_offset < self.corner {
+            return Err(self.bad("ws_offset", self.ws_offset, &format!("workstations would fall inside the {0}x{0} corner blocks; use ws_offset >= corner", self.corner)));
+        }
         if 2 * self.corner >= rows.min(cols) {
             return Err(self.bad(
                 "corner",
@@ -166,7 +169,7 @@ pub fn study_floor(k: usize) -> Result<Floor> {
     study_spec(k)?.floor()
 }
 
-/// A small dense floor for fast tests and demos: 17 x 23 cells, 32 chutes, 10 workstations.
+/// A small dense floor for fast tests and demos: 17 x 23 cells, 40 chutes, 14 workstations.
 pub fn small_spec() -> SortationSpec {
     SortationSpec {
         name: "sortation_small".into(),
@@ -213,8 +216,10 @@ mod tests {
     #[test]
     fn small_floor_is_valid() {
         let f = small_spec().floor().unwrap();
-        assert!(f.n_chutes() >= 20);
-        assert!(f.workstations().len() >= 6);
+        assert_eq!(
+            (f.rows(), f.cols(), f.n_chutes(), f.workstations().len()),
+            (17, 23, 40, 14)
+        );
     }
 
     #[test]
@@ -227,5 +232,14 @@ mod tests {
         assert!(s.floor().is_err());
         let s = SortationSpec::new("tiny", 5, 5, 2);
         assert!(s.floor().is_err());
+        let mut s = small_spec();
+        s.ws_offset = 0;
+        assert!(matches!(
+            s.floor(),
+            Err(Error::BadParameter {
+                name: "ws_offset",
+                ..
+            })
+        ));
     }
 }

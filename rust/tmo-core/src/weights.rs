@@ -64,7 +64,9 @@ pub fn seven_two_one(n: usize, legacy: bool) -> Result<Vec<f64>> {
 
 /// Checks a user weight vector of `n` entries and returns it normalised over all entries.
 ///
-/// Every entry must be finite and non-negative, and the package entries `0..n-1` must not all be zero.
+/// Every entry must be finite and non-negative, and the package entries `0..n-1` must not all be zero. A vector
+/// whose sum is already within 1e-12 of 1 is returned bit for bit, so normalising is idempotent (a problem rebuilt
+/// from its own weights, e.g. after pickling, samples exactly as the original).
 pub fn normalise(weights: &[f64], n: usize) -> Result<Vec<f64>> {
     if weights.len() != n {
         return Err(Error::BadWeights(format!(
@@ -88,6 +90,9 @@ pub fn normalise(weights: &[f64], n: usize) -> Result<Vec<f64>> {
         ));
     }
     let s: f64 = weights.iter().sum();
+    if (s - 1.0).abs() <= 1e-12 {
+        return Ok(weights.to_vec());
+    }
     Ok(weights.iter().map(|w| w / s).collect())
 }
 
@@ -156,5 +161,9 @@ mod tests {
         assert!(normalise(&[0.0, 1.0], 2).is_err());
         assert!(normalise(&[1.0], 2).is_err());
         assert_eq!(normalise(&[3.0, 1.0], 2).unwrap(), vec![0.75, 0.25]);
+        for n in [42, 100, 139, 300] {
+            let w = seven_two_one(n, true).unwrap();
+            assert_eq!(normalise(&w, n).unwrap(), w, "idempotent for n = {n}");
+        }
     }
 }

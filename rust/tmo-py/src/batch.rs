@@ -8,7 +8,7 @@ use tmo_core::batch::{evaluate_batch as core_batch, BatchOptions};
 use tmo_core::sim::SimOptions;
 use tmo_core::SimOutcome;
 
-use crate::errors::py_result;
+use crate::errors::{param, py_result};
 use crate::floor::PyFloor;
 use crate::problem::PyProblem;
 
@@ -21,10 +21,10 @@ pub fn evaluate_batch<'py>(
     py: Python<'py>,
     problem: &PyProblem,
     thetas: PyReadonlyArray2<'py, i64>,
-    n_sims: u32,
-    seed: u64,
-    n_threads: Option<usize>,
-    index_offset: u64,
+    n_sims: i64,
+    seed: i64,
+    n_threads: Option<i64>,
+    index_offset: i64,
     record_visits: bool,
     record_positions: bool,
     check_plan: bool,
@@ -41,10 +41,10 @@ pub fn evaluate_batch<'py>(
         }));
     }
     let opts = BatchOptions {
-        n_sims,
-        seed,
-        n_threads,
-        index_offset,
+        n_sims: param("n_sims", n_sims)?,
+        seed: param("seed", seed)?,
+        n_threads: n_threads.map(|n| param("n_threads", n)).transpose()?,
+        index_offset: param("index_offset", index_offset)?,
         sim: SimOptions {
             record_visits,
             record_positions,

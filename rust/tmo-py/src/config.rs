@@ -4,7 +4,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tmo_core::SimConfig;
 
-use crate::errors::py_result;
+use crate::errors::{param, py_result};
 
 /// Simulator parameters (documented in `tmo/_core.pyi`).
 #[pyclass(frozen, eq, module = "tmo._core", name = "SimConfig")]
@@ -35,7 +35,7 @@ impl PySimConfig {
                         weight_noise_sigma = 0.0, reserve_on_assignment = false))]
     fn new(
         alpha: f64,
-        chute_capacity: u32,
+        chute_capacity: i64,
         closed_base: f64,
         closed_coef: f64,
         closed_noise_mean: f64,
@@ -46,7 +46,7 @@ impl PySimConfig {
     ) -> PyResult<Self> {
         let inner = SimConfig {
             alpha,
-            chute_capacity,
+            chute_capacity: param("chute_capacity", chute_capacity)?,
             closed_base,
             closed_coef,
             closed_noise_mean,

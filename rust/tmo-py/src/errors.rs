@@ -48,3 +48,15 @@ impl From<CoreError> for PyErr {
 pub fn py_result<T>(r: tmo_core::Result<T>) -> PyResult<T> {
     r.map_err(|e| PyErr::from(CoreError(e)))
 }
+
+/// Converts a Python integer parameter to the core's unsigned type, with a clear [`tmo_core::Error::BadParameter`]
+/// (a `tmo.ConfigError`) instead of an `OverflowError` for negative or too large values.
+pub fn param<T: TryFrom<i64>>(name: &'static str, value: i64) -> PyResult<T> {
+    T::try_from(value).map_err(|_| {
+        PyErr::from(CoreError(tmo_core::Error::BadParameter {
+            name,
+            value: value.to_string(),
+            fix: "use a non-negative integer in range".into(),
+        }))
+    })
+}

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use tmo_core::generator::{self, SortationSpec};
 use tmo_core::{map_io, Floor};
 
-use crate::errors::py_result;
+use crate::errors::{param, py_result};
 
 /// A sortation floor (see `tmo/_core.pyi` for the documentation of every member).
 #[pyclass(frozen, module = "tmo._core", name = "Floor")]
@@ -43,8 +43,8 @@ impl PyFloor {
     }
 
     #[staticmethod]
-    fn study(k: usize) -> PyResult<Self> {
-        py_result(generator::study_floor(k)).map(PyFloor::wrap)
+    fn study(k: i64) -> PyResult<Self> {
+        py_result(generator::study_floor(usize::try_from(k).unwrap_or(0))).map(PyFloor::wrap)
     }
 
     #[staticmethod]
@@ -57,28 +57,31 @@ impl PyFloor {
     #[pyo3(signature = (rows, cols, *, pitch = 2, name = None, margin = 6, chute_rows = None, chute_cols = None,
                         corner = 4, ws_offset = 5, ws_spacing = 6))]
     fn generate(
-        rows: usize,
-        cols: usize,
-        pitch: usize,
+        rows: i64,
+        cols: i64,
+        pitch: i64,
         name: Option<String>,
-        margin: usize,
-        chute_rows: Option<usize>,
-        chute_cols: Option<usize>,
-        corner: usize,
-        ws_offset: usize,
-        ws_spacing: usize,
+        margin: i64,
+        chute_rows: Option<i64>,
+        chute_cols: Option<i64>,
+        corner: i64,
+        ws_offset: i64,
+        ws_spacing: i64,
     ) -> PyResult<Self> {
+        let rows: usize = param("rows", rows)?;
+        let cols: usize = param("cols", cols)?;
+        let pitch: usize = param("pitch", pitch)?;
         let spec = SortationSpec {
             name: name.unwrap_or_else(|| format!("sortation_{rows}_{cols}_p{pitch}")),
             rows,
             cols,
             pitch,
-            margin,
-            chute_rows,
-            chute_cols,
-            corner,
-            ws_offset,
-            ws_spacing,
+            margin: param("margin", margin)?,
+            chute_rows: chute_rows.map(|n| param("chute_rows", n)).transpose()?,
+            chute_cols: chute_cols.map(|n| param("chute_cols", n)).transpose()?,
+            corner: param("corner", corner)?,
+            ws_offset: param("ws_offset", ws_offset)?,
+            ws_spacing: param("ws_spacing", ws_spacing)?,
         };
         py_result(spec.floor()).map(PyFloor::wrap)
     }
@@ -128,14 +131,17 @@ impl PyFloor {
         self.inner.traversable().len()
     }
 
-    fn endpoints_of(&self, chute: usize) -> PyResult<Vec<i64>> {
-        if chute >= self.inner.n_chutes() {
+    fn endpoints_of(&self, chute: i64) -> PyResult<Vec<i64>> {
+        let Some(chute) = usize::try_from(chute)
+            .ok()
+            .filter(|&c| c < self.inner.n_chutes())
+        else {
             return Err(pyo3::exceptions::PyIndexError::new_err(format!(
                 "chute index {chute} out of range: floor {} has {} chutes",
                 self.inner.name(),
                 self.inner.n_chutes()
             )));
-        }
+        };
         Ok(self
             .inner
             .endpoints_of(chute)

@@ -1,11 +1,11 @@
 //! `tmo._core.Problem`: floor, destinations, robots, horizon, weights and configuration.
 
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use tmo_core::Problem;
 
 use crate::config::PySimConfig;
-use crate::errors::py_result;
+use crate::errors::{param, py_result};
 use crate::floor::PyFloor;
 
 /// A task-mapping problem (documented in `tmo/_core.pyi`).
@@ -20,20 +20,22 @@ impl PyProblem {
     #[pyo3(signature = (floor, n_destinations, n_agents, horizon = 5000, weights = None, config = None))]
     fn new(
         floor: &PyFloor,
-        n_destinations: usize,
-        n_agents: usize,
-        horizon: u32,
-        weights: Option<PyReadonlyArray1<'_, f64>>,
+        n_destinations: i64,
+        n_agents: i64,
+        horizon: i64,
+        weights: Option<Vec<f64>>,
         config: Option<&PySimConfig>,
     ) -> PyResult<Self> {
-        let w: Option<Vec<f64>> = weights.map(|w| w.as_array().to_vec());
+        let n_destinations = param("n_destinations", n_destinations)?;
+        let n_agents = param("n_agents", n_agents)?;
+        let horizon = param("horizon", horizon)?;
         let cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
         let inner = Problem::new(
             floor.inner.clone(),
             n_destinations,
             n_agents,
             horizon,
-            w.as_deref(),
+            weights.as_deref(),
             cfg,
         );
         py_result(inner).map(|inner| PyProblem { inner })
@@ -41,8 +43,9 @@ impl PyProblem {
 
     #[staticmethod]
     #[pyo3(signature = (k, preset = "paper"))]
-    fn setup(k: usize, preset: &str) -> PyResult<Self> {
-        py_result(Problem::setup(k, preset)).map(|inner| PyProblem { inner })
+    fn setup(k: i64, preset: &str) -> PyResult<Self> {
+        py_result(Problem::setup(usize::try_from(k).unwrap_or(0), preset))
+            .map(|inner| PyProblem { inner })
     }
 
     #[getter]
@@ -87,11 +90,13 @@ impl PyProblem {
     #[pyo3(signature = (*, n_agents = None, horizon = None, config = None))]
     fn replace(
         &self,
-        n_agents: Option<usize>,
-        horizon: Option<u32>,
+        n_agents: Option<i64>,
+        horizon: Option<i64>,
         config: Option<&PySimConfig>,
     ) -> PyResult<Self> {
         let p = &self.inner;
+        let n_agents: Option<usize> = n_agents.map(|n| param("n_agents", n)).transpose()?;
+        let horizon: Option<u32> = horizon.map(|h| param("horizon", h)).transpose()?;
         let cfg = config.map_or_else(|| p.config().clone(), |c| c.inner.clone());
         py_result(p.with(
             n_agents.unwrap_or(p.n_agents()),
