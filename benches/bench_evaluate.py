@@ -1,13 +1,13 @@
-"""End-to-end benchmark of ``tmo.evaluate_batch``: simulations per second with 1 and 2 threads, and peak memory.
+"""End-to-end benchmark of ``tmo.evaluate_batch``: simulations per second on 1 and 2 threads, and peak memory.
 
 Usage::
 
     python benches/bench_evaluate.py                 # setups 1 and 3, 1 and 2 threads
     python benches/bench_evaluate.py --setups 1 --mappings 4 --sims 5
-    python benches/bench_evaluate.py --memory 3      # peak resident memory of 20 mappings x 5 sims on setup 3
+    python benches/bench_evaluate.py --memory 3      # peak resident memory, 20 mappings x 5 sims on setup 3
 
-Each timing is the best of ``--repeat`` runs of the same batch (same seed, so the same work). The first call on a
-floor builds its distance tables; a warm-up call does that before timing.
+Each timing is the best of ``--repeat`` runs of the same batch (same seed, so the same work). The first call
+on a floor builds its distance tables; a warm-up call does that before timing.
 """
 
 from __future__ import annotations
@@ -29,7 +29,9 @@ def batch(problem: tmo.Problem, n: int) -> npt.NDArray[np.int64]:
     return np.stack([tmo.mapping.random_valid(problem, seed=s).theta for s in range(n)])
 
 
-def time_batch(problem: tmo.Problem, thetas: npt.NDArray[np.int64], sims: int, threads: int, repeat: int) -> float:
+def time_batch(
+    problem: tmo.Problem, thetas: npt.NDArray[np.int64], sims: int, threads: int, repeat: int
+) -> float:
     """Best wall time of ``repeat`` evaluations."""
     best = float("inf")
     for _ in range(repeat):
@@ -64,8 +66,11 @@ def speed(setups: list[int], preset: str, mappings: int, sims: int, repeat: int)
         t1 = time_batch(problem, thetas, sims, 1, repeat)
         t2 = time_batch(problem, thetas, sims, 2, repeat)
         steps = n * problem.n_agents * problem.horizon
-        print(f"setup {k} ({problem.n_agents} robots, T={problem.horizon}, {n} simulations, preset {preset}):")
-        print(f"  1 thread : {t1:.3f} s, {n / t1:.2f} sims/s, {t1 / n:.4f} s/sim, {steps / t1:.3e} robot-steps/s")
+        print(f"setup {k} ({problem.n_agents} robots, T={problem.horizon}, {n} sims, preset {preset}):")
+        print(
+            f"  1 thread : {t1:.3f} s, {n / t1:.2f} sims/s, {t1 / n:.4f} s/sim, "
+            f"{steps / t1:.3e} robot-steps/s"
+        )
         print(f"  2 threads: {t2:.3f} s, {n / t2:.2f} sims/s, {t2 / n:.4f} s/sim, speed-up {t1 / t2:.2f}x")
 
 
@@ -79,7 +84,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--memory", type=int, metavar="SETUP", help="only measure peak memory of a 20 x 5 batch")
     args = ap.parse_args()
-    print(f"tmo {tmo.__version__}, Python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores")
+    print(
+        f"tmo {tmo.__version__}, Python {platform.python_version()}, {platform.machine()}, "
+        f"{os.cpu_count()} CPUs"
+    )
     if args.memory is not None:
         memory(args.memory, args.preset)
     else:

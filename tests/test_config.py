@@ -114,11 +114,6 @@ def test_problem_pickles(small_floor: tmo.Floor) -> None:
     np.testing.assert_allclose(q.weights, p.weights, rtol=1e-15)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug in tmo-core: Problem::with and Problem.__reduce__ re-normalise the already normalised "
-    "weights, which drift by an ulp (weights::normalise divides by their float sum again)",
-)
 def test_problem_pickle_and_replace_keep_weights_bit_for_bit() -> None:
     p = tmo.Problem.setup(1)
     assert np.array_equal(pickle.loads(pickle.dumps(p)).weights, p.weights)

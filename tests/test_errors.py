@@ -268,3 +268,33 @@ def test_n_sims_and_threads_must_be_positive(problem5: tmo.Problem, theta5: np.n
         tmo.evaluate_batch(theta5, problem5, n_threads=0, check_plan=True)
     with raises_input_error(tmo.ConfigError, "n_threads = 0"):
         _core.evaluate_batch(problem5, theta5[None, :], n_threads=0, check_plan=True)
+
+
+@pytest.mark.parametrize(
+    ("make", "name"),
+    [
+        (lambda f: tmo.Problem(f, 5, 10, -1), "horizon"),
+        (lambda f: tmo.Problem(f, -5, 10, 100), "n_destinations"),
+        (lambda f: tmo.Problem(f, 5, -10, 100), "n_agents"),
+        (lambda f: tmo.SimConfig(chute_capacity=-1), "chute_capacity"),
+        (lambda f: tmo.Floor.generate(21, 21, pitch=-2), "pitch"),
+        (lambda f: tmo.Floor.generate(21, 21, corner=2, ws_offset=0), "ws_offset"),
+    ],
+)
+def test_negative_integers_are_config_errors(small_floor: tmo.Floor, make: Any, name: str) -> None:
+    with pytest.raises(tmo.ConfigError, match=name):
+        make(small_floor)
+
+
+def test_negative_indices_are_index_errors(small_floor: tmo.Floor) -> None:
+    with pytest.raises(IndexError, match="-1"):
+        small_floor.endpoints_of(-1)
+    with pytest.raises(IndexError, match="outside"):
+        small_floor.coords(-3)
+
+
+def test_weights_accept_any_sequence(small_floor: tmo.Floor) -> None:
+    as_list = tmo.Problem(small_floor, 4, 10, 100, weights=[4, 3, 2, 1])
+    as_ints = tmo.Problem(small_floor, 4, 10, 100, weights=np.array([4, 3, 2, 1]))
+    np.testing.assert_array_equal(as_list.weights, [0.4, 0.3, 0.2, 0.1])
+    np.testing.assert_array_equal(as_ints.weights, as_list.weights)

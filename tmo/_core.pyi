@@ -234,7 +234,8 @@ class Floor:
             The distance, or None if ``cell`` cannot reach ``target`` (e.g. it is a chute or an obstacle).
 
         Raises:
-            ValueError: If ``cell`` is outside the floor or ``target`` is not a workstation or endpoint.
+            IndexError: If a cell id is outside the floor.
+            ValueError: If ``target`` is not a workstation or endpoint.
         """
 
     def to_json(self) -> str:
@@ -376,8 +377,8 @@ class Problem:
         n_destinations: N, recirculation included (``2 <= N <= M``).
         n_agents: Robots N_a (``1 <= N_a <=`` :attr:`Floor.n_traversable`).
         horizon: Timesteps T of a simulation.
-        weights: ``[N]`` float64 destination weights, recirculation last (any scale; normalised over all N
-            entries). Default: the 7:2:1 weights, legacy if ``config.legacy_weights``.
+        weights: ``[N]`` destination weights (any sequence of numbers), recirculation last (any scale;
+            normalised over all N entries). Default: the 7:2:1 weights, legacy if ``config.legacy_weights``.
         config: Simulator parameters (default: ``SimConfig()``).
 
     Raises:
@@ -391,7 +392,7 @@ class Problem:
         n_destinations: int,
         n_agents: int,
         horizon: int = 5000,
-        weights: NDArray[np.float64] | None = None,
+        weights: Sequence[float] | NDArray[np.floating[Any]] | NDArray[np.integer[Any]] | None = None,
         config: SimConfig | None = None,
     ) -> Problem: ...
     @staticmethod

@@ -156,16 +156,24 @@ impl PyFloor {
             .and_then(|c| self.inner.chute_index(c))
     }
 
-    fn coords(&self, cell: u32) -> PyResult<(usize, usize)> {
-        if cell as usize >= self.inner.grid().len() {
+    fn coords(&self, cell: i64) -> PyResult<(usize, usize)> {
+        let n = self.inner.grid().len() as i64;
+        if !(0..n).contains(&cell) {
             return Err(pyo3::exceptions::PyIndexError::new_err(format!(
-                "cell id {cell} is outside the floor"
+                "cell id {cell} is outside the floor (0..{n})"
             )));
         }
-        Ok(self.inner.grid().coords(cell))
+        Ok(self.inner.grid().coords(cell as u32))
     }
 
-    fn distance(&self, cell: u32, target: u32) -> PyResult<Option<u32>> {
+    fn distance(&self, cell: i64, target: i64) -> PyResult<Option<u32>> {
+        let n = self.inner.grid().len() as i64;
+        if !(0..n).contains(&cell) || !(0..n).contains(&target) {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                "distance({cell}, {target}): cell ids must be in 0..{n}"
+            )));
+        }
+        let (cell, target) = (cell as u32, target as u32);
         let t = self.inner.target_of_cell(target);
         if cell as usize >= self.inner.grid().len() || t == tmo_core::floor::NONE {
             return Err(pyo3::exceptions::PyValueError::new_err(format!(
