@@ -270,6 +270,17 @@ def test_n_sims_and_threads_must_be_positive(problem5: tmo.Problem, theta5: np.n
         _core.evaluate_batch(problem5, theta5[None, :], n_threads=0, check_plan=True)
 
 
+@pytest.mark.parametrize("seed", [-1, 2**64])
+def test_seed_out_of_range(problem5: tmo.Problem, theta5: np.ndarray, seed: int) -> None:
+    with raises_input_error(tmo.ConfigError, f"seed = {seed}"):
+        tmo.evaluate_batch(theta5, problem5, seed=seed)
+
+
+def test_largest_seed_is_accepted(problem5: tmo.Problem, theta5: np.ndarray) -> None:
+    res = tmo.evaluate_batch(theta5, problem5, n_sims=1, seed=2**64 - 1, check_plan=True)
+    assert res.seed == 2**64 - 1
+
+
 @pytest.mark.parametrize(
     ("make", "name"),
     [

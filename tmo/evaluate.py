@@ -164,6 +164,9 @@ def evaluate_batch(
     for name, value in (("n_sims", n_sims), ("n_threads", 1 if n_threads is None else n_threads)):
         if value < 1:
             raise ConfigError(f"invalid parameter {name} = {value}: use at least 1")
+    for name, value in (("seed", seed), ("index_offset", index_offset)):
+        if not 0 <= value < 2**64:
+            raise ConfigError(f"invalid parameter {name} = {value}: use an integer in 0 <= {name} < 2**64")
     raw = _core.evaluate_batch(
         prob,
         thetas,

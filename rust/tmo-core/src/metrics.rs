@@ -30,7 +30,44 @@ fn ratio(a: u64, b: u64) -> f64 {
     }
 }
 
+/// Names of the raw counts, in the order of [`SimOutcome::counts`].
+pub const COUNT_NAMES: [&str; 5] = [
+    "pickups",
+    "sorted",
+    "recirculated",
+    "closures",
+    "closed_chute_steps",
+];
+/// Names of the derived metrics, in the order of [`SimOutcome::metrics`].
+pub const METRIC_NAMES: [&str; 4] = [
+    "throughput",
+    "recirculation_rate",
+    "sorted_per_step",
+    "recirculated_share",
+];
+
 impl SimOutcome {
+    /// The raw counts, named by [`COUNT_NAMES`].
+    pub fn counts(&self) -> [u64; 5] {
+        [
+            self.pickups,
+            self.sorted,
+            self.recirculated,
+            self.closures,
+            self.closed_chute_steps,
+        ]
+    }
+
+    /// The derived metrics, named by [`METRIC_NAMES`].
+    pub fn metrics(&self) -> [f64; 4] {
+        [
+            self.throughput(),
+            self.recirculation_rate(),
+            self.sorted_per_step(),
+            self.recirculated_share(),
+        ]
+    }
+
     /// Tasks finished per timestep: (pick-ups + sorted) / T. The study's objective.
     pub fn throughput(&self) -> f64 {
         ratio(self.pickups + self.sorted, self.horizon as u64)

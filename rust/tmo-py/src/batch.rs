@@ -5,8 +5,8 @@ use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tmo_core::batch::{evaluate_batch as core_batch, BatchOptions};
+use tmo_core::metrics::{COUNT_NAMES, METRIC_NAMES};
 use tmo_core::sim::SimOptions;
-use tmo_core::SimOutcome;
 
 use crate::errors::{param, py_result};
 use crate::floor::PyFloor;
@@ -22,7 +22,7 @@ pub fn evaluate_batch<'py>(
     problem: &PyProblem,
     thetas: PyReadonlyArray2<'py, i64>,
     n_sims: i64,
-    seed: i64,
+    seed: u64,
     n_threads: Option<i64>,
     index_offset: i64,
     record_visits: bool,
@@ -42,7 +42,7 @@ pub fn evaluate_batch<'py>(
     }
     let opts = BatchOptions {
         n_sims: param("n_sims", n_sims)?,
-        seed: param("seed", seed)?,
+        seed,
         n_threads: n_threads.map(|n| param("n_threads", n)).transpose()?,
         index_offset: param("index_offset", index_offset)?,
         sim: SimOptions {
@@ -54,36 +54,15 @@ pub fn evaluate_batch<'py>(
     let res = py_result(py.detach(move || core_batch(&p, &flat, &opts)))?;
     let s = res.n_sims;
     let out = PyDict::new(py);
-    let counts: [(&str, fn(&SimOutcome) -> u64); 5] = [
-        ("pickups", |o| o.pickups),
-        ("sorted", |o| o.sorted),
-        ("recirculated", |o| o.recirculated),
-        ("closures", |o| o.closures),
-        ("closed_chute_steps", |o| o.closed_chute_steps),
-    ];
-    for (name, f) in counts {
-        let v: Vec<i64> = res.outcomes.iter().map(|o| f(o) as i64).collect();
-        out.set_item(
-            name,
-            Array2::from_shape_vec((b, s), v)
-                .expect("B x S values")
-                .into_pyarray(py),
-        )?;
+    for (k, name) in COUNT_NAMES.iter().enumerate() {
+        let v: Vec<i64> = res.outcomes.iter().map(|o| o.counts()[k] as i64).collect();
+        let a = Array2::from_shape_vec((b, s), v).expect("B x S values");
+        out.set_item(name, a.into_pyarray(py))?;
     }
-    let metrics: [(&str, fn(&SimOutcome) -> f64); 4] = [
-        ("throughput", SimOutcome::throughput),
-        ("recirculation_rate", SimOutcome::recirculation_rate),
-        ("sorted_per_step", SimOutcome::sorted_per_step),
-        ("recirculated_share", SimOutcome::recirculated_share),
-    ];
-    for (name, f) in metrics {
-        let v: Vec<f64> = res.outcomes.iter().map(f).collect();
-        out.set_item(
-            name,
-            Array2::from_shape_vec((b, s), v)
-                .expect("B x S values")
-                .into_pyarray(py),
-        )?;
+    for (k, name) in METRIC_NAMES.iter().enumerate() {
+        let v: Vec<f64> = res.outcomes.iter().map(|o| o.metrics()[k]).collect();
+        let a = Array2::from_shape_vec((b, s), v).expect("B x S values");
+        out.set_item(name, a.into_pyarray(py))?;
     }
     let n_cells = problem.inner.floor().grid().len();
     if record_visits {

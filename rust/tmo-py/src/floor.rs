@@ -28,6 +28,9 @@ fn ids<'py>(py: Python<'py>, v: &[u32]) -> Bound<'py, PyArray1<i64>> {
         .into_pyarray(py)
 }
 
+/// What `Floor.__reduce__` returns: the constructor and its arguments (layout, name).
+type Reduced<'py> = (Bound<'py, PyAny>, (Vec<String>, String));
+
 #[pymethods]
 impl PyFloor {
     #[staticmethod]
@@ -212,9 +215,7 @@ impl PyFloor {
         h.finish()
     }
 
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, (Vec<String>, String))> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Reduced<'py>> {
         let ctor = slf.get_type().getattr("from_layout")?;
         let f = &slf.get().inner;
         Ok((ctor, (f.grid().to_rows(), f.name().to_string())))
