@@ -93,10 +93,9 @@ pub fn evaluate_batch(
         });
     }
     if thetas.len() % m != 0 {
-        return Err(Error::MappingLength {
-            at: String::new(),
-            got: thetas.len() % m,
-            expected: m,
+        return Err(Error::BatchShape {
+            len: thetas.len(),
+            chutes: m,
         });
     }
     let b = thetas.len() / m;

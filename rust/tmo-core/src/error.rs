@@ -142,6 +142,14 @@ pub enum Error {
         /// Chutes on the floor.
         expected: usize,
     },
+    /// A flat batch whose length is not a multiple of the number of chutes.
+    #[error("a batch of {len} destinations is not a whole number of mappings of the floor's {chutes} chutes; give B x {chutes} destinations (one per chute and mapping)")]
+    BatchShape {
+        /// Destinations given.
+        len: usize,
+        /// Chutes on the floor.
+        chutes: usize,
+    },
     /// Destinations outside `0..n`.
     #[error("mapping{at} has destinations out of range 0..{n}: {details}; every entry must be in 0..{n}")]
     DestinationOutOfRange {
@@ -205,6 +213,7 @@ impl Error {
             | Disconnected { .. }
             | FloorFormat { .. } => ErrorKind::Floor,
             MappingLength { .. }
+            | BatchShape { .. }
             | DestinationOutOfRange { .. }
             | DestinationWithoutChute { .. }
             | NotAChute { .. }

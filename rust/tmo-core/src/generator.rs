@@ -8,7 +8,7 @@
 
 use crate::error::{Error, Result};
 use crate::floor::Floor;
-use crate::grid::{CellKind, Grid, ENDPOINT_DIRS};
+use crate::grid::{CellKind, Grid, ENDPOINT_DIRS, MAX_CELLS};
 
 /// Parameters of a generated sortation floor. [`SortationSpec::new`] gives the study's conventions.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -63,40 +63,60 @@ impl SortationSpec {
     /// Generates the floor's grid.
     pub fn grid(&self) -> Result<Grid> {
         let (rows, cols) = (self.rows, self.cols);
+        // the size first: every later bound is then small, and nothing is allocated for absurd sizes
+        if rows == 0 || cols == 0 || rows.checked_mul(cols).is_none_or(|n| n > MAX_CELLS) {
+            return Err(Error::FloorTooLarge {
+                rows,
+                cols,
+                max: MAX_CELLS,
+            });
+        }
+        let short = rows.min(cols);
         if self.pitch < 2 {
             return Err(self.bad("pitch", self.pitch, "chutes need a pitch of at least 2"));
         }
         if self.ws_spacing == 0 {
             return Err(self.bad("ws_spacing", 0, "use a workstation spacing of at least 1"));
         }
-        if rows < 2 * self.margin + 1 || cols < 2 * self.margin + 1 || self.margin == 0 {
+        if self.margin == 0 || self.margin > (short - 1) / 2 {
             return Err(self.bad(
                 "margin",
                 self.margin,
                 "need 1 <= margin and 2 * margin + 1 <= rows, cols",
             ));
         }
-        if self.ws_offset < self.corner {
-            return Err(self.bad("ws_offset", self.ws_offset, &format!("workstations would fall inside the {0}x{0} corner blocks; use ws_offset >= corner", self.corner)));
-        }
-        if 2 * self.corner >= rows.min(cols) {
+        if self.corner >= short.div_ceil(2) {
             return Err(self.bad(
                 "corner",
                 self.corner,
                 "corner blocks must leave the sides free",
             ));
         }
+        if self.ws_offset < self.corner {
+            let fix = format!(
+                "workstations would fall inside the {0}x{0} corner blocks; use ws_offset >= corner",
+                self.corner
+            );
+            return Err(self.bad("ws_offset", self.ws_offset, &fix));
+        }
         let fit = |n: usize| (n - 1 - 2 * self.margin) / self.pitch + 1;
+        // row (or column) just after the last chute, if it exists without overflow
+        let after_last = |count: usize| {
+            count
+                .checked_sub(1)
+                .and_then(|k| k.checked_mul(self.pitch))
+                .and_then(|x| x.checked_add(self.margin + 1))
+        };
         let n_r = self.chute_rows.unwrap_or_else(|| fit(rows));
         let n_c = self.chute_cols.unwrap_or_else(|| fit(cols));
-        if n_r == 0 || self.margin + (n_r - 1) * self.pitch + 1 >= rows {
+        if after_last(n_r).is_none_or(|r| r >= rows) {
             return Err(self.bad(
                 "chute_rows",
                 n_r,
                 "the chute rows must fit inside the floor with a free row after them",
             ));
         }
-        if n_c == 0 || self.margin + (n_c - 1) * self.pitch + 1 >= cols {
+        if after_last(n_c).is_none_or(|c| c >= cols) {
             return Err(self.bad(
                 "chute_cols",
                 n_c,

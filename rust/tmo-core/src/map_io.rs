@@ -97,7 +97,10 @@ pub fn parse_movingai(text: &str, source_name: &str) -> Result<Floor> {
         if r.chars().count() != w {
             return Err(format_err(
                 source_name,
-                format!("header says width {w} but row 0 has {} cells", r.len()),
+                format!(
+                    "header says width {w} but row 0 has {} cells",
+                    r.chars().count()
+                ),
             ));
         }
     }

@@ -650,7 +650,7 @@ fn too_large_floors_are_errors() {
 }
 
 #[test]
-#[ignore = "bug: generator::SortationSpec::grid does unchecked arithmetic on its fields and panics (overflow or index out of bounds) on huge chute_rows, chute_cols, pitch, margin, corner or rows x cols instead of returning an Error"]
+
 fn huge_generator_parameters_are_errors_not_panics() {
     let base = SortationSpec::new("huge", 33, 57, 2);
     let cases = [
@@ -707,7 +707,7 @@ fn huge_generator_parameters_are_errors_not_panics() {
 }
 
 #[test]
-#[ignore = "bug: map_io::parse_movingai's width error reports row 0's length in bytes (r.len()) instead of cells (chars)"]
+
 fn movingai_width_error_counts_cells() {
     let e = parse_movingai("type octile\nheight 1\nwidth 3\nmap\néé\n", "m.map").unwrap_err();
     assert!(e.to_string().contains("row 0 has 2 cells"), "{e}");

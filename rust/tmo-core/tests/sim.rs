@@ -569,7 +569,7 @@ fn bad_problems_and_batches_are_typed_errors() {
     let o = BatchOptions::default();
     assert!(matches!(
         eval(&ok[1..], o),
-        Err(Error::MappingLength { .. })
+        Err(Error::BatchShape { len, chutes }) if len == m - 1 && chutes == m
     ));
     let mut out_of_range = ok.clone();
     out_of_range[3] = 5;
@@ -610,7 +610,7 @@ fn study_floor_problem_sizes() {
 }
 
 #[test]
-#[ignore = "bug: batch::evaluate_batch reports `thetas.len() % M` as the mapping's length, so a single mapping of M + 1 entries is said to have 1 entry"]
+
 fn a_too_long_mapping_is_reported_with_its_length() {
     let f = small();
     let m = f.n_chutes();
