@@ -87,6 +87,53 @@ impl Assigner {
         Some(c)
     }
 
+    /// The same choice as [`Assigner::drop`], scanning the candidates in `order` (ascending distance from `cell`,
+    /// see [`crate::mapping::MappingPlan::by_ws`]) and stopping as soon as the distance alone exceeds the best cost
+    /// found, since the congestion term is never negative. Ties still go to the first candidate in candidate order.
+    pub fn drop_sorted(
+        &mut self,
+        tables: &DistTables,
+        cell: u32,
+        cands: &[Candidate],
+        order: &[u32],
+        open: impl Fn(u32) -> bool,
+    ) -> Option<Candidate> {
+        let row = tables.row(cell);
+        let mut best_k = u32::MAX;
+        if let Some(a) = self.alpha_int {
+            let mut best_cost = u64::MAX;
+            for &k in order {
+                let c = cands[k as usize];
+                let l = row[c.target as usize] as u64;
+                if l > best_cost {
+                    break;
+                }
+                let cost = l + a * self.n_r[c.target as usize] as u64;
+                if (cost < best_cost || (cost == best_cost && k < best_k)) && open(c.chute) {
+                    best_cost = cost;
+                    best_k = k;
+                }
+            }
+        } else {
+            let mut best_cost = f64::INFINITY;
+            for &k in order {
+                let c = cands[k as usize];
+                let l = row[c.target as usize] as f64;
+                if l > best_cost {
+                    break;
+                }
+                let cost = l + self.alpha * self.n_r[c.target as usize] as f64;
+                if (cost < best_cost || (cost == best_cost && k < best_k)) && open(c.chute) {
+                    best_cost = cost;
+                    best_k = k;
+                }
+            }
+        }
+        let c = *cands.get(best_k as usize)?;
+        self.n_r[c.target as usize] += 1;
+        Some(c)
+    }
+
     /// A robot reached target `t`.
     #[inline]
     pub fn arrived(&mut self, t: u32) {

@@ -121,6 +121,11 @@ pub struct MappingPlan {
     pub cand_start: Vec<u32>,
     /// Spread x_d of each destination: mean Euclidean distance of its chutes from their centroid.
     pub spread: Vec<f64>,
+    /// For each workstation w, a permutation of every destination's candidates sorted by the path length from w
+    /// (stable, so ties keep candidate order): `by_ws[w * candidates.len() + cand_start[d] + k]` is the index
+    /// (within destination d's candidates) of the k-th nearest one. Drops are always assigned at a workstation,
+    /// so target assignment can stop scanning once the distance alone exceeds the best cost found.
+    pub by_ws: Vec<u32>,
 }
 
 impl MappingPlan {
@@ -146,11 +151,23 @@ impl MappingPlan {
             spread.push(spread_of(floor, chutes));
         }
         cand_start.push(candidates.len() as u32);
+        let tables = floor.tables();
+        let total = candidates.len();
+        let mut by_ws = Vec::with_capacity(floor.workstations().len() * total);
+        for &w in floor.workstations() {
+            for seg in cand_start.windows(2) {
+                let own = &candidates[seg[0] as usize..seg[1] as usize];
+                let mut idx: Vec<u32> = (0..own.len() as u32).collect();
+                idx.sort_by_key(|&k| tables.dist(own[k as usize].target, w));
+                by_ws.extend_from_slice(&idx);
+            }
+        }
         MappingPlan {
             dest_of_chute: theta.to_vec(),
             candidates,
             cand_start,
             spread,
+            by_ws,
         }
     }
 
@@ -158,6 +175,14 @@ impl MappingPlan {
     #[inline]
     pub fn candidates_of(&self, d: usize) -> &[Candidate] {
         &self.candidates[self.cand_start[d] as usize..self.cand_start[d + 1] as usize]
+    }
+
+    /// Destination `d`'s candidates and their order by distance from workstation number `w` (see `by_ws`).
+    #[inline]
+    pub fn candidates_from_workstation(&self, d: usize, w: usize) -> (&[Candidate], &[u32]) {
+        let (a, b) = (self.cand_start[d] as usize, self.cand_start[d + 1] as usize);
+        let base = w * self.candidates.len();
+        (&self.candidates[a..b], &self.by_ws[base + a..base + b])
     }
 }
 

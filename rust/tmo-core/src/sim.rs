@@ -60,6 +60,9 @@ fn key_base(t_assign: u32, tiebreak24: u32) -> u64 {
 fn insertion_sort(order: &mut [u32], keys: &mut [u64]) {
     for i in 1..order.len() {
         let (a, ka) = (order[i], keys[i]);
+        if keys[i - 1] <= ka {
+            continue;
+        }
         let mut j = i;
         while j > 0 && keys[j - 1] > ka {
             order[j] = order[j - 1];
@@ -142,7 +145,6 @@ pub fn simulate(
     let mut assigner = Assigner::new(cfg.alpha, tables.n_targets());
     let mut sampler = Sampler::new(problem.weights(), cfg.weight_noise_sigma);
     let mut queue: VecDeque<u32> = VecDeque::new();
-    let recirc_cands = plan.candidates_of(n_dest - 1);
 
     // start
     let mut cells = floor.traversable().to_vec();
@@ -179,14 +181,19 @@ pub fn simulate(
                     Some(d) => d,
                     None => sampler.sample(&mut rng),
                 };
-                let chosen = assigner.drop(tables, v, plan.candidates_of(d as usize), |c| {
-                    chutes.is_open(c)
-                });
-                let c = match chosen {
+                // drops are assigned at a workstation (after a pick-up, or at the start on a 'w' cell)
+                let ws = floor.target_of_cell(v) as usize;
+                debug_assert!(ws < n_ws, "drop assigned away from a workstation");
+                let is_open = |c: u32| chutes.is_open(c);
+                let (cands, by_dist) = plan.candidates_from_workstation(d as usize, ws);
+                let c = match assigner.drop_sorted(tables, v, cands, by_dist, is_open) {
                     Some(c) => c,
-                    None => assigner
-                        .drop(tables, v, recirc_cands, |_| true)
-                        .expect("a valid mapping gives recirculation a chute"),
+                    None => {
+                        let (cands, by_dist) = plan.candidates_from_workstation(n_dest - 1, ws);
+                        assigner
+                            .drop_sorted(tables, v, cands, by_dist, |_| true)
+                            .expect("a valid mapping gives recirculation a chute")
+                    }
                 };
                 if cfg.reserve_on_assignment {
                     chutes.add_package(c.chute);
