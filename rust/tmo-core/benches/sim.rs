@@ -52,12 +52,14 @@ fn bench_pibt_step(c: &mut Criterion) {
     for i in 0..n_a {
         pibt.set_cand(i, cand_index(tables, goal[i], pos[i]));
     }
+    let mut arrived = Vec::new();
     let mut g = c.benchmark_group("pibt");
     g.throughput(Throughput::Elements(n_a as u64));
     g.bench_function("step_setup1_600_robots", |b| {
         b.iter(|| {
             pibt.plan(black_box(&order));
-            pibt.apply(&mut pos, &mut dist, &goal, tables);
+            pibt.apply(&mut pos, &mut dist, &goal, tables, &mut arrived);
+            arrived.clear();
             // robots that arrived get a new random goal, so the floor stays busy
             for i in 0..n_a {
                 if dist[i] == 0 {

@@ -197,8 +197,16 @@ impl Pibt {
     }
 
     /// Executes the plan: moves every robot (also in `pos`), updates its distance to its goal target `goal[i]` in
-    /// `dist` and its candidate order, and resets the planner for the next step.
-    pub fn apply(&mut self, pos: &mut [u32], dist: &mut [u16], goal: &[u32], tables: &DistTables) {
+    /// `dist` and its candidate order, appends the robots now on their goal to `arrived` (in index order), and
+    /// resets the planner for the next step.
+    pub fn apply(
+        &mut self,
+        pos: &mut [u32],
+        dist: &mut [u16],
+        goal: &[u32],
+        tables: &DistTables,
+        arrived: &mut Vec<u32>,
+    ) {
         for (((i, p), d), &g) in (0..self.n_agents)
             .zip(pos.iter_mut())
             .zip(dist.iter_mut())
@@ -214,6 +222,9 @@ impl Pibt {
             *d = (*d as i32 + self.delta[iu] as i32) as u16;
             self.cand[iu] = cand_index(tables, g, u as u32);
             self.q_to[iu] = NO_CELL;
+            if *d == 0 {
+                arrived.push(i as u32);
+            }
         }
         std::mem::swap(&mut self.occ_now, &mut self.occ_next);
     }
@@ -253,7 +264,9 @@ mod tests {
             (Some(2), Some(3)),
             "robot 1 is pushed back east"
         );
-        p.apply(&mut pos, &mut dist, &[1, 0], tables);
+        let mut arrived = Vec::new();
+        p.apply(&mut pos, &mut dist, &[1, 0], tables, &mut arrived);
+        assert!(arrived.is_empty());
         assert_eq!(pos, vec![2, 3]);
         assert_eq!(dist, vec![3, 3]);
     }

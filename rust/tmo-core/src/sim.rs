@@ -235,7 +235,8 @@ pub fn simulate(
         if check {
             prev.copy_from_slice(&pos);
         }
-        pibt.apply(&mut pos, &mut dist, &goal, tables);
+        finished.clear();
+        pibt.apply(&mut pos, &mut dist, &goal, tables, &mut finished);
         if let Some(v) = validator.as_mut() {
             v.check_step(grid, t as usize, &prev, &pos)?;
         }
@@ -247,8 +248,6 @@ pub fn simulate(
         if let Some(p) = positions.as_mut() {
             p.extend_from_slice(&pos);
         }
-        finished.clear();
-        finished.extend((0..n_a as u32).filter(|&i| dist[i as usize] == 0));
         // 3. finish tasks
         for &i in &finished {
             let i = i as usize;

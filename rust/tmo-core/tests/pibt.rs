@@ -68,7 +68,7 @@ fn step_with(p: &mut Pibt, floor: &Floor, pos: &mut [u32], goals: &[u32], order:
     let reference = ref_pibt(grid, pos, &order_us, &|i, u| dists[i][u as usize]);
     assert_eq!(planned, reference, "kernel and reference PIBT differ");
     let mut dist: Vec<u16> = (0..n).map(|i| tables.dist(goal_t[i], pos[i])).collect();
-    p.apply(pos, &mut dist, &goal_t, tables);
+    p.apply(pos, &mut dist, &goal_t, tables, &mut Vec::new());
     assert_eq!(pos, &planned[..]);
     for i in 0..n {
         assert_eq!(
