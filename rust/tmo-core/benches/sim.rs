@@ -8,6 +8,7 @@ use std::sync::Arc;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use rand::seq::SliceRandom;
 use rand::RngExt;
+use tmo_core::batch::{evaluate_batch, BatchOptions};
 use tmo_core::mapping::MappingPlan;
 use tmo_core::pibt::{cand_index, Pibt};
 use tmo_core::rng::sim_rng;
@@ -98,6 +99,30 @@ fn bench_simulation(c: &mut Criterion) {
     g.finish();
 }
 
+fn bench_batch(c: &mut Criterion) {
+    let mut g = c.benchmark_group("batch");
+    g.sample_size(10);
+    let problem = Problem::setup(1, "paper").unwrap();
+    let thetas: Vec<i64> = (0..4)
+        .flat_map(|s| sampled_theta(&problem, s))
+        .map(i64::from)
+        .collect();
+    problem.floor().tables();
+    g.throughput(Throughput::Elements(20));
+    for threads in [1, 2] {
+        let opts = BatchOptions {
+            n_sims: 5,
+            n_threads: Some(threads),
+            ..Default::default()
+        };
+        g.bench_function(
+            format!("setup1_4_mappings_x_5_sims_{threads}_threads"),
+            |b| b.iter(|| evaluate_batch(&problem, &thetas, &opts).unwrap()),
+        );
+    }
+    g.finish();
+}
+
 fn bench_tables(c: &mut Criterion) {
     let mut g = c.benchmark_group("tables");
     g.sample_size(10);
@@ -111,5 +136,11 @@ fn bench_tables(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_pibt_step, bench_simulation, bench_tables);
+criterion_group!(
+    benches,
+    bench_pibt_step,
+    bench_simulation,
+    bench_batch,
+    bench_tables
+);
 criterion_main!(benches);

@@ -103,32 +103,47 @@ impl Pibt {
     /// # Panics
     /// If there are 2^16 - 1 robots or more, or a cell id does not fit in `u16` (floors are checked for both).
     pub fn new(cols: usize, q_from: &[u32]) -> Self {
+        let mut p = Pibt {
+            offsets: [0; 8],
+            table: cand_table(),
+            n_agents: 0,
+            q_from: table(0),
+            q_to: table(NO_CELL),
+            delta: table(0),
+            cand: table(0),
+            occ_now: table(0),
+            occ_next: table(0),
+        };
+        p.reset(cols, q_from);
+        p
+    }
+
+    /// Reuses this planner for a new simulation (same effect as [`Pibt::new`], without allocating: simulations
+    /// that run one after another on a thread share one planner's tables).
+    ///
+    /// # Panics
+    /// As [`Pibt::new`].
+    pub fn reset(&mut self, cols: usize, q_from: &[u32]) {
         let n_agents = u16::try_from(q_from.len())
             .ok()
             .filter(|&n| n < u16::MAX)
             .expect("at most 65534 robots");
         let c = cols as i32;
-        let mut p = Pibt {
-            offsets: [-1, 1, c, -c, 0, 0, 0, 0],
-            table: cand_table(),
-            n_agents,
-            q_from: table(0),
-            q_to: table(NO_CELL),
-            delta: table(0),
-            cand: table(0),
-            occ_now: table(n_agents),
-            occ_next: table(n_agents),
-        };
-        p.q_to[n_agents as usize] = SENTINEL_TO;
+        self.offsets = [-1, 1, c, -c, 0, 0, 0, 0];
+        self.n_agents = n_agents;
+        self.q_to.fill(NO_CELL);
+        self.delta.fill(0);
+        self.occ_now.fill(n_agents);
+        self.occ_next.fill(n_agents);
+        self.q_to[n_agents as usize] = SENTINEL_TO;
         for (i, &v) in q_from.iter().enumerate() {
             let v = u16::try_from(v)
                 .ok()
                 .filter(|&v| v < SENTINEL_TO)
                 .expect("cell ids fit in u16");
-            p.q_from[i] = v;
-            p.occ_now[v as usize] = i as u16;
+            self.q_from[i] = v;
+            self.occ_now[v as usize] = i as u16;
         }
-        p
     }
 
     /// Sets robot `i`'s candidate order ([`cand_index`] of its cell and goal).

@@ -28,6 +28,11 @@ use crate::problem::Problem;
 use crate::rng::SimRng;
 use crate::validate::PlanValidator;
 
+thread_local! {
+    /// The planner of the last simulation that finished on this thread.
+    static PLANNER: std::cell::RefCell<Option<Pibt>> = const { std::cell::RefCell::new(None) };
+}
+
 /// What a simulation records besides its counts, and whether it validates its plans.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SimOptions {
@@ -169,7 +174,15 @@ pub fn simulate(
     let mut validator = check.then(|| PlanValidator::new(grid.len()));
     let mut prev = if check { pos.clone() } else { Vec::new() };
 
-    let mut pibt = Pibt::new(grid.cols(), &pos);
+    // one planner per thread, reused by the thread's simulations (its tables are large: allocating them per
+    // simulation costs page faults and, with several threads, TLB shootdowns)
+    let mut pibt = PLANNER.with(|p| p.borrow_mut().take()).map_or_else(
+        || Pibt::new(grid.cols(), &pos),
+        |mut p| {
+            p.reset(grid.cols(), &pos);
+            p
+        },
+    );
 
     // assigns a new task to robot i (standing on pos[i]) at assignment step t_assign
     macro_rules! new_task {
@@ -292,6 +305,7 @@ pub fn simulate(
             order.extend_from_slice(&finished);
         }
     }
+    PLANNER.with(|p| *p.borrow_mut() = Some(pibt));
     out.closures = chutes.closures;
     out.closed_chute_steps = chutes.closed_steps;
     out.visits = visits;
