@@ -181,6 +181,24 @@ pub enum Error {
     /// A chute listed twice or not at all in a mapping file.
     #[error("mapping file is invalid: {0}")]
     MappingFormat(String),
+    /// A repair asked for on a floor with fewer chutes than destinations (SPEC section 5).
+    #[error("cannot repair: {chutes} chutes cannot give each of the {destinations} destinations a chute; use at most {chutes} destinations or a floor with at least {destinations} chutes")]
+    RepairTooFewChutes {
+        /// Chutes M.
+        chutes: usize,
+        /// Destinations N.
+        destinations: usize,
+    },
+    /// A repair whose volume bounds U_j leave no room for every chute (SPEC section 5).
+    #[error("cannot repair: the {chutes} chutes exceed the total volume bound sum U_j = {capacity} of the {destinations} destinations; raise delta (U_j = ceil(max(1, delta * M * v_j))) or use more destinations")]
+    RepairCapacity {
+        /// Chutes M.
+        chutes: usize,
+        /// Sum of the bounds.
+        capacity: u64,
+        /// Destinations N.
+        destinations: usize,
+    },
     /// An I/O failure.
     #[error("cannot access {path}: {source}")]
     Io {
@@ -223,7 +241,9 @@ impl Error {
             | BadWeights(_)
             | BadParameter { .. }
             | UnknownPreset(_)
-            | UnknownSetup(_) => ErrorKind::Config,
+            | UnknownSetup(_)
+            | RepairTooFewChutes { .. }
+            | RepairCapacity { .. } => ErrorKind::Config,
             Io { .. } => ErrorKind::Io,
             Plan(_) | Internal(_) => ErrorKind::Internal,
         }

@@ -7,7 +7,9 @@
 //! - [`dist`]: shortest-path tables from every target;
 //! - [`weights`], [`config`], [`problem`], [`mapping`]: what is simulated;
 //! - [`pibt`], [`assign`], [`chute`], [`sim`], [`metrics`]: the simulator;
-//! - [`validate`]: the plan validator; [`rng`]: seed derivation; [`batch`]: parallel batch evaluation.
+//! - [`validate`]: the plan validator; [`rng`]: seed derivation; [`batch`]: parallel batch evaluation;
+//! - [`repair`]: exact repair of invalid mappings; [`greedy`]: the min-dist and cluster greedy mappings;
+//!   [`measures`]: the AMDW and ACD measures of the quality-diversity archive.
 //!
 //! ```
 //! use tmo_core::{generator, Problem, SimConfig, batch::{evaluate_batch, BatchOptions}};
@@ -28,12 +30,15 @@ pub mod dist;
 pub mod error;
 pub mod floor;
 pub mod generator;
+pub mod greedy;
 pub mod grid;
 pub mod map_io;
 pub mod mapping;
+pub mod measures;
 pub mod metrics;
 pub mod pibt;
 pub mod problem;
+pub mod repair;
 pub mod rng;
 pub mod sim;
 pub mod validate;
