@@ -5,6 +5,7 @@ mod batch;
 mod config;
 mod errors;
 mod floor;
+mod mapping_ops;
 mod problem;
 
 use pyo3::prelude::*;
@@ -20,6 +21,15 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::check_positions, m)?)?;
     m.add_function(wrap_pyfunction!(batch::seven_two_one, m)?)?;
     m.add_function(wrap_pyfunction!(batch::mapping_violations, m)?)?;
+    m.add_function(wrap_pyfunction!(mapping_ops::volume_bounds, m)?)?;
+    m.add_function(wrap_pyfunction!(mapping_ops::repair_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(
+        mapping_ops::chute_workstation_distance,
+        m
+    )?)?;
+    m.add_function(wrap_pyfunction!(mapping_ops::greedy_min_dist, m)?)?;
+    m.add_function(wrap_pyfunction!(mapping_ops::greedy_cluster, m)?)?;
+    m.add_function(wrap_pyfunction!(mapping_ops::measures_batch, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
