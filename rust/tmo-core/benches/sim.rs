@@ -1,4 +1,4 @@
-//! Criterion benchmarks: one PIBT step, whole study simulations, distance-table construction.
+//! Criterion benchmarks: one PIBT step, whole study simulations, distance-table construction, mapping repair.
 //!
 //! `cargo bench -p tmo-core` (figures in `benches/README.md`). Throughput is reported in robot-steps.
 
@@ -11,6 +11,7 @@ use rand::RngExt;
 use tmo_core::batch::{evaluate_batch, BatchOptions};
 use tmo_core::mapping::MappingPlan;
 use tmo_core::pibt::{cand_index, Pibt};
+use tmo_core::repair::{repair, repair_batch, volume_bounds};
 use tmo_core::rng::sim_rng;
 use tmo_core::sim::{simulate, SimOptions};
 use tmo_core::{generator, Problem};
@@ -136,11 +137,43 @@ fn bench_tables(c: &mut Criterion) {
     g.finish();
 }
 
+/// `b` random invalid mappings: each chute's destination uniform in `0..N`, so many destinations are over- or
+/// under-full.
+fn uniform_thetas(problem: &Problem, b: usize, seed: u64) -> Vec<i64> {
+    let (m, n) = (problem.floor().n_chutes(), problem.n_destinations() as i64);
+    let mut rng = sim_rng(seed, 0, 0);
+    (0..b * m).map(|_| rng.random_range(0..n)).collect()
+}
+
+fn bench_repair(c: &mut Criterion) {
+    let mut g = c.benchmark_group("repair");
+    let p3 = Problem::setup(3, "paper").unwrap();
+    let (m3, n3) = (p3.floor().n_chutes(), p3.n_destinations());
+    let bounds3 = volume_bounds(p3.weights(), m3, 1.5);
+    let theta3 = uniform_thetas(&p3, 1, 7);
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("setup3_random_invalid_mapping", |b| {
+        b.iter(|| repair(black_box(&theta3), n3, &bounds3).unwrap())
+    });
+    let p1 = Problem::setup(1, "paper").unwrap();
+    let (m1, n1) = (p1.floor().n_chutes(), p1.n_destinations());
+    let bounds1 = volume_bounds(p1.weights(), m1, 1.5);
+    let thetas1 = uniform_thetas(&p1, 100, 8);
+    g.throughput(Throughput::Elements(100));
+    for threads in [1, 2] {
+        g.bench_function(format!("setup1_batch_100_{threads}_threads"), |b| {
+            b.iter(|| repair_batch(black_box(&thetas1), m1, n1, &bounds1, Some(threads)).unwrap())
+        });
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
     bench_pibt_step,
     bench_simulation,
     bench_batch,
-    bench_tables
+    bench_tables,
+    bench_repair
 );
 criterion_main!(benches);

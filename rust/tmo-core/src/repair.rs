@@ -227,8 +227,13 @@ fn repair_unchecked(theta: &[i64], bounds: &[u32]) -> Vec<u32> {
     out
 }
 
-/// Repairs a row-major `[B, m]` batch of mappings on a local pool of `n_threads` threads (`None`: all cores; 1:
-/// serially in the calling thread). The result equals [`repair`] of each row, whatever the number of threads.
+/// Batches with fewer entries than this run serially when `n_threads` is `None`: a repair takes about 20 ns per
+/// chute, so below about a millisecond of work starting a thread pool costs more than it saves.
+pub const SERIAL_BELOW: usize = 1 << 16;
+
+/// Repairs a row-major `[B, m]` batch of mappings on a local pool of `n_threads` threads (`None`: all cores, or
+/// serially for batches of fewer than [`SERIAL_BELOW`] entries; 1: serially in the calling thread). The result
+/// equals [`repair`] of each row, whatever the number of threads.
 pub fn repair_batch(
     thetas: &[i64],
     m: usize,
@@ -251,7 +256,10 @@ pub fn repair_batch(
     }
     check_bounds_len(n_destinations, bounds)?;
     check_feasible(m, bounds)?;
-    let threads = resolve_threads(n_threads);
+    let threads = match n_threads {
+        None if thetas.len() < SERIAL_BELOW => 1,
+        _ => resolve_threads(n_threads),
+    };
     let b = thetas.len() / m;
     if threads == 1 || b <= 1 {
         return Ok(thetas

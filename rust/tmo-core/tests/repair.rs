@@ -3,7 +3,7 @@
 //! setups.
 
 use proptest::prelude::*;
-use tmo_core::repair::{min_changes, repair, repair_batch, volume_bounds};
+use tmo_core::repair::{min_changes, repair, repair_batch, volume_bounds, SERIAL_BELOW};
 use tmo_core::{Error, Problem};
 
 fn hamming(theta: &[i64], out: &[u32]) -> usize {
@@ -141,6 +141,23 @@ fn study_setups_repair_random_mappings() {
             );
         }
     }
+}
+
+#[test]
+fn default_threads_match_serial_above_and_below_the_serial_threshold() {
+    let p = Problem::setup(3, "paper").unwrap();
+    let (m, n) = (p.floor().n_chutes(), p.n_destinations());
+    let bounds = volume_bounds(p.weights(), m, 1.5);
+    let b = SERIAL_BELOW / m + 2;
+    let thetas: Vec<i64> = (0..b * m)
+        .map(|i| ((i * 7919) % (n + 3)) as i64 - 1)
+        .collect();
+    let serial = repair_batch(&thetas, m, n, &bounds, Some(1)).unwrap();
+    assert_eq!(repair_batch(&thetas, m, n, &bounds, None).unwrap(), serial);
+    assert_eq!(
+        repair_batch(&thetas[..m], m, n, &bounds, None).unwrap(),
+        serial[..m]
+    );
 }
 
 proptest! {
