@@ -71,7 +71,8 @@ impl MeasureContext {
         &self.top
     }
 
-    /// `(AMDW, ACD)` of `theta` (one destination in `0..N` per chute; other entries are ignored).
+    /// `(AMDW, ACD)` of `theta` (one destination per chute, in chute order; entries outside `0..N`, and entries
+    /// beyond the floor's chutes, are ignored).
     pub fn measure(&self, theta: &[u32]) -> (f64, f64) {
         let mut is_top = vec![false; self.n_destinations];
         for &d in &self.top {
@@ -82,19 +83,25 @@ impl MeasureContext {
         let mut sums = vec![(0.0f64, 0.0f64, 0usize); self.n_destinations];
         let mut dist_sum = 0.0;
         let mut count = 0usize;
-        for (i, &d) in theta.iter().enumerate().filter(|&(_, &d)| in_top(d)) {
+        let chutes = || {
+            theta
+                .iter()
+                .zip(self.pos.iter().zip(&self.dist))
+                .filter(|&(&d, _)| in_top(d))
+        };
+        for (&d, (&(r, c), &dist)) in chutes() {
             let s = &mut sums[d as usize];
-            s.0 += self.pos[i].0;
-            s.1 += self.pos[i].1;
+            s.0 += r;
+            s.1 += c;
             s.2 += 1;
-            dist_sum += f64::from(self.dist[i]);
+            dist_sum += f64::from(dist);
             count += 1;
         }
         let mut acd_sum = 0.0;
-        for (i, &d) in theta.iter().enumerate().filter(|&(_, &d)| in_top(d)) {
-            let (r, c, k) = sums[d as usize];
-            let (cr, cc) = (r / k as f64, c / k as f64);
-            acd_sum += ((self.pos[i].0 - cr).powi(2) + (self.pos[i].1 - cc).powi(2)).sqrt();
+        for (&d, (&(r, c), _)) in chutes() {
+            let (sr, sc, k) = sums[d as usize];
+            let (cr, cc) = (sr / k as f64, sc / k as f64);
+            acd_sum += ((r - cr).powi(2) + (c - cc).powi(2)).sqrt();
         }
         let n = count as f64;
         (dist_sum / n, acd_sum / n)
