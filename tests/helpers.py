@@ -42,3 +42,7 @@ def fixed_closure(capacity: int, steps: int, **kwargs: Any) -> tmo.SimConfig:
     return tmo.SimConfig(
         chute_capacity=capacity, closed_base=float(steps), closed_coef=0.0, closed_noise_mean=0.0, **kwargs
     )
+
+
+#: Eight chutes in one row (cells 18..25), workstations at (0, 0) and (0, 8).
+LINE = ["w.......w", "eeeeeeee.", "@@@@@@@@T"]

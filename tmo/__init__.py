@@ -11,11 +11,11 @@ Example:
     >>> res.mean("throughput")  # doctest: +SKIP
 """
 
-from tmo import mapping
+from tmo import mapping, measures
 from tmo._core import Floor, Problem, SimConfig, __version__, load_floor, seven_two_one
 from tmo.errors import ConfigError, FloorError, InputError, InternalError, MappingError, TmoError, TmoIOError
 from tmo.evaluate import BatchResult, check_positions, evaluate, evaluate_batch
-from tmo.mapping import Mapping
+from tmo.mapping import Mapping, repair
 
 __all__ = [
     "BatchResult",
@@ -36,5 +36,7 @@ __all__ = [
     "evaluate_batch",
     "load_floor",
     "mapping",
+    "measures",
+    "repair",
     "seven_two_one",
 ]

@@ -22,10 +22,16 @@ __all__ = [
     "SimConfig",
     "__version__",
     "check_positions",
+    "chute_workstation_distance",
     "evaluate_batch",
+    "greedy_cluster",
+    "greedy_min_dist",
     "load_floor",
     "mapping_violations",
+    "measures_batch",
+    "repair_batch",
     "seven_two_one",
+    "volume_bounds",
 ]
 
 #: Version of the native module (the ``tmo-py`` crate), e.g. ``"0.1.0"``.
@@ -555,4 +561,131 @@ def mapping_violations(problem: Problem, theta: NDArray[np.int64]) -> list[tuple
     Returns:
         An empty list for a valid mapping, else tuples ``("length", got, expected)`` (reported alone),
         ``("out_of_range", chute, destination)`` and ``("no_chute", -1, destination)``.
+    """
+
+def volume_bounds(problem: Problem, delta: float = 1.5) -> NDArray[np.int64]:
+    """The volume bound of each destination: ``U_j = ceil(max(1, delta * M * v_j))`` (SPEC section 2).
+
+    ``v`` is the problem's weight vector normalised over all N entries (recirculation included) and ``M`` the
+    floor's number of chutes. A valid mapping in the sense of :func:`repair_batch` gives destination ``j``
+    between 1 and ``U_j`` chutes.
+
+    Args:
+        problem: The problem.
+        delta: The slack factor (the study uses 1.5); a finite number > 0.
+
+    Returns:
+        ``[N]`` int64 bounds.
+
+    Raises:
+        ConfigError: If ``delta`` is not a finite number > 0.
+    """
+
+def repair_batch(
+    problem: Problem,
+    thetas: NDArray[np.int64],
+    *,
+    delta: float = 1.5,
+    n_threads: int | None = None,
+) -> NDArray[np.int64]:
+    """Repairs each mapping of a batch to the valid mapping with the fewest changed chutes, GIL released.
+
+    Exact (SPEC section 5): with ``c_j`` the in-range entries equal to ``j``, ``E`` the out-of-range entries
+    plus ``sum_j max(0, c_j - U_j)`` and ``D`` the number of destinations with ``c_j = 0``, exactly
+    ``max(E, D)`` chutes change, which is the optimum of the MILP. Deterministic: the chutes freed are the
+    highest-index ones of over-full destinations (then, if needed, of the fullest destinations); freed chutes,
+    in ascending index, go first to the empty destinations (ascending), then to the destination with the most
+    spare capacity ``U_j - n_j`` (ties: lowest index). A valid mapping comes back unchanged. Results are
+    identical for any ``n_threads``.
+
+    Args:
+        problem: The problem.
+        thetas: ``[B, M]`` int64 destinations per chute; any values (entries outside ``0..N`` always change).
+        delta: The slack factor of the volume bounds (see :func:`volume_bounds`).
+        n_threads: Threads of the local pool (None = all cores; 1 runs in the calling thread).
+
+    Returns:
+        ``[B, M]`` int64 valid mappings: every destination has ``1..=U_j`` chutes.
+
+    Raises:
+        MappingError: If ``thetas`` does not have ``M`` columns.
+        ConfigError: If the problem is infeasible (fewer chutes than destinations, or more chutes than
+            ``sum_j U_j``: raise ``delta``), checked before any work; if ``delta`` is not a finite number > 0;
+            if ``n_threads`` is 0 or negative.
+    """
+
+def chute_workstation_distance(floor: Floor) -> NDArray[np.int64]:
+    """Path length from each chute to the nearest workstation (SPEC section 6).
+
+    The breadth-first-search distance from the chute with that chute made passable and every other chute and
+    obstacle blocked: 1 plus the smallest distance to a workstation among the chute's traversable
+    4-neighbours. Min-dist greedy sorts chutes by it and the AMDW measure averages it.
+
+    Args:
+        floor: The floor.
+
+    Returns:
+        ``[M]`` int64 distances, in chute-index order.
+    """
+
+def greedy_min_dist(problem: Problem) -> NDArray[np.int64]:
+    """The min-dist greedy mapping of the study (SPEC section 6).
+
+    Chutes are taken in ascending :func:`chute_workstation_distance` (ties by chute index); destinations in
+    descending weight (stable in index), destination ``k`` wanting ``m_k = floor(v_k * M) + 1`` chutes. Each
+    destination in turn takes the next chutes while it has fewer than ``m_k`` and more chutes remain than
+    destinations after it. Always valid (every destination gets a chute); chutes left over after the loop
+    (only possible through rounding) go one each to the destinations in order, cycling.
+
+    Args:
+        problem: The problem.
+
+    Returns:
+        ``[M]`` int64 destination per chute.
+    """
+
+def greedy_cluster(problem: Problem) -> NDArray[np.int64]:
+    """The cluster greedy mapping of the study (SPEC section 6).
+
+    Destinations in descending weight (stable in index); the destination at 0-based position ``k`` takes
+    ``min(m_k, max(remaining - (N - k - 1), 0))`` chutes: first the lowest-index chute (``k = 0``) or the
+    unassigned chute with the largest mean Euclidean distance to the centroids of the destinations already
+    placed, then repeatedly the unassigned chute with the smallest mean Euclidean distance to its chosen
+    chutes; then its centroid is recorded. Distances are between chute cells in ``(row, col)`` coordinates;
+    ties (within a relative 1e-9) go to the lowest chute index. Always valid; leftovers as in
+    :func:`greedy_min_dist`.
+
+    Args:
+        problem: The problem.
+
+    Returns:
+        ``[M]`` int64 destination per chute.
+    """
+
+def measures_batch(
+    problem: Problem,
+    thetas: NDArray[np.int64],
+    *,
+    top_share: float = 0.05,
+) -> NDArray[np.float64]:
+    """The two QD measures, AMDW and ACD, of each mapping of a batch, with the GIL released (SPEC section 7).
+
+    Both are taken over the chutes of the high-volume destinations: the top ``top_share`` of the ``N - 1``
+    package destinations by weight (recirculation excluded; ``round(top_share * (N - 1))``, at least 1; ties
+    by index). AMDW is the mean :func:`chute_workstation_distance` of those chutes; ACD the mean Euclidean
+    distance, in ``(row, col)`` cells, of each of those chutes to the centroid of its own destination's
+    chutes.
+
+    Args:
+        problem: The problem.
+        thetas: ``[B, M]`` int64 valid mappings.
+        top_share: Share of the package destinations measured, in ``(0, 1]``.
+
+    Returns:
+        ``[B, 2]`` float64: column 0 AMDW, column 1 ACD.
+
+    Raises:
+        MappingError: If ``thetas`` does not have ``M`` columns or a mapping is invalid (the message names the
+            first invalid one).
+        ConfigError: If ``top_share`` is not in ``(0, 1]``.
     """

@@ -1,0 +1,264 @@
+"""Repair: the valid mapping with the fewest changed chutes (SPEC section 5).
+
+Given any ``theta[M]`` (entries may be out of range), repair finds a ``theta'`` that minimises the Hamming
+distance ``|{i : theta'_i != theta_i}|`` subject to every chute having one destination and every destination
+``j`` having between 1 and ``U_j = ceil(max(1, delta * M * v_j))`` chutes. Two exact methods:
+
+- ``method="flow"`` (default): the Rust core's exact combinatorial repair (min-cost flow on the bipartite
+  chute/destination graph, whose constraint matrix is totally unimodular), batched with the GIL released and
+  deterministic for a given input.
+- ``method="milp"``: the MILP with binaries ``e_ij`` built in PuLP and solved by CBC: the reference the flow
+  method is checked against (slow: seconds on the study's larger setups).
+
+Both check feasibility first: ``N <= M <= sum_j U_j``, else :class:`tmo.ConfigError`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from typing import Any, Literal, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from tmo import _core
+from tmo._core import Problem
+from tmo.errors import ConfigError, InternalError, MappingError, TmoError
+from tmo.mapping.core import Mapping
+from tmo.mapping.validity import DEFAULT_DELTA, volume_bounds
+
+__all__ = ["METHODS", "SolverNotFoundError", "check_feasible", "find_cbc", "repair", "repair_array"]
+
+#: Repair methods accepted by :func:`repair`.
+METHODS = ("flow", "milp")
+
+RepairMethod = Literal["flow", "milp"]
+IntArray = npt.NDArray[np.int64]
+
+
+class SolverNotFoundError(TmoError):
+    """No CBC executable was found for ``method="milp"``; the message says how to install one."""
+
+
+def check_feasible(problem: Problem, delta: float = DEFAULT_DELTA) -> IntArray:
+    """Checks that some valid mapping within the volume bounds exists and returns the bounds.
+
+    Args:
+        problem: The problem.
+        delta: Slack factor of the bounds.
+
+    Returns:
+        ``[N]`` bounds ``U_j`` (see :func:`tmo.mapping.volume_bounds`).
+
+    Raises:
+        ConfigError: If ``M < N`` (a destination would have no chute) or ``M > sum_j U_j`` (some chute could
+            not be given a destination without exceeding a bound), or ``delta`` is not > 0.
+    """
+    bounds = volume_bounds(problem, delta)
+    m, n = problem.n_chutes, problem.n_destinations
+    if m < n:
+        raise ConfigError(
+            f"repair is infeasible: {m} chutes cannot give each of the {n} destinations a chute; "
+            "use fewer destinations or a floor with more chutes"
+        )
+    total = int(bounds.sum())
+    if m > total:
+        raise ConfigError(
+            f"repair is infeasible: the {m} chutes exceed the sum of the volume bounds U_j ({total}) at "
+            f"delta = {delta}; raise delta"
+        )
+    return bounds
+
+
+def _as_batch(thetas: npt.ArrayLike | Mapping, problem: Problem) -> tuple[IntArray, bool]:
+    """``thetas`` as a C-contiguous int64 ``[B, M]`` array, and whether the input was a single mapping."""
+    if isinstance(thetas, Mapping):
+        return thetas.theta.reshape(1, -1).astype(np.int64), True
+    arr = np.asarray(thetas)
+    if arr.ndim not in (1, 2) or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise MappingError(
+            "repair takes an integer array [M] or [B, M] of destinations, "
+            f"got shape {arr.shape} and dtype {arr.dtype}"
+        )
+    single = arr.ndim == 1
+    arr2 = np.ascontiguousarray(arr.reshape(1, -1) if single else arr, dtype=np.int64)
+    if arr2.shape[1] != problem.n_chutes:
+        raise MappingError(
+            f"repair got mappings of {arr2.shape[1]} entries but the floor has {problem.n_chutes} chutes; "
+            "give one destination per chute"
+        )
+    return arr2, single
+
+
+def repair_array(
+    thetas: npt.ArrayLike | Mapping,
+    problem: Problem,
+    *,
+    method: RepairMethod = "flow",
+    delta: float = DEFAULT_DELTA,
+    n_threads: int | None = None,
+) -> IntArray:
+    """Repairs mappings and returns the results as an array of the input's shape.
+
+    Args:
+        thetas: ``[M]`` or ``[B, M]`` integer destinations per chute (any values; out-of-range entries count
+            as changed), or a :class:`tmo.Mapping`.
+        problem: The problem.
+        method: ``"flow"`` (exact, fast, Rust) or ``"milp"`` (PuLP + CBC reference).
+        delta: Slack factor of the volume bounds ``U_j``.
+        n_threads: Threads for ``"flow"`` batches (None = all cores); ignored by ``"milp"``.
+
+    Returns:
+        int64 array of the input's shape (``[M]`` for a :class:`tmo.Mapping`): each row a valid mapping
+        within the bounds with the fewest changed chutes. Rows already valid and within bounds are unchanged.
+
+    Raises:
+        MappingError: If ``thetas`` is not an integer array of M columns.
+        ConfigError: If the problem is infeasible (``M < N`` or ``M > sum_j U_j``) or ``method`` is unknown.
+        SolverNotFoundError: If ``method="milp"`` and no CBC executable is found.
+    """
+    if method not in METHODS:
+        raise ConfigError(f"unknown repair method {method!r}; use one of {', '.join(METHODS)}")
+    batch, single = _as_batch(thetas, problem)
+    bounds = check_feasible(problem, delta)
+    if method == "flow":
+        out = _core.repair_batch(problem, batch, delta=float(delta), n_threads=n_threads)
+    else:
+        solver = _cbc_solver()
+        out = np.stack([_milp_one(row, bounds, problem.n_destinations, solver) for row in batch])
+        if batch.shape[0] == 0:
+            out = batch.copy()
+    out = np.asarray(out, dtype=np.int64)
+    return out[0] if single else out
+
+
+@overload
+def repair(
+    theta: Mapping,
+    problem: Problem | None = None,
+    *,
+    method: RepairMethod = "flow",
+    delta: float = DEFAULT_DELTA,
+    n_threads: int | None = None,
+) -> Mapping: ...
+@overload
+def repair(
+    theta: npt.ArrayLike,
+    problem: Problem,
+    *,
+    method: RepairMethod = "flow",
+    delta: float = DEFAULT_DELTA,
+    n_threads: int | None = None,
+) -> Mapping | list[Mapping]: ...
+def repair(
+    theta: npt.ArrayLike | Mapping,
+    problem: Problem | None = None,
+    *,
+    method: RepairMethod = "flow",
+    delta: float = DEFAULT_DELTA,
+    n_threads: int | None = None,
+) -> Mapping | list[Mapping]:
+    """The valid mapping nearest to ``theta``: fewest changed chutes, every destination within its bound.
+
+    Args:
+        theta: ``[M]`` integer destinations per chute (a :class:`tmo.Mapping` too), or ``[B, M]`` for a batch.
+        problem: The problem (default: the mapping's own, for a :class:`tmo.Mapping`).
+        method: ``"flow"`` (exact, fast, Rust) or ``"milp"`` (PuLP + CBC reference).
+        delta: Slack factor of the volume bounds ``U_j = ceil(max(1, delta * M * v_j))``.
+        n_threads: Threads for ``"flow"`` batches (None = all cores).
+
+    Returns:
+        A :class:`tmo.Mapping` for ``[M]`` input, a list of ``B`` mappings for ``[B, M]`` input.
+
+    Raises:
+        MappingError: If ``theta`` is not an integer array of M columns.
+        ConfigError: If the problem is infeasible (``M < N`` or ``M > sum_j U_j``) or ``method`` is unknown.
+        SolverNotFoundError: If ``method="milp"`` and no CBC executable is found.
+
+    Example:
+        >>> import numpy as np, tmo
+        >>> problem = tmo.Problem.setup(1)
+        >>> fixed = tmo.repair(np.zeros(problem.n_chutes, dtype=np.int64), problem)
+        >>> tmo.mapping.is_valid(fixed, problem, delta=1.5)
+        True
+    """
+    if problem is None:
+        if not isinstance(theta, Mapping):
+            raise ConfigError("repair of an array needs its problem: tmo.repair(theta, problem)")
+        problem = theta.problem
+    out = repair_array(theta, problem, method=method, delta=delta, n_threads=n_threads)
+    if out.ndim == 1:
+        return Mapping(out, problem)
+    return [Mapping(row, problem) for row in out]
+
+
+# --- the MILP reference -------------------------------------------------------------------------------------
+
+_INSTALL_CBC = (
+    "no CBC executable found for repair(method='milp'): install one with `pip install 'pulp[cbc]'` (or a "
+    "pulp wheel that bundles CBC) or `apt-get install coinor-cbc`, or put `cbc` on PATH or in $TMO_CBC; "
+    "method='flow' needs no solver"
+)
+
+
+def find_cbc() -> str | None:
+    """The CBC executable that ``method="milp"`` uses, or None if there is none.
+
+    Looked up in order: ``$TMO_CBC``, ``cbc`` on ``PATH`` (Debian's ``coinor-cbc``, ``pulp[cbc]``), the CBC
+    bundled with the ``pulp`` wheel.
+
+    Returns:
+        The path of the executable, or None.
+    """
+    env = os.environ.get("TMO_CBC")
+    if env:
+        return env if os.access(env, os.X_OK) else None
+    on_path = shutil.which("cbc")
+    if on_path:
+        return on_path
+    try:
+        from pulp.apis import coin_api  # type: ignore[import-untyped]
+    except ImportError:
+        return None
+    bundled = os.path.normpath(str(coin_api.pulp_cbc_path))
+    return bundled if os.path.isfile(bundled) and os.access(bundled, os.X_OK) else None
+
+
+def _cbc_solver() -> Any:
+    try:
+        import pulp  # type: ignore[import-untyped]
+    except ImportError:
+        raise SolverNotFoundError(
+            "repair(method='milp') needs PuLP: `pip install pulp` (it is a dependency of tmo)"
+        ) from None
+    path = find_cbc()
+    if path is None:
+        raise SolverNotFoundError(_INSTALL_CBC)
+    return pulp.COIN_CMD(path=path, msg=False)
+
+
+def _milp_one(theta: IntArray, bounds: IntArray, n: int, solver: Any) -> IntArray:
+    """Solves SPEC section 5's MILP for one mapping with CBC."""
+    import pulp
+
+    m = theta.size
+    prob = pulp.LpProblem("tmo_repair", pulp.LpMinimize)
+    e = [[prob.add_variable(f"e_{i}_{j}", 0, 1, pulp.LpBinary) for j in range(n)] for i in range(m)]
+    # Hamming distance: chute i is unchanged iff e[i][theta_i] = 1 (an out-of-range theta_i always changes).
+    keep = [e[i][int(t)] for i, t in enumerate(theta) if 0 <= t < n]
+    prob += m - pulp.lpSum(keep)
+    for i in range(m):
+        prob += pulp.lpSum(e[i]) == 1, f"chute_{i}"
+    for j in range(n):
+        col = pulp.lpSum(e[i][j] for i in range(m))
+        prob += col >= 1, f"min_{j}"
+        prob += col <= int(bounds[j]), f"max_{j}"
+    status = prob.solve(solver)
+    if pulp.LpStatus[status] != "Optimal":
+        raise InternalError(f"CBC did not solve the feasible repair MILP (status {pulp.LpStatus[status]})")
+    out = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        vals = [v.varValue or 0.0 for v in e[i]]
+        out[i] = int(np.argmax(vals))
+    return out
