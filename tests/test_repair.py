@@ -130,6 +130,7 @@ def test_milp_batch(small_problem: tmo.Problem) -> None:
     batch = rng.integers(0, 10, size=(2, small_problem.n_chutes))
     out = repair_array(batch, small_problem, method="milp")
     assert out.shape == batch.shape
+    assert repair_array(batch[:0], small_problem, method="milp").shape == (0, small_problem.n_chutes)
     for row, fixed in zip(batch, out, strict=True):
         assert _check(row, fixed, small_problem) == optimum_changes(row, small_problem)
 
@@ -156,6 +157,9 @@ def test_bad_inputs(small_problem: tmo.Problem) -> None:
         tmo.repair(np.zeros(m), small_problem)
     with pytest.raises(tmo.MappingError, match="integer array"):
         tmo.repair(np.zeros((1, 1, m), dtype=np.int64), small_problem)
+    if hasattr(tmo._core, "repair_batch"):
+        with pytest.raises(tmo.ConfigError, match="n_threads"):
+            repair_array(np.zeros(m, dtype=np.int64), small_problem, n_threads=0)
     with pytest.raises(tmo.ConfigError, match="needs its problem"):
         tmo.repair(np.zeros(m, dtype=np.int64))  # type: ignore[call-overload]
 

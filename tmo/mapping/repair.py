@@ -126,9 +126,9 @@ def repair_array(
         out = _core.repair_batch(problem, batch, delta=float(delta), n_threads=n_threads)
     else:
         solver = _cbc_solver()
-        out = np.stack([_milp_one(row, bounds, problem.n_destinations, solver) for row in batch])
-        if batch.shape[0] == 0:
-            out = batch.copy()
+        out = batch.copy()
+        for b, row in enumerate(batch):
+            out[b] = _milp_one(row, bounds, problem.n_destinations, solver)
     out = np.asarray(out, dtype=np.int64)
     return out[0] if single else out
 
