@@ -38,14 +38,17 @@ def floors(draw: st.DrawFn) -> tmo.Floor:
 
 @st.composite
 def problems(draw: st.DrawFn, floor: tmo.Floor | None = None) -> tmo.Problem:
-    """A problem on a small floor with N in 2..M and random positive weights (sometimes 7:2:1)."""
+    """A problem on a small floor with N in 2..M and random weights (zeros and ties too; sometimes 7:2:1)."""
     floor = draw(floors()) if floor is None else floor
     m = floor.n_chutes
     n = draw(st.integers(2, min(m, 40)))
     if draw(st.booleans()):
         weights = None
     else:
-        raw = draw(st.lists(st.floats(0.01, 100.0), min_size=n, max_size=n))
+        # zeros and ties as well as arbitrary positive weights
+        entry = st.one_of(st.floats(0.01, 100.0), st.sampled_from([0.0, 1.0, 2.0]))
+        raw = draw(st.lists(entry, min_size=n, max_size=n))
+        assume(sum(raw[:-1]) > 0)
         weights = np.asarray(raw)
     return tmo.Problem(floor, n, 1, 10, weights=weights)
 

@@ -107,6 +107,16 @@ def test_sampled_is_valid_and_seeded(problem: tmo.Problem, seed: int) -> None:
     assert np.array_equal(m.theta, tmo.mapping.repair_array(draws, problem))
 
 
+@pytest.mark.parametrize(
+    ("k", "preset"), [(1, "paper"), (2, "paper"), (3, "paper"), (4, "paper"), (1, "published")]
+)
+def test_study_setups_as_specified(k: int, preset: str) -> None:
+    # "published" has the legacy weights, whose zero entry is out of index order
+    problem = tmo.Problem.setup(k, preset=preset)
+    assert greedy.min_dist(problem).theta.tolist() == greedy_ref.min_dist(problem)
+    assert greedy.cluster(problem).theta.tolist() == greedy_ref.cluster(problem)
+
+
 @pytest.mark.parametrize("k", [1, 2, 3, 4])
 def test_study_setups(k: int) -> None:
     problem = tmo.Problem.setup(k)

@@ -87,3 +87,17 @@ def test_measures_match_the_reference(problem: tmo.Problem, seed: int, share: fl
     amdw, acd = amdw_acd(theta, problem, top_share=share)[0]
     ref = greedy_ref.measures(theta, problem, top_destinations(problem, share).tolist())
     assert (amdw, acd) == pytest.approx(ref, rel=1e-9, abs=1e-12)
+
+
+@native
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_study_setups_match_the_reference(k: int) -> None:
+    problem = tmo.Problem.setup(k)
+    maps = [tmo.mapping.min_dist(problem), tmo.mapping.cluster(problem), tmo.mapping.sampled(problem, seed=k)]
+    out = amdw_acd(maps)
+    top = top_destinations(problem).tolist()
+    for m, row in zip(maps, out, strict=True):
+        assert tuple(row) == pytest.approx(greedy_ref.measures(m.theta, problem, top), rel=1e-9)
+    # the greedy mappings do what they are named for
+    assert out[0, 0] < out[2, 0]  # min-dist: nearer the workstations than sampled
+    assert out[1, 1] < out[2, 1]  # cluster: tighter than sampled
