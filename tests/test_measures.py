@@ -78,6 +78,10 @@ def test_input_forms(small_problem: tmo.Problem, small_mappings: list[tmo.Mappin
         amdw_acd(np.zeros(small_problem.n_chutes, dtype=np.int64), small_problem)  # not valid
     with pytest.raises(tmo.ConfigError, match="top_share"):
         amdw_acd(thetas, small_problem, top_share=0.0)
+    assert amdw_acd([]).shape == (0, 2)
+    other = tmo.mapping.min_dist(tmo.Problem.setup(2))
+    with pytest.raises(tmo.MappingError, match="mapping 1 is of floor 'sortation_33_57_105-chutes'"):
+        amdw_acd([small_mappings[0], other])
 
 
 @native

@@ -95,17 +95,28 @@ def amdw_acd(
         top_share: Share of high-volume destinations (see :func:`top_destinations`).
 
     Returns:
-        ``[B, 2]`` float64: column 0 AMDW, column 1 ACD (``B = 1`` for a single mapping).
+        ``[B, 2]`` float64: column 0 AMDW, column 1 ACD (``B = 1`` for a single mapping, 0 for an empty
+        sequence).
 
     Raises:
-        MappingError: If the arrays are not valid mappings of M entries.
+        MappingError: If the arrays are not valid mappings of M entries, or the mappings are of different
+            floors.
         ConfigError: If ``problem`` is missing for arrays, or ``top_share`` is not in ``(0, 1]``.
     """
+    share = _check_share(top_share)
     if isinstance(mappings, Mapping):
         mappings = [mappings]
-    if isinstance(mappings, Sequence) and mappings and all(isinstance(x, Mapping) for x in mappings):
+    if isinstance(mappings, Sequence) and not isinstance(mappings, str) and len(mappings) == 0:
+        return np.empty((0, 2), dtype=np.float64)
+    if isinstance(mappings, Sequence) and all(isinstance(x, Mapping) for x in mappings):
         maps = [x for x in mappings if isinstance(x, Mapping)]
         problem = maps[0].problem if problem is None else problem
+        other = next((i for i, x in enumerate(maps) if x.problem.floor != problem.floor), None)
+        if other is not None:
+            raise MappingError(
+                f"mapping {other} is of floor {maps[other].problem.floor.name!r}, not "
+                f"{problem.floor.name!r}: measure mappings of one floor per call"
+            )
         thetas = np.stack([x.theta for x in maps])
     else:
         if problem is None:
@@ -117,4 +128,4 @@ def amdw_acd(
             )
         thetas = arr.reshape(1, -1) if arr.ndim == 1 else arr
     thetas = np.ascontiguousarray(thetas, dtype=np.int64)
-    return _core.measures_batch(problem, thetas, top_share=_check_share(top_share))
+    return _core.measures_batch(problem, thetas, top_share=share)
