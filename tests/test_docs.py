@@ -25,9 +25,9 @@ def test_mapping_doc_examples() -> None:
     _run(test)
 
 
-# by name: `tmo.mapping.repair` is the function, which shadows its module
+# by module name (the package namespace holds the functions)
 @pytest.mark.parametrize(
-    "name", ["tmo.mapping.validity", "tmo.mapping.repair", "tmo.mapping.greedy", "tmo.measures"]
+    "name", ["tmo.mapping.validity", "tmo.mapping.exact_repair", "tmo.mapping.greedy", "tmo.measures"]
 )
 def test_docstring_examples(name: str) -> None:
     tests = [t for t in doctest.DocTestFinder().find(importlib.import_module(name)) if t.examples]

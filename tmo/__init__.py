@@ -13,7 +13,16 @@ Example:
 
 from tmo import mapping, measures
 from tmo._core import Floor, Problem, SimConfig, __version__, load_floor, seven_two_one
-from tmo.errors import ConfigError, FloorError, InputError, InternalError, MappingError, TmoError, TmoIOError
+from tmo.errors import (
+    ConfigError,
+    FloorError,
+    InputError,
+    InternalError,
+    MappingError,
+    SolverNotFoundError,
+    TmoError,
+    TmoIOError,
+)
 from tmo.evaluate import BatchResult, check_positions, evaluate, evaluate_batch
 from tmo.mapping import Mapping, repair
 
@@ -28,6 +37,7 @@ __all__ = [
     "MappingError",
     "Problem",
     "SimConfig",
+    "SolverNotFoundError",
     "TmoError",
     "TmoIOError",
     "__version__",

@@ -41,5 +41,9 @@ class TmoIOError(TmoError, OSError):
     """A file that cannot be read or written."""
 
 
+class SolverNotFoundError(TmoError):
+    """No CBC executable was found for ``method="milp"`` repair; the message says how to install one."""
+
+
 class InternalError(TmoError):
     """A broken internal invariant (a bug in tmo): please report it."""

@@ -2,8 +2,8 @@
 
 from tmo.mapping import greedy
 from tmo.mapping.core import Mapping, random_valid
+from tmo.mapping.exact_repair import SolverNotFoundError, check_feasible, find_cbc, repair, repair_array
 from tmo.mapping.greedy import cluster, min_dist, sampled
-from tmo.mapping.repair import SolverNotFoundError, check_feasible, find_cbc, repair, repair_array
 from tmo.mapping.validity import DEFAULT_DELTA, Violation, is_valid, violations, volume_bounds
 
 __all__ = [

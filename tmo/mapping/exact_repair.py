@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from tmo import _core
 from tmo._core import Problem
-from tmo.errors import ConfigError, InternalError, MappingError, TmoError
+from tmo.errors import ConfigError, InternalError, MappingError, SolverNotFoundError
 from tmo.mapping.core import Mapping
 from tmo.mapping.validity import DEFAULT_DELTA, volume_bounds
 
@@ -35,10 +35,6 @@ METHODS = ("flow", "milp")
 
 RepairMethod = Literal["flow", "milp"]
 IntArray = npt.NDArray[np.int64]
-
-
-class SolverNotFoundError(TmoError):
-    """No CBC executable was found for ``method="milp"``; the message says how to install one."""
 
 
 def check_feasible(problem: Problem, delta: float = DEFAULT_DELTA) -> IntArray:
