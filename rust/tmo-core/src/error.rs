@@ -6,7 +6,7 @@
 
 use thiserror::Error;
 
-/// Broad class of an [`Error`], used by bindings to choose an exception type.
+/// Broad class of an [`Error`](enum@Error), used by bindings to choose an exception type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ErrorKind {
     /// A floor (map) that cannot be parsed or is not a usable sortation floor.
