@@ -214,7 +214,7 @@ def find_cbc() -> str | None:
     if on_path:
         return on_path
     try:
-        from pulp.apis import coin_api  # type: ignore[import-untyped]
+        from pulp.apis import coin_api
     except ImportError:
         return None
     bundled = os.path.normpath(str(coin_api.pulp_cbc_path))
@@ -223,7 +223,7 @@ def find_cbc() -> str | None:
 
 def _cbc_solver() -> Any:
     try:
-        import pulp  # type: ignore[import-untyped]
+        import pulp
     except ImportError:
         raise SolverNotFoundError(
             "repair(method='milp') needs PuLP: `pip install pulp` (it is a dependency of tmo)"
