@@ -1,0 +1,143 @@
+"""tmo.replay: recorded runs, their GIF and their PlanViz export."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import tmo
+from tmo import replay
+
+
+@pytest.fixture(scope="module")
+def problem() -> tmo.Problem:
+    return tmo.Problem(tmo.Floor.small(), 6, 20, 100)
+
+
+@pytest.fixture(scope="module")
+def mapping(problem: tmo.Problem) -> tmo.Mapping:
+    return tmo.mapping.min_dist(problem)
+
+
+@pytest.fixture(scope="module")
+def positions(mapping: tmo.Mapping) -> np.ndarray:
+    return replay.record(mapping, horizon=30, seed=3)
+
+
+def test_record_shape_and_validity(problem: tmo.Problem, mapping: tmo.Mapping) -> None:
+    pos = replay.record(mapping)
+    assert pos.shape == (problem.horizon + 1, problem.n_agents)
+    assert pos.dtype == np.uint32
+    assert tmo.check_positions(problem.floor, pos) is None
+    # the same run as evaluate_batch's simulation 0, and reproducible
+    res = tmo.evaluate_batch([mapping], n_sims=1, seed=0, record_positions=True)
+    assert res.positions is not None
+    np.testing.assert_array_equal(pos, res.positions[0, 0])
+    np.testing.assert_array_equal(pos, replay.record(mapping))
+
+
+def test_record_other_horizon(positions: np.ndarray, problem: tmo.Problem) -> None:
+    assert positions.shape == (31, problem.n_agents)
+    assert tmo.check_positions(problem.floor, positions) is None
+
+
+@pytest.mark.parametrize(("every", "with_mapping"), [(1, True), (4, False)])
+def test_animate_writes_gif(
+    problem: tmo.Problem,
+    mapping: tmo.Mapping,
+    positions: np.ndarray,
+    tmp_path: Path,
+    every: int,
+    with_mapping: bool,
+) -> None:
+    background = mapping if with_mapping else None
+    out = replay.animate(problem, positions, tmp_path / "run.gif", every=every, fps=5, mapping=background)
+    assert out == tmp_path / "run.gif"
+    with Image.open(out) as gif:
+        assert gif.format == "GIF"
+        assert gif.n_frames == math.ceil(positions.shape[0] / every)
+
+
+def test_animate_rejects_bad_input(problem: tmo.Problem, positions: np.ndarray, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="every"):
+        replay.animate(problem, positions, tmp_path / "x.gif", every=0)
+    with pytest.raises(ValueError, match="shape"):
+        replay.animate(problem, positions[0], tmp_path / "x.gif")
+    with pytest.raises(ValueError, match="outside"):
+        replay.animate(problem, positions + 10_000, tmp_path / "x.gif")
+
+
+# a decoder written from PlanViz's documented "MAPF" model: R col + 1, L col - 1, U row + 1, D row - 1, W wait
+_STEP = {"R": (0, 1), "L": (0, -1), "U": (1, 0), "D": (-1, 0), "W": (0, 0)}
+
+
+def _decode(start: list, actions: str) -> list[tuple[int, int]]:
+    r, c = int(start[0]), int(start[1])
+    cells = [(r, c)]
+    for a in actions.split(","):
+        dr, dc = _STEP[a]
+        r, c = r + dr, c + dc
+        cells.append((r, c))
+    return cells
+
+
+def test_to_planviz_replays_to_the_recording(
+    problem: tmo.Problem, positions: np.ndarray, tmp_path: Path
+) -> None:
+    out = replay.to_planviz(problem, positions, tmp_path / "run.json")
+    doc = json.loads(out.read_text())
+    horizon, team = positions.shape[0] - 1, positions.shape[1]
+    assert doc["actionModel"] == "MAPF"
+    assert doc["AllValid"] == "Yes"
+    assert doc["teamSize"] == team
+    assert doc["makespan"] == horizon
+    assert len(doc["start"]) == len(doc["actualPaths"]) == len(doc["plannerPaths"]) == team
+    assert len(doc["events"]) == team
+    assert doc["errors"] == []
+    cols = problem.floor.cols
+    for a in range(team):
+        assert doc["start"][a][2] == "N/A"
+        assert len(doc["actualPaths"][a].split(",")) == horizon
+        assert doc["plannerPaths"][a] == doc["actualPaths"][a]
+        cells = _decode(doc["start"][a], doc["actualPaths"][a])
+        assert [r * cols + c for r, c in cells] == positions[:, a].tolist()
+    # some robot moves in every direction's axis, so the test sees both kinds of move
+    letters = set(",".join(doc["actualPaths"]).split(","))
+    assert letters <= set(_STEP)
+    assert letters & {"U", "D"}
+    assert letters & {"L", "R"}
+
+
+def test_to_planviz_writes_map(problem: tmo.Problem, positions: np.ndarray, tmp_path: Path) -> None:
+    replay.to_planviz(problem, positions, tmp_path / "run.json")
+    lines = (tmp_path / "run.map").read_text().splitlines()
+    floor = problem.floor
+    assert lines[:4] == ["type octile", f"height {floor.rows}", f"width {floor.cols}", "map"]
+    grid = lines[4:]
+    assert len(grid) == floor.rows
+    assert all(len(row) == floor.cols for row in grid)
+    assert set("".join(grid)) <= set("@T.SE")  # letters PlanViz's loader keeps
+    for r, (row, tmo_row) in enumerate(zip(grid, floor.layout, strict=True)):
+        for c, (ch, tmo_ch) in enumerate(zip(row, tmo_row, strict=True)):
+            assert ch == {"w": "S", "e": "E"}.get(tmo_ch, tmo_ch), (r, c)
+
+
+def test_planviz_actions_rejects_jumps(problem: tmo.Problem) -> None:
+    floor = problem.floor
+    free = [i for i, ch in enumerate("".join(floor.layout)) if ch == "."]
+    pos = np.array([[free[0]], [free[0] + 2]], dtype=np.uint32)
+    with pytest.raises(ValueError, match="jumps"):
+        replay.planviz_actions(floor, pos)
+    # a row-wrap is not a move either: the last column of one row to the first of the next
+    wrap = np.array([[floor.cols - 1], [floor.cols]], dtype=np.uint32)
+    with pytest.raises(ValueError, match="jumps"):
+        replay.planviz_actions(floor, wrap)

@@ -1,0 +1,403 @@
+"""Pictures of mappings, optimisation runs and robot counts (matplotlib).
+
+Every plot function takes ``ax=None`` (a new figure is made when it is ``None``), draws into that Axes and
+returns it; none calls ``plt.show()`` or saves a file, so the caller decides what happens to the figure.
+
+Example:
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import tmo, tmo.plots
+    >>> problem = tmo.Problem(tmo.Floor.small(), 6, 20, 100)
+    >>> ax = tmo.plots.plot_mapping(tmo.mapping.min_dist(problem))
+    >>> ax.figure.savefig("mapping.png")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Mapping as MappingABC
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+import numpy.typing as npt
+from matplotlib.axes import Axes
+from matplotlib.colors import to_rgba
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from tmo._core import Floor, Problem
+from tmo.evaluate import evaluate_batch
+from tmo.mapping import Mapping
+
+__all__ = [
+    "chute_colors",
+    "floor_image",
+    "plot_archive",
+    "plot_mapping",
+    "plot_progress",
+    "plot_throughput_vs_robots",
+    "top_destinations",
+]
+
+RGBA = npt.NDArray[np.float64]
+
+#: Cell colours of the floor (``T`` obstacle, ``.`` floor, ``e`` endpoint, ``w`` workstation, ``@`` unmapped
+#: chute).
+CELL_COLORS = {
+    "T": "#2b2b2b",
+    ".": "#f7f7f4",
+    "e": "#dde6f0",
+    "w": "#f2b134",
+    "@": "#9a9a9a",
+}
+#: Colour of recirculation chutes (drawn with a white cross on top).
+RECIRCULATION_COLOR = "#000000"
+#: Distinct colours of the top destinations: matplotlib's tab10 with its grey (which would read as "other
+#: destination") replaced by a dark plum.
+TOP_COLORS = tuple(
+    to_rgba(c)
+    for c in ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#8c0a5a",
+              "#bcbd22", "#17becf")
+)  # fmt: skip
+# greys of the other destinations: light enough to stay apart from the dark obstacles and black recirculation
+_GREYS = np.linspace(0.42, 0.82, 7)
+
+
+def top_destinations(problem: Problem, top: int = 10) -> npt.NDArray[np.int64]:
+    """The ``min(top, N - 1)`` package destinations of largest weight, heaviest first (ties by index).
+
+    Args:
+        problem: The problem (its weights; recirculation, destination ``N - 1``, is never among them).
+        top: How many to return at most.
+
+    Returns:
+        ``[min(top, N - 1)]`` destination indices.
+    """
+    w = problem.weights[: problem.n_destinations - 1]
+    order = np.argsort(-w, kind="stable")
+    return np.asarray(order[: max(0, min(top, w.size))], dtype=np.int64)
+
+
+def chute_colors(mapping: Mapping, *, top: int = 10) -> RGBA:
+    """The RGBA colour of every chute as :func:`plot_mapping` draws it.
+
+    Chutes of the ``top`` heaviest destinations get one distinct colour per destination (tab10 for up to
+    10, a wider qualitative map beyond), chutes of other package destinations a grey (by destination index),
+    recirculation chutes black.
+
+    Args:
+        mapping: The mapping.
+        top: How many destinations to distinguish.
+
+    Returns:
+        ``[M, 4]`` colours in chute order.
+    """
+    problem = mapping.problem
+    n = problem.n_destinations
+    tops = top_destinations(problem, top)
+    palette = TOP_COLORS if tops.size <= len(TOP_COLORS) else _wide_palette(tops.size)
+    by_dest = np.empty((n, 4))
+    for d in range(n - 1):
+        g = _GREYS[d % _GREYS.size]
+        by_dest[d] = (g, g, g, 1.0)
+    for rank, d in enumerate(tops):
+        by_dest[d] = palette[rank]
+    by_dest[n - 1] = to_rgba(RECIRCULATION_COLOR)
+    return np.asarray(by_dest[mapping.theta], dtype=np.float64)
+
+
+def _wide_palette(k: int) -> tuple[tuple[float, float, float, float], ...]:
+    cmap = plt.get_cmap("tab20") if k <= 20 else plt.get_cmap("hsv")
+    if k <= 20:
+        return tuple(cmap(i) for i in range(k))
+    return tuple(cmap(i / k) for i in range(k))
+
+
+def floor_image(floor: Floor, colors: RGBA | None = None) -> RGBA:
+    """An RGBA image ``[rows, cols, 4]`` of the floor, row 0 first.
+
+    Args:
+        floor: The floor.
+        colors: Optional ``[M, 4]`` chute colours (e.g. :func:`chute_colors`); unmapped chutes are grey.
+
+    Returns:
+        The image, ready for ``ax.imshow``.
+    """
+    lut = {ch: to_rgba(c) for ch, c in CELL_COLORS.items()}
+    img = np.array([[lut.get(ch, lut["."]) for ch in row] for row in floor.layout], dtype=np.float64)
+    if colors is not None:
+        cells = floor.chutes
+        if colors.shape != (cells.size, 4):
+            raise ValueError(f"colors must have shape ({cells.size}, 4) for this floor, got {colors.shape}")
+        img.reshape(-1, 4)[cells] = colors
+    return img
+
+
+def _new_ax(ax: Axes | None, figsize: tuple[float, float] = (6.4, 4.8)) -> Axes:
+    if ax is not None:
+        return ax
+    _, new = plt.subplots(figsize=figsize)
+    return new
+
+
+def _draw_floor(ax: Axes, floor: Floor, colors: RGBA | None, recirculation: npt.NDArray[np.int64]) -> None:
+    """Draws the floor image with the cell centre of (row r, column c) at (c, r), row 0 at the top."""
+    ax.imshow(floor_image(floor, colors), origin="upper", interpolation="nearest", aspect="equal")
+    if recirculation.size:
+        rc = np.array([floor.coords(int(c)) for c in recirculation])
+        ax.scatter(rc[:, 1], rc[:, 0], marker="x", s=12, c="white", linewidths=0.8, zorder=3)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def plot_mapping(mapping: Mapping, *, ax: Axes | None = None, top: int = 10, legend: bool = True) -> Axes:
+    """Draws a mapping on its floor, like the study's figures.
+
+    Obstacles are dark, floor cells light, endpoints faint blue, workstations amber; each chute is coloured
+    by its destination: the ``top`` heaviest destinations each with a distinct colour (named in the legend
+    with their share of the volume), the other package destinations in greys, recirculation chutes black
+    with a white cross. Row 0 is at the top; cells are square.
+
+    Args:
+        mapping: The mapping to draw.
+        ax: Axes to draw into; a new figure when ``None``.
+        top: How many destinations to distinguish.
+        legend: Whether to add the legend (outside the floor, on the right).
+
+    Returns:
+        The Axes.
+    """
+    problem = mapping.problem
+    floor = problem.floor
+    ax = _new_ax(ax, (max(4.0, 0.16 * floor.cols + 3.0), max(3.0, 0.16 * floor.rows)))
+    colors = chute_colors(mapping, top=top)
+    recirc = floor.chutes[mapping.theta == problem.n_destinations - 1]
+    _draw_floor(ax, floor, colors, np.asarray(recirc, dtype=np.int64))
+    ax.set_title(f"{floor.name}: {problem.n_destinations} destinations on {problem.n_chutes} chutes")
+    if legend:
+        tops = top_destinations(problem, top)
+        palette = TOP_COLORS if tops.size <= len(TOP_COLORS) else _wide_palette(tops.size)
+        handles: list[Any] = [
+            Patch(
+                facecolor=palette[rank],
+                label=f"destination {d} ({100 * problem.weights[d]:.1f}%)",
+            )
+            for rank, d in enumerate(tops)
+        ]
+        if problem.n_destinations - 1 > tops.size:
+            handles.append(Patch(facecolor=str(_GREYS[2]), label="other destinations"))
+        square = Line2D([], [], marker="s", markersize=8, color=RECIRCULATION_COLOR, linestyle="none")
+        cross = Line2D([], [], marker="x", markersize=5, color="white", linestyle="none")
+        handles += [
+            (square, cross),
+            Patch(facecolor=CELL_COLORS["w"], label="workstation"),
+            Patch(facecolor=CELL_COLORS["e"], edgecolor="#b0b8c0", label="endpoint"),
+            Patch(facecolor=CELL_COLORS["T"], label="obstacle"),
+        ]
+        labels = [h.get_label() if not isinstance(h, tuple) else "recirculation" for h in handles]
+        ax.legend(
+            handles=handles,
+            labels=labels,
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            fontsize="small",
+            frameon=False,
+        )
+    return ax
+
+
+def _read_csv(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _history_rows(history: str | Path | Sequence[MappingABC[str, float]]) -> list[dict[str, float]]:
+    if isinstance(history, (str, Path)):
+        path = Path(history)
+        if path.is_dir():
+            path = path / "history.csv"
+        if not path.is_file():
+            raise FileNotFoundError(f"no history at {path}: pass a run folder or its history.csv")
+        raw: Sequence[MappingABC[str, Any]] = _read_csv(path)
+    else:
+        raw = history
+    rows = [{k: float(v) for k, v in row.items() if v not in ("", None)} for row in raw]
+    for key in ("evaluations", "best", "mean"):
+        if rows and key not in rows[0]:
+            raise ValueError(f"history rows need the column {key!r}; got {sorted(rows[0])}")
+    return rows
+
+
+def plot_progress(
+    history: str | Path | Sequence[MappingABC[str, float]],
+    *,
+    ax: Axes | None = None,
+    label: str | None = None,
+) -> Axes:
+    """Best-so-far and per-iteration mean throughput against the number of evaluated mappings.
+
+    Args:
+        history: A run folder, its ``history.csv``, or the rows themselves (dicts with at least
+            ``evaluations``, ``best`` and ``mean``).
+        ax: Axes to draw into; a new figure when ``None``.
+        label: Name of the run in the legend (e.g. the method); several runs can share one Axes.
+
+    Returns:
+        The Axes.
+    """
+    rows = _history_rows(history)
+    ax = _new_ax(ax)
+    x = np.array([r["evaluations"] for r in rows])
+    prefix = f"{label}: " if label else ""
+    (line,) = ax.plot(x, [r["best"] for r in rows], label=f"{prefix}best so far")
+    ax.plot(
+        x,
+        [r["mean"] for r in rows],
+        linestyle=":",
+        color=line.get_color(),
+        alpha=0.8,
+        label=f"{prefix}mean of iteration",
+    )
+    ax.set_xlabel("evaluated mappings")
+    ax.set_ylabel("throughput (packages / step)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    return ax
+
+
+def _archive_ranges(run_dir: Path) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """The archive's (AMDW, ACD) ranges from a run folder's config.json, when it records them."""
+    path = run_dir / "config.json"
+    if not path.is_file():
+        return None
+    try:
+        cfg = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    for holder in (cfg, cfg.get("config", {}) if isinstance(cfg, dict) else {}):
+        ranges = holder.get("ranges") if isinstance(holder, dict) else None
+        if isinstance(ranges, list) and len(ranges) == 2 and all(len(r) == 2 for r in ranges):
+            return (float(ranges[0][0]), float(ranges[0][1])), (float(ranges[1][0]), float(ranges[1][1]))
+    return None
+
+
+def plot_archive(archive: str | Path, *, ax: Axes | None = None, dims: tuple[int, int] | None = None) -> Axes:
+    """Heatmap of a MAP-Elites archive: each cell's elite throughput, empty cells blank.
+
+    Args:
+        archive: A run folder or its ``archive.csv`` (columns ``index_0, index_1, amdw, acd, throughput,
+            theta``). When the folder's ``config.json`` records the archive ``ranges``, the axes show AMDW
+            and ACD values; otherwise cell indices.
+        ax: Axes to draw into; a new figure when ``None``.
+        dims: Cells along AMDW and ACD; inferred from the largest indices when ``None``.
+
+    Returns:
+        The Axes (a colour bar is added beside it).
+    """
+    path = Path(archive)
+    run_dir = path if path.is_dir() else path.parent
+    if path.is_dir():
+        path = path / "archive.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"no archive at {path}: pass a MAP-Elites run folder or its archive.csv")
+    rows = _read_csv(path)
+    i0 = np.array([int(r["index_0"]) for r in rows], dtype=np.int64)
+    i1 = np.array([int(r["index_1"]) for r in rows], dtype=np.int64)
+    tp = np.array([float(r["throughput"]) for r in rows])
+    if dims is None:
+        dims = (int(i0.max()) + 1 if i0.size else 1, int(i1.max()) + 1 if i1.size else 1)
+    if i0.size and (i0.max() >= dims[0] or i1.max() >= dims[1] or min(i0.min(), i1.min()) < 0):
+        raise ValueError(f"archive indices exceed dims {dims}: pass the archive's dims or None")
+    grid = np.full((dims[1], dims[0]), np.nan)
+    grid[i1, i0] = tp
+    ax = _new_ax(ax)
+    ranges = _archive_ranges(run_dir)
+    if ranges is not None:
+        extent = (ranges[0][0], ranges[0][1], ranges[1][0], ranges[1][1])
+        ax.set_xlabel("AMDW")
+        ax.set_ylabel("ACD")
+    else:
+        extent = (-0.5, dims[0] - 0.5, -0.5, dims[1] - 0.5)
+        ax.set_xlabel("AMDW (archive cell)")
+        ax.set_ylabel("ACD (archive cell)")
+    cmap = plt.get_cmap("viridis").with_extremes(bad=(1.0, 1.0, 1.0, 0.0))
+    im = ax.imshow(
+        np.ma.masked_invalid(grid),
+        origin="lower",
+        cmap=cmap,
+        interpolation="nearest",
+        aspect="auto",
+        extent=extent,
+    )
+    ax.figure.colorbar(im, ax=ax, label="throughput (packages / step)")
+    ax.set_title(f"archive: {int(np.isfinite(grid).sum())} of {dims[0] * dims[1]} cells filled")
+    return ax
+
+
+# 97.5% quantiles of Student's t for 1..30 degrees of freedom (two-sided 95% interval)
+_T975 = (
+    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+    2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+    2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+)  # fmt: skip
+
+
+def t_quantile_975(df: int) -> float:
+    """The 97.5% quantile of Student's t with ``df`` degrees of freedom (1.96 beyond 30, a close bound)."""
+    if df < 1:
+        raise ValueError(f"degrees of freedom must be at least 1, got {df}")
+    return _T975[df - 1] if df <= len(_T975) else 1.96 + 2.4 / df
+
+
+def plot_throughput_vs_robots(
+    problem: Problem,
+    mappings: MappingABC[str, Mapping],
+    robots: Sequence[int],
+    *,
+    n_sims: int = 10,
+    seed: int = 0,
+    ax: Axes | None = None,
+) -> Axes:
+    """Throughput of several mappings against the number of robots: mean and 95% t-interval.
+
+    Each mapping is simulated ``n_sims`` times at every robot count ``k`` on ``problem.replace(n_agents=k)``.
+    All mappings use the same random streams (common random numbers), so their curves differ by the
+    mapping, not by the draw.
+
+    Args:
+        problem: The problem (its floor, N, weights, horizon and configuration are kept).
+        mappings: ``{label: mapping}`` of mappings of ``problem``'s floor.
+        robots: Robot counts to simulate.
+        n_sims: Simulations per mapping and robot count (at least 2 for an interval).
+        seed: Master seed.
+        ax: Axes to draw into; a new figure when ``None``.
+
+    Returns:
+        The Axes.
+    """
+    if not mappings or not robots:
+        raise ValueError("pass at least one mapping and one robot count")
+    ks = [int(k) for k in robots]
+    half = t_quantile_975(n_sims - 1) if n_sims > 1 else 0.0
+    ax = _new_ax(ax)
+    for label, m in mappings.items():
+        means, lo, hi = [], [], []
+        for k in ks:
+            p = problem.replace(n_agents=k)
+            res = evaluate_batch([Mapping(m.theta, p)], p, n_sims=n_sims, seed=seed)
+            mu, se = float(res.mean()[0]), float(res.sem()[0])
+            means.append(mu)
+            lo.append(mu - half * se)
+            hi.append(mu + half * se)
+        (line,) = ax.plot(ks, means, marker="o", markersize=4, label=label)
+        ax.fill_between(ks, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
+    ax.set_xlabel("robots")
+    ax.set_ylabel("throughput (packages / step)")
+    ax.set_title(f"{problem.floor.name}, T = {problem.horizon}: mean and 95% interval of {n_sims} runs")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    return ax

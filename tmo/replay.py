@@ -1,0 +1,228 @@
+"""Watching a floor move: record one simulation, animate it as a GIF, export it for PlanViz.
+
+:func:`record` runs one simulation with ``record_positions=True`` and returns every robot's cell at every
+step; :func:`animate` draws those positions over the floor with matplotlib and writes a GIF (Pillow);
+:func:`to_planviz` writes them in the JSON plan format of the League of Robot Runners' PlanViz viewer
+(rotation-free ``"MAPF"`` action model) together with the floor as a MovingAI ``.map`` file.
+
+Example:
+    >>> import tmo, tmo.replay
+    >>> problem = tmo.Problem(tmo.Floor.small(), 6, 20, 100)
+    >>> positions = tmo.replay.record(tmo.mapping.min_dist(problem), horizon=30)
+    >>> positions.shape
+    (31, 20)
+    >>> tmo.replay.to_planviz(problem, positions, "run.json")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib.animation import FuncAnimation, PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from tmo._core import Floor, Problem
+from tmo.evaluate import evaluate_batch
+from tmo.mapping import Mapping
+from tmo.plots import _draw_floor, chute_colors
+
+__all__ = ["PLANVIZ_MOVES", "animate", "planviz_actions", "planviz_map", "record", "to_planviz"]
+
+#: PlanViz's rotation-free ("MAPF") actions as (row, column) steps. PlanViz decodes ``U`` as row + 1 and
+#: ``D`` as row - 1 (its own documented convention, kept from the LoRR decoder), ``R`` / ``L`` as column
+#: + 1 / - 1 and ``W`` as a wait.
+PLANVIZ_MOVES: dict[tuple[int, int], str] = {
+    (0, 0): "W",
+    (1, 0): "U",
+    (-1, 0): "D",
+    (0, 1): "R",
+    (0, -1): "L",
+}
+
+
+def record(mapping: Mapping, *, horizon: int | None = None, seed: int = 0) -> npt.NDArray[np.uint32]:
+    """Simulates a mapping once and returns every robot's cell at every step.
+
+    Args:
+        mapping: The mapping (its problem gives the floor, robots and horizon).
+        horizon: Another horizon T (default: the problem's).
+        seed: Master seed (the run is simulation 0 of mapping 0 under this seed).
+
+    Returns:
+        ``[T + 1, N_a]`` cell ids (``row * cols + col``), row 0 the initial positions.
+    """
+    problem = mapping.problem
+    if horizon is not None:
+        problem = problem.replace(horizon=horizon)
+        mapping = Mapping(mapping.theta, problem)
+    res = evaluate_batch([mapping], problem, n_sims=1, seed=seed, record_positions=True)
+    assert res.positions is not None
+    return np.ascontiguousarray(res.positions[0, 0], dtype=np.uint32)
+
+
+def _as_positions(floor: Floor, positions: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    pos = np.asarray(positions)
+    if pos.ndim != 2 or pos.shape[0] < 1 or pos.shape[1] < 1:
+        raise ValueError(f"positions must be a [T + 1, N_a] array of cell ids, got shape {pos.shape}")
+    if not np.issubdtype(pos.dtype, np.integer):
+        raise ValueError(f"positions must hold integer cell ids, got dtype {pos.dtype}")
+    pos = pos.astype(np.int64)
+    n_cells = floor.rows * floor.cols
+    if pos.min() < 0 or pos.max() >= n_cells:
+        raise ValueError(f"positions hold cell ids outside 0..{n_cells - 1} of floor {floor.name}")
+    return pos
+
+
+def animate(
+    problem: Problem,
+    positions: npt.ArrayLike,
+    path: str | Path,
+    *,
+    every: int = 1,
+    fps: int = 10,
+    mapping: Mapping | None = None,
+) -> Path:
+    """Writes a GIF of the robots moving over the floor.
+
+    Frames show steps ``0, every, 2 * every, ...`` up to T (``ceil((T + 1) / every)`` frames). The floor is
+    drawn as in :func:`tmo.plots.plot_mapping`, with the mapping's chute colours when ``mapping`` is given
+    (grey chutes otherwise); robots are blue dots.
+
+    Args:
+        problem: The problem the positions were recorded on.
+        positions: ``[T + 1, N_a]`` cell ids, e.g. from :func:`record`.
+        path: Where to write the GIF.
+        every: Draw every ``every``-th step.
+        fps: Frames per second of the GIF.
+        mapping: Optional mapping whose chute colours form the background.
+
+    Returns:
+        The path written.
+    """
+    if every < 1 or fps < 1:
+        raise ValueError(f"every and fps must be at least 1, got every={every}, fps={fps}")
+    floor = problem.floor
+    pos = _as_positions(floor, positions)
+    steps = list(range(0, pos.shape[0], every))
+    rows, cols = np.divmod(pos, floor.cols)
+
+    scale = min(0.25, 6.0 / max(floor.rows, floor.cols))
+    fig = Figure(figsize=(max(2.0, floor.cols * scale), max(2.0, floor.rows * scale + 0.35)), dpi=80)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.01, 0.01, 0.98, 0.9))
+    colors = chute_colors(mapping, top=10) if mapping is not None else None
+    recirc = (
+        floor.chutes[mapping.theta == problem.n_destinations - 1]
+        if mapping is not None
+        else np.zeros(0, dtype=np.int64)
+    )
+    _draw_floor(ax, floor, colors, np.asarray(recirc, dtype=np.int64))
+    dots = ax.scatter(cols[0], rows[0], s=max(4.0, 900.0 / max(floor.rows, floor.cols)), c="#1f5fbf",
+                      edgecolors="white", linewidths=0.5, zorder=4)  # fmt: skip
+    title = ax.set_title("", fontsize=9)
+
+    def draw(t: int) -> tuple[Any, ...]:
+        dots.set_offsets(np.column_stack([cols[t], rows[t]]))
+        title.set_text(f"{floor.name}: t = {t} of {pos.shape[0] - 1}, {pos.shape[1]} robots")
+        return dots, title
+
+    anim = FuncAnimation(fig, draw, frames=steps, blit=False, repeat=False, cache_frame_data=False)
+    out = Path(path)
+    anim.save(str(out), writer=PillowWriter(fps=fps))
+    return out
+
+
+def planviz_actions(floor: Floor, positions: npt.ArrayLike) -> list[str]:
+    """Each robot's moves as PlanViz "MAPF" actions (see :data:`PLANVIZ_MOVES`).
+
+    Args:
+        floor: The floor of the positions.
+        positions: ``[T + 1, N_a]`` cell ids.
+
+    Returns:
+        ``N_a`` lists joined by commas, each of T actions.
+
+    Raises:
+        ValueError: If a robot jumps between cells that are not 4-neighbours.
+    """
+    pos = _as_positions(floor, positions)
+    r, c = np.divmod(pos, floor.cols)
+    dr, dc = np.diff(r, axis=0), np.diff(c, axis=0)
+    bad = np.abs(dr) + np.abs(dc) > 1
+    if bad.any():
+        t, a = (int(x[0]) for x in np.nonzero(bad))
+        raise ValueError(f"robot {a} jumps from cell {pos[t, a]} to {pos[t + 1, a]} at step {t}: not a move")
+    return [
+        ",".join(PLANVIZ_MOVES[(int(dr[t, a]), int(dc[t, a]))] for t in range(dr.shape[0]))
+        for a in range(pos.shape[1])
+    ]
+
+
+def to_planviz(problem: Problem, positions: npt.ArrayLike, path: str | Path) -> Path:
+    """Writes a recorded run as a PlanViz plan (JSON) and the floor as a MovingAI ``.map`` beside it.
+
+    The JSON follows the League of Robot Runners' output format with the rotation-free action model:
+    ``actionModel`` ``"MAPF"``, ``start`` as ``[row, col, "N/A"]`` per robot, ``actualPaths`` (and the same
+    ``plannerPaths``) as comma-separated actions (:data:`PLANVIZ_MOVES`). The map is written to ``path``
+    with the suffix ``.map`` in PlanViz's letters (:func:`planviz_map`); open both with
+    ``python3 plan_viz.py --map RUN.map --plan RUN.json`` from PlanViz's ``script`` folder.
+
+    Args:
+        problem: The problem the positions were recorded on.
+        positions: ``[T + 1, N_a]`` cell ids, e.g. from :func:`record`.
+        path: Where to write the JSON plan.
+
+    Returns:
+        The JSON path written.
+    """
+    floor = problem.floor
+    pos = _as_positions(floor, positions)
+    actions = planviz_actions(floor, pos)
+    horizon, team = pos.shape[0] - 1, pos.shape[1]
+    moved = np.diff(pos, axis=0) != 0
+    # cost of a robot: steps until its last move (waits at the end are free), as the Start-Kit counts it
+    last = np.where(moved.any(axis=0), horizon - np.argmax(moved[::-1], axis=0), 0)
+    doc = {
+        "version": "2023 LoRR",
+        "actionModel": "MAPF",
+        "AllValid": "Yes",
+        "teamSize": team,
+        "start": [[int(p // floor.cols), int(p % floor.cols), "N/A"] for p in pos[0]],
+        "numTaskFinished": 0,
+        "sumOfCost": int(last.sum()),
+        "makespan": horizon,
+        "actualPaths": actions,
+        "plannerPaths": actions,
+        "plannerTimes": [],
+        "errors": [],
+        "events": [[] for _ in range(team)],
+        "tasks": [],
+    }
+    out = Path(path)
+    out.write_text(json.dumps(doc))
+    out.with_suffix(".map").write_text(planviz_map(floor))
+    return out
+
+
+def planviz_map(floor: Floor) -> str:
+    """The floor as a MovingAI ``.map`` in the letters PlanViz reads.
+
+    :meth:`tmo.Floor.to_movingai` writes tmo's own cell letters; PlanViz's map loader knows only ``@`` and
+    ``T`` (obstacles), ``.`` and ``S`` (free), ``E`` (free, drawn as an emitter) and rejects a row with other
+    letters. This translates workstations ``w`` to service points ``S`` and endpoints ``e`` to emitters
+    ``E`` (the League of Robot Runners' pick-up and delivery letters); chutes ``@`` and obstacles ``T`` stay
+    obstacles.
+
+    Args:
+        floor: The floor.
+
+    Returns:
+        The ``.map`` text.
+    """
+    head, sep, grid = floor.to_movingai().partition("map\n")
+    return head + sep + grid.translate(str.maketrans("we", "SE"))
