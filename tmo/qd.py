@@ -1,0 +1,481 @@
+"""MAP-Elites over (AMDW, ACD) with pyribs: the study's quality-diversity optimiser (SPEC section 7).
+
+Mouret and Clune, "Illuminating search spaces by mapping elites" (2015), as the study applies it to
+destination-to-chute task mappings: a :class:`ribs.archives.GridArchive` (default 25 x 25) over the two
+measures of :func:`tmo.measures.amdw_acd` keeps the best mapping per cell. The first batch is the study's
+initial population (:func:`tmo.mutation.initial_population`: sampled mappings, plus the min-dist and cluster
+greedy mappings when ``greedy_init``); each later batch draws ``lam`` parents uniformly from the archive's
+elites, mutates each with :func:`tmo.mutation.geometric_mutation` and repairs it with
+:func:`tmo.mapping.repair_array`. The objective is the mean throughput over ``n_sims`` simulations
+(:func:`tmo.evaluate_batch`, mapping ``i`` of the run using the random streams of index ``i``).
+
+Every iteration writes its run folder (:class:`tmo.runs.RunFolder`): the checkpoint (pyribs scheduler with its
+archive and emitter, every random generator state, the evaluation count and the history), ``history.csv``,
+``archive.csv`` and the best mapping. ``resume=DIR`` continues a run and ends with exactly the result of an
+uninterrupted run with the same configuration.
+
+Example:
+    >>> import tmo
+    >>> from tmo.qd import MapElitesConfig, run_map_elites
+    >>> import pathlib, tempfile
+    >>> problem = tmo.Problem(tmo.Floor.small(), 6, 20, 200)
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "run"
+    >>> res = run_map_elites(problem, MapElitesConfig(lam=8, n_evals=40, n_sims=2), out=out, progress=False)
+    >>> res.n_evals, res.archive_size > 1, sorted(p.name for p in out.iterdir())[:3]
+    (40, True, ['archive.csv', 'best.json', 'best.npy'])
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import numpy.typing as npt
+from ribs.archives import GridArchive
+from ribs.emitters import EmitterBase
+from ribs.schedulers import Scheduler
+from tqdm import tqdm
+
+from tmo._core import Problem
+from tmo.errors import ConfigError, InternalError
+from tmo.evaluate import evaluate_batch
+from tmo.mapping.core import Mapping
+from tmo.mapping.exact_repair import check_feasible, repair_array
+from tmo.mapping.validity import DEFAULT_DELTA
+from tmo.measures import DEFAULT_TOP_SHARE, amdw_acd, chute_workstation_distance, top_destinations
+from tmo.mutation import geometric_mutation, initial_population
+from tmo.runs import RunFolder
+
+__all__ = ["MapElitesConfig", "QDResult", "default_ranges", "run_map_elites"]
+
+IntArray = npt.NDArray[np.int64]
+Ranges = tuple[tuple[float, float], tuple[float, float]]
+
+#: Checkpoint layout version (bump when the pickled state changes shape).
+_CHECKPOINT_FORMAT = 1
+#: History columns of a MAP-Elites run, in order.
+HISTORY_COLUMNS = (
+    "iteration",
+    "evaluations",
+    "best",
+    "mean",
+    "evals_per_s",
+    "elapsed_s",
+    "archive_size",
+    "coverage",
+    "qd_score",
+)
+#: archive.csv columns, in order.
+ARCHIVE_COLUMNS = ("index_0", "index_1", "amdw", "acd", "throughput", "theta")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MapElitesConfig:
+    """Parameters of a MAP-Elites run (the study's defaults, but a 100,000-evaluation budget).
+
+    Attributes:
+        lam: Mappings per batch (lambda): the initial population and each later batch of mutants.
+        n_sims: Simulations per mapping (N_e); the objective is their mean throughput.
+        n_evals: Evaluated mappings after which the run stops (N_eval; the study used 100,000 for setups 1
+            and 2, 200,000 for setups 3 and 4). The last batch is cut to fit.
+        greedy_init: Replace the last two initial mappings by the min-dist and cluster greedy mappings.
+        seed: Master seed of the whole run: simulations, initialisation, mutation and parent choice.
+        p_mutation: Parameter p of the geometric number of mutated chutes (mean 1/p).
+        delta: Slack factor of the volume bounds ``U_j`` that repair enforces.
+        dims: Archive cells along AMDW and ACD.
+        ranges: ``((amdw_lo, amdw_hi), (acd_lo, acd_hi))`` archive bounds; None derives them from the floor
+            with :func:`default_ranges`. Mappings outside fall into the edge cells (pyribs clips the cell
+            index; the stored measures are the true values).
+        top_share: Share of high-volume destinations the measures are taken over.
+        n_threads: Threads for simulation and repair (None = all cores); never changes results.
+    """
+
+    lam: int = 100
+    n_sims: int = 5
+    n_evals: int = 100_000
+    greedy_init: bool = False
+    seed: int = 0
+    p_mutation: float = 0.5
+    delta: float = DEFAULT_DELTA
+    dims: tuple[int, int] = (25, 25)
+    ranges: Ranges | None = None
+    top_share: float = DEFAULT_TOP_SHARE
+    n_threads: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("lam", "n_sims", "n_evals"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ConfigError(f"MapElitesConfig.{name} must be an integer >= 1, got {value!r}")
+        if self.greedy_init and min(self.lam, self.n_evals) < 2:
+            raise ConfigError(
+                "greedy_init puts the two greedy mappings into the initial population: use lam >= 2 and "
+                f"n_evals >= 2 (got lam={self.lam}, n_evals={self.n_evals})"
+            )
+        if not (isinstance(self.seed, int) and 0 <= self.seed < 2**64):
+            raise ConfigError(f"MapElitesConfig.seed must be an integer in [0, 2**64), got {self.seed!r}")
+        if not (math.isfinite(self.p_mutation) and 0.0 < self.p_mutation <= 1.0):
+            raise ConfigError(
+                f"MapElitesConfig.p_mutation must be in (0, 1] (the study uses 0.5), got {self.p_mutation}"
+            )
+        if not (math.isfinite(self.delta) and self.delta > 0.0):
+            raise ConfigError(f"MapElitesConfig.delta must be a finite number > 0, got {self.delta}")
+        if not (math.isfinite(self.top_share) and 0.0 < self.top_share <= 1.0):
+            raise ConfigError(f"MapElitesConfig.top_share must be in (0, 1], got {self.top_share}")
+        dims = tuple(self.dims)
+        if len(dims) != 2 or not all(isinstance(d, int) and not isinstance(d, bool) and d >= 1 for d in dims):
+            raise ConfigError(
+                f"MapElitesConfig.dims must be two integers >= 1 (cells along AMDW, ACD), got {self.dims!r}"
+            )
+        object.__setattr__(self, "dims", (int(dims[0]), int(dims[1])))
+        if self.ranges is not None:
+            object.__setattr__(self, "ranges", _check_ranges(self.ranges))
+        if self.n_threads is not None and self.n_threads < 1:
+            raise ConfigError(f"MapElitesConfig.n_threads must be >= 1 or None, got {self.n_threads}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values (tuples become lists)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> MapElitesConfig:
+        """Rebuilds a config from :meth:`to_dict` output (lists become tuples; unknown keys are an error)."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"unknown MapElitesConfig fields {unknown}; known: {sorted(known)}")
+        kwargs = dict(data)
+        if kwargs.get("dims") is not None:
+            kwargs["dims"] = tuple(kwargs["dims"])
+        if kwargs.get("ranges") is not None:
+            kwargs["ranges"] = tuple(tuple(r) for r in kwargs["ranges"])
+        return cls(**kwargs)
+
+
+def _check_ranges(ranges: Any) -> Ranges:
+    try:
+        (a_lo, a_hi), (c_lo, c_hi) = ranges
+        out = ((float(a_lo), float(a_hi)), (float(c_lo), float(c_hi)))
+    except (TypeError, ValueError):
+        raise ConfigError(f"ranges must be ((amdw_lo, amdw_hi), (acd_lo, acd_hi)), got {ranges!r}") from None
+    for name, (lo, hi) in zip(("AMDW", "ACD"), out, strict=True):
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ConfigError(f"the {name} range must be finite with lo < hi, got ({lo}, {hi})")
+    return out
+
+
+@dataclass(frozen=True)
+class QDResult:
+    """Outcome of :func:`run_map_elites`.
+
+    Attributes:
+        best: The archive's best mapping.
+        best_throughput: Its mean throughput over ``n_sims`` simulations.
+        n_evals: Mappings evaluated.
+        archive_size: Occupied archive cells.
+        coverage: ``archive_size`` / number of cells.
+        history: One row per iteration (columns :data:`HISTORY_COLUMNS`).
+        run_dir: The run folder, or None if the run wrote none.
+    """
+
+    best: Mapping
+    best_throughput: float
+    n_evals: int
+    archive_size: int
+    coverage: float
+    history: list[dict[str, float | int]] = field(repr=False)
+    run_dir: Path | None
+
+
+def default_ranges(problem: Problem, top_share: float = DEFAULT_TOP_SHARE) -> Ranges:
+    """Archive bounds that hold every possible mapping of the floor.
+
+    - **AMDW**: ``[min d, max d]`` over the chutes' workstation distances ``d``
+      (:func:`tmo.measures.chute_workstation_distance`): a mean of some of them lies in between.
+    - **ACD**: ``[0, half the diagonal of the chute block]``. For one destination, the mean distance of its
+      chutes to their centroid is at most the root mean square distance, whose square is the variance of the
+      chute coordinates, at most ``(w**2 + h**2) / 4`` for a block of ``w`` x ``h`` cells (Popoviciu); the ACD
+      is an average of such means, so the same bound holds. Random mappings land near the middle; compact
+      clusters near 0.
+
+    A degenerate range (all chutes at the same distance, or a single chute position) is widened to one cell.
+
+    Args:
+        problem: The problem (only its floor matters).
+        top_share: Share of high-volume destinations (checked, as the measures take it).
+
+    Returns:
+        ``((amdw_lo, amdw_hi), (acd_lo, acd_hi))``.
+
+    Raises:
+        ConfigError: If ``top_share`` is not in ``(0, 1]``.
+    """
+    top_destinations(problem, top_share)  # validates top_share
+    floor = problem.floor
+    d = chute_workstation_distance(floor)
+    a_lo, a_hi = float(d.min()), float(d.max())
+    coords = np.array([floor.coords(int(c)) for c in floor.chutes], dtype=np.float64)
+    extent = coords.max(axis=0) - coords.min(axis=0)
+    c_hi = 0.5 * float(np.hypot(extent[0], extent[1]))
+    if a_hi <= a_lo:
+        a_hi = a_lo + 1.0
+    if c_hi <= 0.0:
+        c_hi = 1.0
+    return (a_lo, a_hi), (0.0, c_hi)
+
+
+class StudyEmitter(EmitterBase):
+    """The study's initialisation and mutation as a pyribs emitter (integer solutions).
+
+    The first :meth:`ask` returns the initial population; each later one draws ``batch_size`` parents
+    uniformly (with replacement) from the archive's elites, mutates each and repairs every child.
+
+    Args:
+        archive: The archive (its solutions are int64 mappings ``[M]``).
+        problem: The problem.
+        config: The run's parameters.
+        rng: The emitter's generator (initialisation and mutation); the archive's own generator chooses
+            parents.
+    """
+
+    def __init__(
+        self, archive: GridArchive, problem: Problem, config: MapElitesConfig, rng: np.random.Generator
+    ) -> None:
+        m = problem.n_chutes
+        super().__init__(
+            archive,
+            solution_dim=m,
+            bounds=None,
+            lower_bounds=np.zeros(m, dtype=np.int64),
+            upper_bounds=np.full(m, problem.n_destinations - 1, dtype=np.int64),
+        )
+        self.problem = problem
+        self.config = config
+        self.rng = rng
+        self.initialised = False
+        #: Solutions the next ask returns (the run cuts the last batch to the remaining budget).
+        self.batch_size = config.lam
+
+    def ask(self) -> IntArray:
+        """``[batch_size, M]`` int64 valid mappings to evaluate."""
+        cfg, problem = self.config, self.problem
+        if not self.initialised:
+            self.initialised = True
+            pop = initial_population(
+                problem,
+                self.batch_size,
+                greedy_init=cfg.greedy_init,
+                rng=self.rng,
+                delta=cfg.delta,
+                n_threads=cfg.n_threads,
+            )
+            return np.ascontiguousarray(pop, dtype=np.int64)
+        parents = np.asarray(self.archive.sample_elites(self.batch_size)["solution"], dtype=np.int64)
+        n = problem.n_destinations
+        children = np.stack(
+            [geometric_mutation(parent, n, self.rng, p=cfg.p_mutation) for parent in parents]
+        ).astype(np.int64)
+        return repair_array(children, problem, delta=cfg.delta, n_threads=cfg.n_threads)
+
+
+def _make_scheduler(problem: Problem, config: MapElitesConfig, ranges: Ranges) -> Scheduler:
+    archive_seq, emitter_seq = np.random.SeedSequence(config.seed).spawn(2)
+    archive = GridArchive(
+        solution_dim=problem.n_chutes,
+        dims=config.dims,
+        ranges=ranges,
+        seed=int(archive_seq.generate_state(1, np.uint64)[0]),
+        solution_dtype=np.int64,
+        objective_dtype=np.float64,
+        measures_dtype=np.float64,
+    )
+    emitter = StudyEmitter(archive, problem, config, np.random.default_rng(emitter_seq))
+    return Scheduler(archive, [emitter])
+
+
+def _archive_csv(archive: GridArchive) -> str:
+    data = archive.data(["index", "measures", "objective", "solution"])
+    order = np.argsort(data["index"], kind="stable")
+    grid = archive.int_to_grid_index(data["index"][order]) if len(order) else np.empty((0, 2), np.int32)
+    lines = [",".join(ARCHIVE_COLUMNS)]
+    for row, k in enumerate(order):
+        amdw, acd = (float(x) for x in data["measures"][k])
+        theta = " ".join(str(int(x)) for x in data["solution"][k])
+        lines.append(
+            f"{int(grid[row][0])},{int(grid[row][1])},{amdw!r},{acd!r},{float(data['objective'][k])!r},{theta}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _best(archive: GridArchive, problem: Problem) -> tuple[Mapping, float]:
+    elite = archive.best_elite
+    return Mapping(np.asarray(elite["solution"], dtype=np.int64), problem), float(elite["objective"])
+
+
+def _resume_config(folder: RunFolder, config: MapElitesConfig, problem: Problem) -> MapElitesConfig:
+    """The config to resume with: the run's own for the default ``config``, else ``config`` if it matches."""
+    if folder.config.get("kind") != "map-elites":
+        raise ConfigError(
+            f"cannot resume {folder.path} with run_map_elites: it is a {folder.config.get('kind')!r} run"
+        )
+    if config == MapElitesConfig():
+        config = MapElitesConfig.from_dict(folder.config["config"])
+    config = _resolved(config, problem)
+    folder.check_matches(
+        kind="map-elites", config=config.to_dict(), seed=config.seed, problem=problem, ignore=("n_threads",)
+    )
+    return config
+
+
+def _resolved(config: MapElitesConfig, problem: Problem) -> MapElitesConfig:
+    """``config`` with its archive ranges filled in (what the run folder records)."""
+    if config.ranges is not None:
+        return config
+    return dataclasses.replace(config, ranges=default_ranges(problem, config.top_share))
+
+
+def run_map_elites(
+    problem: Problem,
+    config: MapElitesConfig = MapElitesConfig(),
+    *,
+    out: Path | str | None = None,
+    resume: Path | str | None = None,
+    progress: bool = True,
+) -> QDResult:
+    """Runs MAP-Elites until ``config.n_evals`` mappings are evaluated.
+
+    Args:
+        problem: The problem.
+        config: The parameters. With ``resume``: the default means the run's own config; any other must
+            match the run's (``n_threads`` may differ).
+        out: Run folder to create (None: ``runs/map-elites-<floor>-<UTC time>``).
+        resume: An existing MAP-Elites run folder to continue from its last checkpoint (a folder with no
+            checkpoint yet starts over; a finished run returns its result without evaluating). ``out``, if
+            given too, must be the same folder.
+        progress: Show a tqdm bar over evaluations on stderr.
+
+    Returns:
+        The :class:`QDResult`; the run folder holds ``config.json``, ``checkpoint.pkl``, ``history.csv``,
+        ``archive.csv``, ``best.json`` and ``best.npy``.
+
+    Raises:
+        ConfigError: If the repair is infeasible for ``problem`` (``M < N`` or ``M > sum U_j``), ``out``
+            already holds a run, ``resume`` holds a different run (kind, config, seed or problem), or ``out``
+            and ``resume`` differ.
+        TmoIOError: If the run folder cannot be read or written.
+    """
+    check_feasible(problem, config.delta)
+    if resume is not None:
+        if out is not None and Path(out).resolve() != Path(resume).resolve():
+            raise ConfigError(
+                f"give out or resume, not both: resume={resume} continues the run in that folder"
+            )
+        folder = RunFolder.open(Path(resume))
+        config = _resume_config(folder, config, problem)
+        folder.remove_stale_tmp()
+        loaded = folder.load_checkpoint()
+    else:
+        config = _resolved(config, problem)
+        folder = RunFolder.create(
+            None if out is None else Path(out),
+            kind="map-elites",
+            config=config.to_dict(),
+            seed=config.seed,
+            problem=problem,
+        )
+        loaded = None
+    if loaded is not None:
+        state, history = loaded
+        if state.get("format") != _CHECKPOINT_FORMAT:
+            raise ConfigError(f"resume: {folder.path} has checkpoint format {state.get('format')!r}, not 1")
+        scheduler: Scheduler = state["scheduler"]
+        emitter = cast(StudyEmitter, scheduler.emitters[0])
+        emitter.problem, emitter.config = problem, config  # same run (checked); n_threads may differ
+        folder.write_history(history)
+        n_done, elapsed_before = int(state["n_evals"]), float(state["elapsed_s"])
+        history = list(history)
+    else:
+        assert config.ranges is not None
+        scheduler = _make_scheduler(problem, config, config.ranges)
+        emitter = cast(StudyEmitter, scheduler.emitters[0])
+        n_done, elapsed_before, history = 0, 0.0, []
+    archive = cast(GridArchive, scheduler.archive)
+
+    start = time.perf_counter()
+    bar = tqdm(
+        total=config.n_evals,
+        initial=n_done,
+        unit="eval",
+        desc="map-elites",
+        disable=not progress,
+        file=sys.stderr,
+        dynamic_ncols=True,
+    )
+    try:
+        while n_done < config.n_evals:
+            t0 = time.perf_counter()
+            emitter.batch_size = min(config.lam, config.n_evals - n_done)
+            thetas = np.asarray(scheduler.ask(), dtype=np.int64)
+            res = evaluate_batch(
+                thetas,
+                problem,
+                n_sims=config.n_sims,
+                seed=config.seed,
+                index_offset=n_done,
+                n_threads=config.n_threads,
+            )
+            objective = res.mean("throughput")
+            measures = amdw_acd(thetas, problem, top_share=config.top_share)
+            scheduler.tell(objective, measures)
+            n_done += len(thetas)
+            now = time.perf_counter()
+            stats = archive.stats
+            history.append(
+                {
+                    "iteration": len(history),
+                    "evaluations": n_done,
+                    "best": float(cast(float, stats.obj_max)),
+                    "mean": float(objective.mean()),
+                    "evals_per_s": len(thetas) / max(now - t0, 1e-9),
+                    "elapsed_s": elapsed_before + now - start,
+                    "archive_size": int(stats.num_elites),
+                    "coverage": float(stats.coverage),
+                    "qd_score": float(stats.qd_score),
+                }
+            )
+            best, best_tp = _best(archive, problem)
+            folder.write_text("archive.csv", _archive_csv(archive))
+            folder.write_best(best, best_tp)
+            folder.save_checkpoint(
+                {
+                    "format": _CHECKPOINT_FORMAT,
+                    "scheduler": scheduler,
+                    "n_evals": n_done,
+                    "elapsed_s": elapsed_before + now - start,
+                },
+                history,
+            )
+            bar.update(len(thetas))
+            bar.set_postfix(best=f"{best_tp:.4f}", cells=int(stats.num_elites), refresh=False)
+    finally:
+        bar.close()
+
+    if archive.empty:  # pragma: no cover - n_evals >= 1 and every first mapping of a cell is kept
+        raise InternalError("MAP-Elites ended with an empty archive")
+    best, best_tp = _best(archive, problem)
+    stats = archive.stats
+    return QDResult(
+        best=best,
+        best_throughput=best_tp,
+        n_evals=n_done,
+        archive_size=int(stats.num_elites),
+        coverage=float(stats.coverage),
+        history=history,
+        run_dir=folder.path,
+    )
