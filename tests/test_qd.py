@@ -284,6 +284,8 @@ def test_kill_9_then_resume_equals_uninterrupted(
         ({"lam": 2.5}, "lam"),
         ({"greedy_init": True, "lam": 1}, "greedy_init"),
         ({"seed": -1}, "seed"),
+        ({"seed": 2**64}, "seed"),
+        ({"seed": "0"}, "seed"),
         ({"p_mutation": 0.0}, "p_mutation"),
         ({"p_mutation": float("nan")}, "p_mutation"),
         ({"delta": 0.0}, "delta"),
@@ -304,6 +306,7 @@ def test_config_errors(changes: dict[str, Any], match: str) -> None:
 def test_config_round_trips_through_json() -> None:
     config = MapElitesConfig(lam=4, dims=(10, 12), ranges=((1.0, 5.0), (0.0, 3.0)), n_threads=2)
     assert MapElitesConfig.from_dict(json.loads(json.dumps(config.to_dict()))) == config
+    assert MapElitesConfig(lam=np.int64(4), seed=np.uint64(7)).to_dict()["seed"] == 7
     with pytest.raises(tmo.ConfigError, match="unknown"):
         MapElitesConfig.from_dict({"lambda": 4})
 

@@ -109,16 +109,19 @@ class MapElitesConfig:
     n_threads: int | None = None
 
     def __post_init__(self) -> None:
-        for name in ("lam", "n_sims", "n_evals"):
+        for name in ("lam", "n_sims", "n_evals", "seed"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+                raise ConfigError(f"MapElitesConfig.{name} must be an integer, got {value!r}")
+            object.__setattr__(self, name, int(value))
+            if name != "seed" and value < 1:
                 raise ConfigError(f"MapElitesConfig.{name} must be an integer >= 1, got {value!r}")
         if self.greedy_init and min(self.lam, self.n_evals) < 2:
             raise ConfigError(
                 "greedy_init puts the two greedy mappings into the initial population: use lam >= 2 and "
                 f"n_evals >= 2 (got lam={self.lam}, n_evals={self.n_evals})"
             )
-        if not (isinstance(self.seed, int) and 0 <= self.seed < 2**64):
+        if not 0 <= self.seed < 2**64:
             raise ConfigError(f"MapElitesConfig.seed must be an integer in [0, 2**64), got {self.seed!r}")
         if not (math.isfinite(self.p_mutation) and 0.0 < self.p_mutation <= 1.0):
             raise ConfigError(
