@@ -1,0 +1,460 @@
+"""Run folders: the resolved configuration, atomic checkpoints, the history and the best mapping of a run.
+
+Every optimisation run (:func:`tmo.ea.run_ea`, :func:`tmo.qd.run_map_elites`) owns one folder::
+
+    config.json      kind, resolved config, master seed, problem, package versions, git revision (once)
+    checkpoint.pkl   pickle of a plain dict: the optimiser's state and the history (every iteration)
+    history.csv      one row per iteration, rewritten from the checkpoint's history after every checkpoint
+    best.json        best mapping so far, in the study's JSON format; best.npy the same as an int64 array
+    summary.json     best mean throughput so far
+
+Every file is written atomically: to ``<name>.tmp`` in the same folder, flushed and ``fsync``-ed, then
+renamed over ``<name>`` with :func:`os.replace`. A process killed at any moment (``kill -9`` included)
+therefore leaves each file either old or new, never partial; since the history lives in the checkpoint and
+``history.csv`` is derived from it, a resumed run never duplicates or loses a row relative to its checkpoint.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import hashlib
+import importlib.metadata
+import io
+import json
+import math
+import os
+import pickle
+import platform
+import subprocess
+from collections.abc import Iterable, Sequence
+from collections.abc import Mapping as MappingABC
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import tmo
+from tmo._core import Problem
+from tmo.errors import ConfigError, TmoIOError
+from tmo.mapping import Mapping
+
+__all__ = ["HISTORY_COLUMNS", "RunFolder", "git_revision", "package_versions", "problem_description"]
+
+#: The first columns of ``history.csv``, in order; optimisers may add their own after these.
+HISTORY_COLUMNS = ("iteration", "evaluations", "best", "mean", "evals_per_s", "elapsed_s")
+#: Version of the run folder layout, stored in ``config.json`` and the checkpoint.
+FORMAT = 1
+
+_CONFIG = "config.json"
+_CHECKPOINT = "checkpoint.pkl"
+_HISTORY = "history.csv"
+_CONFIG_KEYS = ("format", "kind", "config", "seed", "problem", "versions", "git_revision", "created")
+
+History = list[dict[str, float | int]]
+
+
+# --- what a run folder records ------------------------------------------------------------------------------
+
+
+def problem_description(problem: Problem) -> dict[str, Any]:
+    """The problem as JSON-ready data: floor name, size and layout hash, N, N_a, T, weights, simulator config.
+
+    Args:
+        problem: The problem.
+
+    Returns:
+        A dict whose values are JSON types; two problems simulate identically iff their descriptions are equal
+        (up to a hash collision of the layouts).
+    """
+    floor = problem.floor
+    layout = "\n".join(floor.layout)
+    return {
+        "floor": floor.name,
+        "rows": floor.rows,
+        "cols": floor.cols,
+        "layout_sha256": hashlib.sha256(layout.encode()).hexdigest(),
+        "n_chutes": problem.n_chutes,
+        "n_destinations": problem.n_destinations,
+        "n_agents": problem.n_agents,
+        "horizon": problem.horizon,
+        "weights": [float(w) for w in problem.weights],
+        "sim_config": problem.config.to_dict(),
+    }
+
+
+def package_versions() -> dict[str, str | None]:
+    """Versions of tmo, numpy, ribs (None when not installed) and Python."""
+    try:
+        ribs: str | None = importlib.metadata.version("ribs")
+    except importlib.metadata.PackageNotFoundError:
+        ribs = None
+    return {
+        "tmo": tmo.__version__,
+        "numpy": np.__version__,
+        "ribs": ribs,
+        "python": platform.python_version(),
+    }
+
+
+def git_revision() -> str | None:
+    """``git rev-parse HEAD`` in the tmo package's directory, or None when that fails (no git, no repo)."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(tmo.__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    rev = out.stdout.strip()
+    return rev or None
+
+
+def _json_ready(value: Any) -> Any:
+    """``value`` as it reads back from JSON (tuples become lists), for comparisons with a stored config."""
+    return json.loads(json.dumps(value))
+
+
+# --- atomic files -------------------------------------------------------------------------------------------
+
+
+def _fsync_dir(path: Path) -> None:
+    """Makes a rename in ``path`` durable (POSIX; a no-op where directories cannot be opened)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Writes ``data`` to ``path`` atomically: ``path.tmp`` in the same folder, fsync, then ``os.replace``."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        raise TmoIOError(f"cannot write {path}: {e}") from e
+    _fsync_dir(path.parent)
+
+
+def _history_csv(history: Sequence[MappingABC[str, float | int]]) -> str:
+    """The history as CSV text: :data:`HISTORY_COLUMNS` first, then other keys in first-seen order."""
+    columns = list(HISTORY_COLUMNS)
+    for row in history:
+        columns.extend(k for k in row if k not in columns)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(columns)
+    for row in history:
+        writer.writerow(["" if (v := row.get(c)) is None else _cell(v) for c in columns])
+    return buf.getvalue()
+
+
+def _cell(value: float | int) -> str:
+    """A CSV cell: integers as integers, floats with full precision (``repr`` round-trips)."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(int(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    f = float(value)
+    return repr(f) if math.isfinite(f) else str(f)
+
+
+def _utc_stamp() -> str:
+    return dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+
+
+# --- the folder ---------------------------------------------------------------------------------------------
+
+
+class RunFolder:
+    """One run's folder: ``config.json``, the atomic checkpoint, ``history.csv`` and the best mapping.
+
+    Make one with :meth:`create` (a new run) or :meth:`open` (an existing run, to resume it).
+
+    Attributes:
+        path: The folder.
+        config: The parsed ``config.json``: ``format``, ``kind``, ``config`` (the optimiser's resolved
+            configuration), ``seed``, ``problem`` (:func:`problem_description`), ``versions``,
+            ``git_revision`` and ``created`` (UTC).
+    """
+
+    def __init__(self, path: Path, config: dict[str, Any]) -> None:
+        self.path = path
+        self.config = config
+
+    @classmethod
+    def create(
+        cls,
+        path: Path | None,
+        *,
+        kind: str,
+        config: MappingABC[str, Any],
+        seed: int,
+        problem: Problem,
+    ) -> RunFolder:
+        """Creates the folder of a new run and writes its ``config.json``.
+
+        Args:
+            path: The folder (created with its parents; it may exist, but must not already hold a run). None:
+                ``runs/<kind>-<floor name>-<UTC time>`` under the current directory (``-2``, ``-3``... added
+                if that exists).
+            kind: The optimiser (``"ea"``, ``"map-elites"``).
+            config: The optimiser's resolved configuration (JSON types: numbers, strings, bools, None,
+                lists).
+            seed: The master seed.
+            problem: The problem optimised.
+
+        Returns:
+            The run folder.
+
+        Raises:
+            ConfigError: If ``path`` already holds a run (resume it instead) or ``config`` is not JSON data.
+            TmoIOError: If the folder cannot be created or written.
+        """
+        stamp = _utc_stamp()
+        if path is None:
+            base = Path("runs") / f"{kind}-{problem.floor.name}-{stamp}"
+            path, n = base, 1
+            while path.exists():
+                n += 1
+                path = base.with_name(f"{base.name}-{n}")
+        path = Path(path)
+        if (path / _CONFIG).exists():
+            raise ConfigError(
+                f"{path} already holds a run (it has a {_CONFIG}); resume it (resume={str(path)!r}, or "
+                "--resume) or choose another output folder"
+            )
+        try:
+            record = {
+                "format": FORMAT,
+                "kind": kind,
+                "config": _json_ready(dict(config)),
+                "seed": int(seed),
+                "problem": problem_description(problem),
+                "versions": package_versions(),
+                "git_revision": git_revision(),
+                "created": stamp,
+            }
+        except (TypeError, ValueError) as e:
+            raise ConfigError(
+                f"the run configuration must be JSON data (numbers, strings, lists): {e}"
+            ) from e
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise TmoIOError(f"cannot create run folder {path}: {e}") from e
+        folder = cls(path, record)
+        _atomic_write(path / _CONFIG, (json.dumps(record, indent=2) + "\n").encode())
+        return folder
+
+    @classmethod
+    def open(cls, path: Path) -> RunFolder:
+        """Opens the folder of an existing run (to resume it or read it).
+
+        Args:
+            path: A folder made by :meth:`create`.
+
+        Returns:
+            The run folder, with :attr:`config` read from its ``config.json``.
+
+        Raises:
+            TmoIOError: If ``path`` is not a folder or has no readable ``config.json`` (not a run folder).
+            ConfigError: If its ``config.json`` is not a run configuration written by tmo.
+        """
+        path = Path(path)
+        if not path.is_dir():
+            raise TmoIOError(f"no run folder at {path}: it does not exist or is not a directory")
+        cfg = path / _CONFIG
+        try:
+            text = cfg.read_text()
+        except FileNotFoundError:
+            raise TmoIOError(
+                f"{path} is not a run folder: it has no {_CONFIG} (run folders are made by the optimisers)"
+            ) from None
+        except OSError as e:
+            raise TmoIOError(f"cannot read {cfg}: {e}") from e
+        try:
+            record = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"{cfg} is not valid JSON ({e}); the run folder is damaged") from e
+        if not isinstance(record, dict):
+            raise ConfigError(f"{cfg} is not a run configuration (expected a JSON object)")
+        missing = [k for k in _CONFIG_KEYS if k not in record]
+        if missing:
+            raise ConfigError(
+                f"{cfg} is not a run configuration written by tmo: it lacks {', '.join(missing)}"
+            )
+        if record["format"] != FORMAT:
+            raise ConfigError(
+                f"{cfg} has run folder format {record['format']!r}; this tmo reads format {FORMAT}"
+            )
+        return cls(path, record)
+
+    # --- resuming -------------------------------------------------------------------------------------------
+
+    def check_matches(
+        self,
+        *,
+        kind: str,
+        config: MappingABC[str, Any],
+        seed: int,
+        problem: Problem,
+        ignore: Iterable[str] = (),
+    ) -> None:
+        """Checks that this folder's run is the one requested, before resuming it.
+
+        Args:
+            kind: The optimiser requested.
+            config: Its resolved configuration.
+            seed: The master seed.
+            problem: The problem.
+            ignore: Configuration keys that do not change results and may differ (e.g. ``"n_threads"``).
+
+        Raises:
+            ConfigError: Naming every differing key (``config.<key>``, ``problem.<key>``, ``kind``, ``seed``)
+                with the stored and the requested value.
+        """
+        skip = set(ignore)
+        diffs: list[str] = []
+        if self.config["kind"] != kind:
+            diffs.append(f"kind (folder {self.config['kind']!r}, requested {kind!r})")
+        if self.config["seed"] != seed:
+            diffs.append(f"seed (folder {self.config['seed']!r}, requested {seed!r})")
+        for section, stored, wanted in (
+            ("config", self.config["config"], _json_ready(dict(config))),
+            ("problem", self.config["problem"], problem_description(problem)),
+        ):
+            if not isinstance(stored, dict):
+                raise ConfigError(f"{self.path / _CONFIG}: {section} is not a JSON object")
+            for key in sorted(set(stored) | set(wanted)):
+                if key in skip and section == "config":
+                    continue
+                a, b = stored.get(key, "<missing>"), wanted.get(key, "<missing>")
+                if a != b:
+                    shown = (a, b) if key != "weights" else ("...", "...")
+                    diffs.append(f"{section}.{key} (folder {shown[0]!r}, requested {shown[1]!r})")
+        if diffs:
+            raise ConfigError(
+                f"cannot resume {self.path}: it holds a different run; differing: {'; '.join(diffs)}. "
+                "Resume with the run's own settings, or start a new run in another folder"
+            )
+
+    def remove_stale_tmp(self) -> list[Path]:
+        """Deletes the ``*.tmp`` files a killed writer left; call it only when resuming (no writer active).
+
+        Returns:
+            The files removed.
+        """
+        removed = []
+        for tmp in sorted(self.path.glob("*.tmp")):
+            try:
+                tmp.unlink()
+            except OSError:
+                continue
+            removed.append(tmp)
+        return removed
+
+    # --- checkpoints ----------------------------------------------------------------------------------------
+
+    def save_checkpoint(self, state: dict[str, Any], history: Sequence[MappingABC[str, float | int]]) -> None:
+        """Saves the optimiser's state and the history atomically, then rewrites ``history.csv`` from it.
+
+        Args:
+            state: A picklable dict (plain Python values and numpy arrays/generator states).
+            history: One dict per iteration (see :data:`HISTORY_COLUMNS`).
+
+        Raises:
+            TmoIOError: If a file cannot be written.
+        """
+        rows = [dict(row) for row in history]
+        payload = {"format": FORMAT, "kind": self.config["kind"], "state": state, "history": rows}
+        _atomic_write(self.path / _CHECKPOINT, pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL))
+        self.write_history(rows)
+
+    def write_history(self, history: Sequence[MappingABC[str, float | int]]) -> None:
+        """Rewrites ``history.csv`` atomically from ``history`` (:meth:`save_checkpoint` calls it).
+
+        A resumed run calls it with the checkpoint's history, so that the file matches the checkpoint again
+        after a crash between the two writes of :meth:`save_checkpoint`.
+
+        Raises:
+            TmoIOError: If the file cannot be written.
+        """
+        _atomic_write(self.path / _HISTORY, _history_csv(history).encode())
+
+    def load_checkpoint(self) -> tuple[dict[str, Any], History] | None:
+        """The last saved state and history, or None if no checkpoint was saved yet (reads only).
+
+        Raises:
+            TmoIOError: If the checkpoint cannot be read or unpickled.
+            ConfigError: If it belongs to another kind of run.
+        """
+        path = self.path / _CHECKPOINT
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            return None
+        except OSError as e:
+            raise TmoIOError(f"cannot read {path}: {e}") from e
+        try:
+            payload = pickle.loads(data)
+        except Exception as e:
+            raise TmoIOError(f"{path} is damaged and cannot be unpickled: {e}") from e
+        if not isinstance(payload, dict) or not {"state", "history", "kind"} <= payload.keys():
+            raise TmoIOError(f"{path} is not a tmo checkpoint")
+        if payload["kind"] != self.config["kind"]:
+            raise ConfigError(f"{path} is a {payload['kind']!r} checkpoint in a {self.config['kind']!r} run")
+        state: dict[str, Any] = payload["state"]
+        history: History = payload["history"]
+        return state, history
+
+    # --- results --------------------------------------------------------------------------------------------
+
+    def write_best(self, mapping: Mapping, throughput: float) -> None:
+        """Writes the best mapping (``best.json``, the study's format; ``best.npy``) and ``summary.json``.
+
+        Args:
+            mapping: The best mapping so far.
+            throughput: Its mean throughput.
+
+        Raises:
+            TmoIOError: If a file cannot be written.
+        """
+        _atomic_write(self.path / "best.json", (mapping.to_json() + "\n").encode())
+        buf = io.BytesIO()
+        np.save(buf, np.asarray(mapping.theta, dtype=np.int64))
+        _atomic_write(self.path / "best.npy", buf.getvalue())
+        summary = {"best_throughput": float(throughput), "written": _utc_stamp()}
+        _atomic_write(self.path / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+
+    def write_text(self, name: str, text: str) -> None:
+        """Writes ``text`` to the file ``name`` in the folder atomically (``archive.csv``, ...).
+
+        Args:
+            name: A plain file name (no folders).
+            text: The content (UTF-8).
+
+        Raises:
+            ConfigError: If ``name`` is not a plain file name.
+            TmoIOError: If the file cannot be written.
+        """
+        if not name or Path(name).name != name or name in (".", ".."):
+            raise ConfigError(f"write_text takes a plain file name inside the run folder, got {name!r}")
+        _atomic_write(self.path / name, text.encode())
+
+    def __repr__(self) -> str:
+        return f"RunFolder({str(self.path)!r}, kind={self.config.get('kind')!r})"
