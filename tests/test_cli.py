@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import csv
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
+import pytest
 
 import tmo
 from tests.helpers import REPO
@@ -100,3 +105,281 @@ def test_version() -> None:
     out = tmo_cli("--version")
     assert out.returncode == 0
     assert tmo.__version__ in out.stdout
+
+
+# --- floors --plot, greedy, repair --------------------------------------------------------------------------
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def is_png(path: Path) -> bool:
+    return path.is_file() and path.read_bytes()[:8] == PNG
+
+
+def test_floors_plot(tmp_path: Path) -> None:
+    out = tmo_cli("floors", "--plot", "sortation_small", "--out", str(tmp_path / "small.png"))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == f"wrote {tmp_path / 'small.png'}"
+    assert is_png(tmp_path / "small.png")
+    # a floor file works as well as a bundled name
+    floor_path = tmp_path / "floor.json"
+    floor_path.write_text(tmo.Floor.small().to_json())
+    out = tmo_cli("floors", "--show", str(floor_path))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == tmo.Floor.small().layout
+
+
+def test_greedy_writes_valid_mappings_and_evaluates_them(tmp_path: Path) -> None:
+    problem = tmo.Problem(tmo.Floor.small(), 13, 55, 200)
+    expected = {
+        "min-dist": tmo.mapping.min_dist(problem),
+        "cluster": tmo.mapping.cluster(problem),
+        "sampled": tmo.mapping.sampled(problem, seed=3),
+    }
+    for method, suffix in (("min-dist", ".json"), ("cluster", ".npy"), ("sampled", ".json")):
+        path = tmp_path / f"{method}{suffix}"
+        out = tmo_cli(
+            "greedy", "--method", method, "--horizon", "200", "--sims", "2", "--seed", "3", "--out", str(path)
+        )
+        assert out.returncode == 0, out.stderr
+        assert f"wrote the {method} mapping to {path}" in out.stdout
+        m = tmo.Mapping.load(path, problem)
+        assert m == expected[method]
+        assert tmo.mapping.is_valid(m, problem)
+        res = tmo.evaluate(m, n_sims=2, seed=3)
+        assert f"mapping 0: throughput {res.mean()[0]:.3f} ± {res.sem()[0]:.3f}" in out.stdout
+    if_json = json.loads((tmp_path / "min-dist.json").read_text())
+    assert sorted(int(k) for k in if_json) == list(range(13))
+
+
+def test_greedy_no_eval_and_setup(tmp_path: Path) -> None:
+    path = tmp_path / "m.json"
+    out = tmo_cli("greedy", "--setup", "2", "--no-eval", "--out", str(path))
+    assert out.returncode == 0, out.stderr
+    assert "mapping 0:" not in out.stdout
+    problem = tmo.Problem.setup(2)
+    assert tmo.Mapping.load(path, problem) == tmo.mapping.min_dist(problem)
+
+
+def test_repair_counts_changed_chutes(tmp_path: Path) -> None:
+    problem = tmo.Problem(tmo.Floor.small(), 13, 55, 1000)
+    theta = np.zeros(problem.n_chutes, dtype=np.int64)
+    bad = tmp_path / "zeros.npy"
+    np.save(bad, theta)
+    fixed_path = tmp_path / "fixed.json"
+    out = tmo_cli("repair", str(bad), "--out", str(fixed_path))
+    assert out.returncode == 0, out.stderr
+    fixed = tmo.repair(theta, problem)
+    changed = int((fixed.theta != theta).sum())
+    assert changed > 0
+    assert out.stdout.splitlines() == [
+        f"{bad} was invalid: {changed} of {problem.n_chutes} chutes changed (flow repair)",
+        f"wrote {fixed_path}",
+    ]
+    assert tmo.Mapping.load(fixed_path, problem) == fixed
+    # a valid mapping is left alone
+    out = tmo_cli("repair", str(fixed_path), "--out", str(tmp_path / "again.npy"))
+    assert out.returncode == 0, out.stderr
+    assert "was valid: 0 of 40 chutes changed" in out.stdout
+    assert np.array_equal(np.load(tmp_path / "again.npy"), fixed.theta)
+
+
+@pytest.mark.skipif(tmo.mapping.find_cbc() is None, reason="no CBC executable")
+def test_repair_milp_changes_as_few_chutes_as_flow(tmp_path: Path) -> None:
+    bad = tmp_path / "zeros.npy"
+    np.save(bad, np.zeros(40, dtype=np.int64))
+    flow = tmo_cli("repair", str(bad), "--out", str(tmp_path / "flow.json"))
+    milp = tmo_cli("repair", str(bad), "--method", "milp", "--out", str(tmp_path / "milp.json"))
+    assert milp.returncode == 0, milp.stderr
+    assert milp.stdout.splitlines()[0] == flow.stdout.splitlines()[0].replace("flow", "milp")
+
+
+# --- optimize and plot --------------------------------------------------------------------------------------
+
+TINY_RUN = ("--lam", "5", "--evals", "20", "--sims", "2", "--horizon", "100", "--threads", "2")
+
+
+def best_line(stdout: str) -> str:
+    return next(line for line in stdout.splitlines() if line.startswith("best throughput "))
+
+
+def test_optimize_ea_then_plot_then_resume(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    out = tmo_cli("optimize", "--method", "ea", *TINY_RUN, "--seed", "4", "--out", str(run))
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == 'Problem(floor="sortation_small", n_destinations=13, n_agents=55, horizon=100)'
+    assert lines[1] == "ea: lambda 5, 20 evaluations, 2 simulations each, seed 4"
+    assert lines[-1] == f"run folder: {run}"
+    assert "eval/s" in out.stderr  # the progress bar
+    # the printed best is the run's, and best.json is a valid mapping of the problem
+    summary = json.loads((run / "summary.json").read_text())
+    assert best_line(out.stdout).startswith(f"best throughput {summary['best_throughput']:.4f} ")
+    config = json.loads((run / "config.json").read_text())
+    assert config["kind"] == "ea"
+    assert config["config"]["greedy_init"] is False
+    assert config["seed"] == 4
+    problem = tmo.Problem(tmo.Floor.small(), 13, 55, 100)
+    best = tmo.Mapping.load(run / "best.json", problem)
+    assert tmo.mapping.is_valid(best, problem)
+    assert (run / "history.csv").read_text().startswith("iteration,evaluations,best,mean,evals_per_s")
+
+    plotted = tmo_cli("plot", str(run))
+    assert plotted.returncode == 0, plotted.stderr
+    assert plotted.stdout.splitlines() == [
+        f"wrote {run / 'progress.png'}",
+        f"wrote {run / 'best_mapping.png'}",
+    ]
+    assert is_png(run / "progress.png")
+    assert is_png(run / "best_mapping.png")
+
+    # resuming a finished run evaluates nothing and prints the same best
+    before = (run / "history.csv").read_text()
+    again = tmo_cli("optimize", "--resume", str(run), "--no-progress")
+    assert again.returncode == 0, again.stderr
+    assert best_line(again.stdout) == best_line(out.stdout)
+    assert "the run holds 20 evaluations" in again.stdout
+    assert (run / "history.csv").read_text() == before
+    assert again.stderr == ""
+    # options that agree with the run are accepted, others are usage errors
+    same = tmo_cli("optimize", "--resume", str(run), "--evals", "20", "--method", "ea", "--no-progress")
+    assert same.returncode == 0, same.stderr
+    for extra in (["--evals", "40"], ["--method", "ea-greedy"], ["--seed", "5"], ["--setup", "1"]):
+        bad = tmo_cli("optimize", "--resume", str(run), *extra)
+        assert bad.returncode == 2, extra
+        assert "Error:" in bad.stderr
+        assert "conflicts" in bad.stderr, bad.stderr
+    bad = tmo_cli("optimize", "--resume", str(run), "--out", str(tmp_path / "x"))
+    assert bad.returncode == 2
+    assert "drop --out" in bad.stderr
+
+
+def test_optimize_defaults_on_the_small_floor(tmp_path: Path) -> None:
+    # plain `tmo optimize` runs ea-greedy with lambda 20 and 3 simulations; only the budget is cut here
+    out = tmo_cli(
+        "optimize", "--evals", "40", "--horizon", "100", "--no-progress", "--out", str(tmp_path / "r")
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines()[1] == "ea-greedy: lambda 20, 40 evaluations, 3 simulations each, seed 0"
+    assert out.stderr == ""
+    config = json.loads((tmp_path / "r" / "config.json").read_text())
+    assert config["config"]["greedy_init"] is True
+
+
+def test_optimize_map_elites_then_plot(tmp_path: Path) -> None:
+    run = tmp_path / "me"
+    out = tmo_cli(
+        "optimize",
+        "--method",
+        "map-elites",
+        *TINY_RUN,
+        "--dims",
+        "5",
+        "6",
+        "--out",
+        str(run),
+        "--no-progress",
+    )
+    assert out.returncode == 0, out.stderr
+    assert re.search(r"^archive: \d+ elites, coverage [\d.]+%$", out.stdout, re.M), out.stdout
+    assert json.loads((run / "config.json").read_text())["config"]["dims"] == [5, 6]
+    with (run / "archive.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert rows
+    problem = tmo.Problem(tmo.Floor.small(), 13, 55, 100)
+    for row in rows:
+        assert tmo.mapping.is_valid(np.array(row["theta"].split(), dtype=np.int64), problem)
+    pics = tmp_path / "pics"
+    plotted = tmo_cli("plot", str(run), "--out", str(pics))
+    assert plotted.returncode == 0, plotted.stderr
+    for name in ("progress.png", "best_mapping.png", "archive.png"):
+        assert is_png(pics / name), name
+    again = tmo_cli("optimize", "--resume", str(run), "--no-progress")
+    assert again.returncode == 0, again.stderr
+    assert best_line(again.stdout) == best_line(out.stdout)
+
+
+def test_optimize_a_floor_file(tmp_path: Path) -> None:
+    floor_path = tmp_path / "floor.json"
+    floor_path.write_text(tmo.Floor.from_layout(tmo.Floor.small().layout, name="mine").to_json())
+    run = tmp_path / "run"
+    out = tmo_cli(
+        "optimize", "--floor", str(floor_path), "--destinations", "6", "--agents", "20", *TINY_RUN,
+        "--out", str(run), "--no-progress",
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "n_destinations=6, n_agents=20, horizon=100" in out.stdout
+    # the floor is not bundled: resuming and plotting need it again
+    for args in (["optimize", "--resume", str(run)], ["plot", str(run)]):
+        bad = tmo_cli(*args)
+        assert bad.returncode == 2
+        assert "give its file with --floor FILE" in bad.stderr
+    again = tmo_cli("optimize", "--resume", str(run), "--floor", str(floor_path), "--no-progress")
+    assert again.returncode == 0, again.stderr
+    assert best_line(again.stdout) == best_line(out.stdout)
+    plotted = tmo_cli("plot", str(run), "--floor", str(floor_path))
+    assert plotted.returncode == 0, plotted.stderr
+
+
+# --- usage errors -------------------------------------------------------------------------------------------
+
+
+def test_bad_combinations_are_usage_errors(tmp_path: Path) -> None:
+    floor_path = tmp_path / "floor.json"
+    floor_path.write_text(tmo.Floor.small().to_json())
+    cases = {
+        ("optimize", "--setup", "1", "--floor", str(floor_path)): "give --setup or --floor, not both",
+        ("greedy", "--setup", "1", "--floor", str(floor_path), "--out", "x.json"): "not both",
+        ("optimize", "--method", "nope"): "'nope' is not one of 'ea', 'ea-greedy', 'map-elites'",
+        ("greedy", "--method", "nope", "--out", "x.json"): "'nope' is not one of",
+        ("greedy", "--no-eval"): "Missing option '--out'",
+        ("optimize", "--dims", "5", "5"): "--dims is for --method map-elites",
+        ("optimize", "--setup", "1", "--destinations", "7"): "--destinations is fixed by --setup",
+        ("evaluate", str(tmp_path / "missing.json")): "does not exist",
+        ("repair", str(tmp_path / "missing.json"), "--out", "x.json"): "does not exist",
+        ("plot", str(tmp_path / "missing")): "does not exist",
+        ("optimize", "--resume", str(tmp_path / "missing")): "does not exist",
+        ("floors", "--plot", "sortation_small"): "--plot needs --out FILE.png",
+        ("floors", "--show", "sortation_small", "--plot", "sortation_small"): "at most one of",
+    }
+    for args, message in cases.items():
+        out = tmo_cli(*args)
+        assert out.returncode == 2, args
+        assert out.stdout == "", args
+        assert "Error:" in out.stderr, args
+        assert message in out.stderr, (args, out.stderr)
+
+
+def test_not_a_run_folder_is_one_line_with_status_2(tmp_path: Path) -> None:
+    for cmd in ("plot", "optimize"):
+        args = [cmd, str(tmp_path)] if cmd == "plot" else [cmd, "--resume", str(tmp_path)]
+        out = tmo_cli(*args)
+        assert out.returncode == 2
+        assert out.stderr.strip().splitlines() == [
+            f"error: {tmp_path} is not a run folder: it has no config.json "
+            "(run folders are made by the optimisers)"
+        ]
+
+
+def test_repair_rejects_files_that_are_no_mapping(tmp_path: Path) -> None:
+    cases = {
+        "cells.json": (
+            json.dumps({"0": [1]}),
+            "cell 1 (destination 0) is not a chute of floor sortation_small",
+        ),
+        "key.json": (json.dumps({"x": []}), "key 'x' is not a destination index"),
+        "short.json": (
+            json.dumps({"0": [int(tmo.Floor.small().chutes[0])]}),
+            "39 chute(s) have no destination",
+        ),
+        "text.json": ("not json", "cannot read"),
+    }
+    for name, (text, message) in cases.items():
+        (tmp_path / name).write_text(text)
+        out = tmo_cli("repair", str(tmp_path / name), "--out", str(tmp_path / "o.json"))
+        assert out.returncode == 2, name
+        assert message in out.stderr, (name, out.stderr)
+    np.save(tmp_path / "short.npy", np.zeros(3, dtype=np.int64))
+    out = tmo_cli("repair", str(tmp_path / "short.npy"), "--out", str(tmp_path / "o.json"))
+    assert out.returncode == 2
+    assert "expected 40 integer destinations" in out.stderr
