@@ -52,7 +52,15 @@ from tmo.measures import DEFAULT_TOP_SHARE, amdw_acd, chute_workstation_distance
 from tmo.mutation import geometric_mutation, initial_population
 from tmo.runs import RunFolder
 
-__all__ = ["MapElitesConfig", "QDResult", "default_ranges", "run_map_elites"]
+__all__ = [
+    "ARCHIVE_COLUMNS",
+    "HISTORY_COLUMNS",
+    "MapElitesConfig",
+    "QDResult",
+    "StudyEmitter",
+    "default_ranges",
+    "run_map_elites",
+]
 
 IntArray = npt.NDArray[np.int64]
 Ranges = tuple[tuple[float, float], tuple[float, float]]
