@@ -188,15 +188,16 @@ class InterruptError(Exception):
     pass
 
 
+@pytest.mark.parametrize("fail_at", [1, 4])
 def test_resume_after_an_interruption_equals_uninterrupted(
-    problem: tmo.Problem, full_run: QDResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    problem: tmo.Problem, full_run: QDResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fail_at: int
 ) -> None:
     real = qd.evaluate_batch
     calls = {"n": 0}
 
     def failing(*args: Any, **kwargs: Any) -> tmo.BatchResult:
         calls["n"] += 1
-        if calls["n"] == 4:
+        if calls["n"] == fail_at:
             raise InterruptError
         return real(*args, **kwargs)
 
@@ -204,8 +205,10 @@ def test_resume_after_an_interruption_equals_uninterrupted(
     with pytest.raises(InterruptError):
         run_map_elites(problem, CONFIG, out=tmp_path / "r", progress=False)
     monkeypatch.setattr(qd, "evaluate_batch", real)
-    with open(tmp_path / "r" / "history.csv") as f:
-        assert len(f.readlines()) == 1 + 3
+    # interrupted in the first iteration: no checkpoint yet, the resumed run starts over
+    assert (tmp_path / "r" / "checkpoint.pkl").exists() == (fail_at > 1)
+    if fail_at > 1:
+        assert len((tmp_path / "r" / "history.csv").read_text().splitlines()) == 1 + fail_at - 1
     resumed = run_map_elites(problem, CONFIG, resume=tmp_path / "r", progress=False)
     assert_same_run(resumed, full_run)
     # the default config resumes with the run's own
