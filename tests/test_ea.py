@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import doctest
 import itertools
 import json
 import os
@@ -226,6 +227,20 @@ def test_resuming_a_finished_run_returns_its_result(problem: tmo.Problem, tmp_pa
     assert b.history == a.history  # nothing evaluated again: timing columns too
 
 
+def test_resume_with_the_default_config_uses_the_runs_own(problem: tmo.Problem, tmp_path: Path) -> None:
+    a = run_ea(problem, SMALL, out=tmp_path / "run", progress=False)
+    b = run_ea(problem, EAConfig(n_threads=1), resume=tmp_path / "run", progress=False)
+    assert b.history == a.history
+    assert b.best == a.best
+
+
+def test_config_dict_round_trip() -> None:
+    assert EAConfig.from_dict(SMALL.to_dict()) == SMALL
+    assert EAConfig.from_dict(json.loads(json.dumps(SMALL.to_dict()))) == SMALL
+    with pytest.raises(tmo.ConfigError, match="unknown EAConfig field"):
+        EAConfig.from_dict({**SMALL.to_dict(), "dims": [2, 2]})
+
+
 class CrashError(Exception):
     pass
 
@@ -266,7 +281,8 @@ def test_resume_without_a_checkpoint_starts_over(problem: tmo.Problem, tmp_path:
     _same(full, run_ea(problem, SMALL, resume=tmp_path / "run", progress=False))
 
 
-# A run slowed down (a pause before every evaluation; results unchanged) so that it can be killed mid-run.
+# A run slowed down (a pause before every evaluation; results unchanged) so that it can be killed mid-run;
+# with a second argument it resumes the folder instead of creating it.
 KILLED_RUN = """
 import sys, time
 from pathlib import Path
@@ -278,29 +294,59 @@ def slow(*args, **kwargs):
 tmo.ea.evaluate_batch = slow
 problem = tmo.Problem(tmo.Floor.small(), 6, 20, 200)
 config = tmo.ea.EAConfig(lam=8, n_evals=60, n_sims=2, seed=3)
-tmo.ea.run_ea(problem, config, out=Path(sys.argv[1]), progress=False)
+folder = Path(sys.argv[1])
+if len(sys.argv) > 2:
+    tmo.ea.run_ea(problem, config, resume=folder, progress=False)
+else:
+    tmo.ea.run_ea(problem, config, out=folder, progress=False)
 """
 
 
-def test_kill_9_mid_run_then_resume_equals_uninterrupted(problem: tmo.Problem, tmp_path: Path) -> None:
-    run = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", KILLED_RUN, str(run)], cwd=REPO)
+def _run_and_kill(run: Path, rows: int, *, resume: bool) -> int:
+    """Starts KILLED_RUN, kills it with SIGKILL once history.csv has ``rows`` rows; returns the rows left."""
+    args = [sys.executable, "-c", KILLED_RUN, str(run), *(["resume"] if resume else [])]
+    proc = subprocess.Popen(args, cwd=REPO)
+    history = run / "history.csv"
     try:
         deadline = time.monotonic() + 60
-        history = run / "history.csv"
         while time.monotonic() < deadline and proc.poll() is None:
-            if history.exists() and len(history.read_text().splitlines()) >= 3:  # header + 2 rows
+            if history.exists() and len(history.read_text().splitlines()) >= 1 + rows:
                 break
             time.sleep(0.01)
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL, "the run finished before it could be killed"
-    rows = len(history.read_text().splitlines()) - 1
-    assert 2 <= rows < 8
+    return len(history.read_text().splitlines()) - 1
+
+
+def test_kill_9_mid_run_then_resume_equals_uninterrupted(problem: tmo.Problem, tmp_path: Path) -> None:
+    run = tmp_path / "killed"
+    assert 2 <= _run_and_kill(run, 2, resume=False) < 8
     resumed = run_ea(problem, SMALL, resume=run, progress=False)
     full = run_ea(problem, SMALL, out=tmp_path / "full", progress=False)
     _same(full, resumed)
     assert not list(run.glob("*.tmp"))
-    with open(history, newline="") as f:
+    with open(run / "history.csv", newline="") as f:
         assert [int(r["evaluations"]) for r in csv.DictReader(f)] == [8, 16, 24, 32, 40, 48, 56, 60]
+
+
+def test_killed_twice_resumed_twice(problem: tmo.Problem, tmp_path: Path) -> None:
+    run = tmp_path / "killed"
+    first = _run_and_kill(run, 1, resume=False)
+    assert 1 <= first < 8
+    second = _run_and_kill(run, first + 2, resume=True)
+    assert first + 2 <= second < 8
+    resumed = run_ea(problem, SMALL, resume=run, progress=False)
+    _same(run_ea(problem, SMALL, out=tmp_path / "full", progress=False), resumed)
+
+
+def test_docs_examples_run() -> None:
+    """The EA example of docs/optimisers.md prints what it shows (the MAP-Elites part is tmo.qd's)."""
+    text = (REPO / "docs" / "optimisers.md").read_text().split("\n## MAP-Elites")[0]
+    text = "\n".join("" if line.startswith("```") else line for line in text.split("\n"))
+    test = doctest.DocTestParser().get_doctest(text, {}, "docs/optimisers.md", "docs/optimisers.md", 0)
+    assert len(test.examples) >= 10
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    runner.run(test)
+    assert runner.failures == 0, f"{runner.failures} example(s) of docs/optimisers.md failed (output above)"

@@ -24,6 +24,7 @@ import dataclasses
 import math
 import sys
 import time
+from collections.abc import Mapping as MappingABC
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -114,6 +115,21 @@ class EAConfig:
         """The configuration as a plain dict (as stored in the run folder's ``config.json``)."""
         return dataclasses.asdict(self)
 
+    @classmethod
+    def from_dict(cls, data: MappingABC[str, Any]) -> EAConfig:
+        """Rebuilds a configuration from :meth:`to_dict` output (e.g. a run folder's ``config["config"]``).
+
+        Raises:
+            ConfigError: If ``data`` has keys that are not EAConfig fields, or a value is out of range.
+        """
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(
+                f"unknown EAConfig field(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}"
+            )
+        return cls(**data)
+
 
 @dataclass(frozen=True)
 class OptimResult:
@@ -148,6 +164,16 @@ def _open_folder(problem: Problem, config: EAConfig, out: Path | None, resume: P
     return folder
 
 
+def _resume_config(config: EAConfig, resume: Path | None) -> EAConfig:
+    """The run's own config when resuming with the default one (``n_threads`` kept), else ``config``."""
+    if resume is None or dataclasses.replace(config, n_threads=None) != EAConfig():
+        return config
+    stored = RunFolder.open(Path(resume)).config
+    if stored["kind"] != KIND or not isinstance(stored["config"], dict):
+        return config  # check_matches reports the mismatch
+    return dataclasses.replace(EAConfig.from_dict(stored["config"]), n_threads=config.n_threads)
+
+
 def run_ea(
     problem: Problem,
     config: EAConfig = EAConfig(),
@@ -164,7 +190,8 @@ def run_ea(
         out: The run folder to create (None: ``runs/ea-<floor>-<UTC time>`` under the current directory).
         resume: An existing run folder to continue (from its last checkpoint; a folder with no checkpoint yet
             starts over). Its kind, configuration (except ``n_threads``), seed and problem must be the ones
-            given. A resumed run ends with exactly the result of an uninterrupted one.
+            given; with the default ``config`` (any ``n_threads``) the run's own configuration is used. A
+            resumed run ends with exactly the result of an uninterrupted one.
         progress: Show a tqdm bar over evaluations (evaluations/s, ETA) on stderr.
 
     Returns:
@@ -175,6 +202,7 @@ def run_ea(
             holds a different run, or both ``out`` and ``resume`` are given (and differ).
         TmoIOError: If the run folder cannot be read or written.
     """
+    config = _resume_config(config, resume)
     check_feasible(problem, config.delta)
     folder = _open_folder(problem, config, out, resume)
     m, n = problem.n_chutes, problem.n_destinations
