@@ -274,6 +274,15 @@ def test_resume_after_an_exception_equals_an_uninterrupted_run(
         assert resumed.history[:crash_at] == checkpoint[1]  # the checkpoint's rows are kept as they were
 
 
+def test_resume_refuses_a_foreign_checkpoint(problem: tmo.Problem, tmp_path: Path) -> None:
+    folder = tmo.runs.RunFolder.create(
+        tmp_path / "run", kind="ea", config=SMALL.to_dict(), seed=3, problem=problem
+    )
+    folder.save_checkpoint({"something": 1}, [])
+    with pytest.raises(tmo.TmoIOError, match="not an EA checkpoint"):
+        run_ea(problem, SMALL, resume=tmp_path / "run", progress=False)
+
+
 def test_resume_without_a_checkpoint_starts_over(problem: tmo.Problem, tmp_path: Path) -> None:
     full = run_ea(problem, SMALL, out=tmp_path / "full", progress=False)
     # a run killed before its first checkpoint: only config.json

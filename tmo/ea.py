@@ -33,7 +33,7 @@ import numpy as np
 from tqdm import tqdm
 
 from tmo._core import Problem
-from tmo.errors import ConfigError
+from tmo.errors import ConfigError, TmoIOError
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import geometric_mutation, initial_population
@@ -45,6 +45,8 @@ __all__ = ["KIND", "EAConfig", "OptimResult", "run_ea"]
 KIND = "ea"
 #: Configuration keys that do not change a run's result (a run may be resumed with other values).
 RESULT_NEUTRAL = ("n_threads",)
+#: Keys of the EA's checkpoint state.
+_STATE_KEYS = ("best_theta", "best_throughput", "rng_state", "n_evals", "elapsed_s")
 
 
 def _int_param(name: str, value: object, low: int, fix: str) -> None:
@@ -214,6 +216,9 @@ def run_ea(
         done, best_theta, best_tp, prior_s = 0, np.zeros(m, dtype=np.int64), -math.inf, 0.0
     else:
         state, history = loaded
+        missing = [k for k in _STATE_KEYS if k not in state]
+        if missing:
+            raise TmoIOError(f"the checkpoint in {folder.path} is not an EA checkpoint: it lacks {missing}")
         rng.bit_generator.state = state["rng_state"]
         done, best_tp, prior_s = (
             int(state["n_evals"]),
