@@ -19,6 +19,7 @@ import pytest
 
 import tmo
 import tmo.qd as qd
+from tests.helpers import REPO
 from tmo.qd import MapElitesConfig, QDResult, default_ranges, run_map_elites
 
 TIMING = ("evals_per_s", "elapsed_s")
@@ -312,6 +313,17 @@ def test_config_round_trips_through_json() -> None:
     assert MapElitesConfig(lam=np.int64(4), seed=np.uint64(7)).to_dict()["seed"] == 7
     with pytest.raises(tmo.ConfigError, match="unknown"):
         MapElitesConfig.from_dict({"lambda": 4})
+
+
+def test_docs_examples() -> None:
+    """The MAP-Elites section of docs/optimisers.md prints what it shows (the part before is tmo.ea's)."""
+    text = (REPO / "docs" / "optimisers.md").read_text().split("\n## MAP-Elites")[1]
+    text = "\n".join("" if line.startswith("```") else line for line in text.split("\n"))
+    test = doctest.DocTestParser().get_doctest(text, {}, "docs/optimisers.md", "docs/optimisers.md", 0)
+    assert len(test.examples) >= 10
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    runner.run(test)
+    assert runner.failures == 0, f"{runner.failures} example(s) of docs/optimisers.md failed (output above)"
 
 
 def test_docstring_examples() -> None:
