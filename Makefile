@@ -85,7 +85,7 @@ bench: install
 	$(PY) benches/bench_evaluate.py
 
 demo: install
-	$(VENV)/bin/tmo evaluate --horizon 1000
+	$(VENV)/bin/tmo optimize
 
 maps: install
 	$(VENV)/bin/tmo floors --write maps

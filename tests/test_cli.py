@@ -242,7 +242,9 @@ def test_optimize_ea_then_plot_then_resume(tmp_path: Path) -> None:
     assert (run / "history.csv").read_text() == before
     assert again.stderr == ""
     # options that agree with the run are accepted, others are usage errors
-    same = tmo_cli("optimize", "--resume", str(run), "--evals", "20", "--method", "ea", "--no-progress")
+    same = tmo_cli(
+        "optimize", "--resume", str(run), "--evals", "20", "--method", "ea", "--threads", "1", "--no-progress"
+    )
     assert same.returncode == 0, same.stderr
     for extra in (["--evals", "40"], ["--method", "ea-greedy"], ["--seed", "5"], ["--setup", "1"]):
         bad = tmo_cli("optimize", "--resume", str(run), *extra)
