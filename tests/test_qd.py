@@ -19,6 +19,7 @@ import pytest
 
 import tmo
 import tmo.qd as qd
+import tmo.runs
 from tests.helpers import REPO
 from tmo.qd import MapElitesConfig, QDResult, default_ranges, run_map_elites
 
@@ -228,6 +229,20 @@ def test_resume_of_a_finished_run_evaluates_nothing(
     assert_same_run(again, full_run)
 
 
+def test_resume_refuses_a_foreign_checkpoint(problem: tmo.Problem, tmp_path: Path) -> None:
+    run_map_elites(problem, dataclasses.replace(CONFIG, n_evals=8), out=tmp_path / "r", progress=False)
+    folder = tmo.runs.RunFolder.open(tmp_path / "r")
+    loaded = folder.load_checkpoint()
+    assert loaded is not None
+    state, history = loaded
+    folder.save_checkpoint({"best_theta": [0]}, history)
+    with pytest.raises(tmo.TmoIOError, match="not a MAP-Elites checkpoint"):
+        run_map_elites(problem, resume=tmp_path / "r", progress=False)
+    folder.save_checkpoint({**state, "format": 99}, history)
+    with pytest.raises(tmo.ConfigError, match="format 99"):
+        run_map_elites(problem, resume=tmp_path / "r", progress=False)
+
+
 def test_resume_refuses_another_run(problem: tmo.Problem, full_run: QDResult) -> None:
     with pytest.raises(tmo.ConfigError, match="seed"):
         run_map_elites(problem, dataclasses.replace(CONFIG, seed=4), resume=full_run.run_dir, progress=False)
@@ -250,28 +265,38 @@ def slow(*args, **kwargs):
 qd.evaluate_batch = slow
 problem = tmo.Problem(tmo.Floor.small(), 6, 20, 200)
 config = qd.MapElitesConfig.from_dict(json.loads(sys.argv[2]))
-qd.run_map_elites(problem, config, out=sys.argv[1], progress=False)
+if sys.argv[3:] == ["resume"]:
+    qd.run_map_elites(problem, config, resume=sys.argv[1], progress=False)
+else:
+    qd.run_map_elites(problem, config, out=sys.argv[1], progress=False)
 """
 
 
-def test_kill_9_then_resume_equals_uninterrupted(
-    problem: tmo.Problem, full_run: QDResult, tmp_path: Path
-) -> None:
-    run_dir = tmp_path / "killed"
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(run_dir), json.dumps(CONFIG.to_dict())])
+def kill_when(run_dir: Path, rows: int, *args: str) -> int:
+    """Runs CHILD, kills it with SIGKILL once history.csv has ``rows`` rows; returns the rows then saved."""
+    child = subprocess.Popen([sys.executable, "-c", CHILD, str(run_dir), json.dumps(CONFIG.to_dict()), *args])
     history = run_dir / "history.csv"
     deadline = time.monotonic() + 30
     try:
         while time.monotonic() < deadline and child.poll() is None:
-            if history.exists() and len(history.read_text().splitlines()) >= 3:
+            if history.exists() and len(history.read_text().splitlines()) >= 1 + rows:
                 os.kill(child.pid, signal.SIGKILL)
                 break
             time.sleep(0.005)
     finally:
         rc = child.wait(timeout=30)
     assert rc == -signal.SIGKILL, "the child was not killed mid-run"
-    done = len(history.read_text().splitlines()) - 1
-    assert 2 <= done < len(full_run.history)
+    return len(history.read_text().splitlines()) - 1
+
+
+def test_kill_9_twice_then_resume_equals_uninterrupted(
+    problem: tmo.Problem, full_run: QDResult, tmp_path: Path
+) -> None:
+    run_dir = tmp_path / "killed"
+    first = kill_when(run_dir, 2)
+    assert 2 <= first < 5
+    second = kill_when(run_dir, 5, "resume")  # the resumed child is killed too
+    assert 5 <= second < len(full_run.history)
     resumed = run_map_elites(problem, CONFIG, resume=run_dir, progress=False)
     assert_same_run(resumed, full_run)
 

@@ -43,7 +43,7 @@ from ribs.schedulers import Scheduler
 from tqdm import tqdm
 
 from tmo._core import Problem
-from tmo.errors import ConfigError, InternalError
+from tmo.errors import ConfigError, InternalError, TmoIOError
 from tmo.evaluate import evaluate_batch
 from tmo.mapping.core import Mapping
 from tmo.mapping.exact_repair import check_feasible, repair_array
@@ -67,6 +67,7 @@ Ranges = tuple[tuple[float, float], tuple[float, float]]
 
 #: Checkpoint layout version (bump when the pickled state changes shape).
 _CHECKPOINT_FORMAT = 1
+_STATE_KEYS = ("format", "scheduler", "n_evals", "elapsed_s")
 #: History columns of a MAP-Elites run, in order.
 HISTORY_COLUMNS = (
     "iteration",
@@ -379,7 +380,7 @@ def run_map_elites(
         ConfigError: If the repair is infeasible for ``problem`` (``M < N`` or ``M > sum U_j``), ``out``
             already holds a run, ``resume`` holds a different run (kind, config, seed or problem), or ``out``
             and ``resume`` differ.
-        TmoIOError: If the run folder cannot be read or written.
+        TmoIOError: If the run folder cannot be read or written, or its checkpoint is not a MAP-Elites one.
     """
     check_feasible(problem, config.delta)
     if resume is not None:
@@ -403,8 +404,17 @@ def run_map_elites(
         loaded = None
     if loaded is not None:
         state, history = loaded
-        if state.get("format") != _CHECKPOINT_FORMAT:
-            raise ConfigError(f"resume: {folder.path} has checkpoint format {state.get('format')!r}, not 1")
+        missing = [k for k in _STATE_KEYS if k not in state]
+        if missing or not isinstance(state["scheduler"], Scheduler):
+            raise TmoIOError(
+                f"the checkpoint in {folder.path} is not a MAP-Elites checkpoint: it lacks "
+                f"{missing or ['a ribs Scheduler']}"
+            )
+        if state["format"] != _CHECKPOINT_FORMAT:
+            raise ConfigError(
+                f"the checkpoint in {folder.path} has MAP-Elites state format {state['format']!r}; this tmo "
+                f"reads format {_CHECKPOINT_FORMAT}"
+            )
         scheduler: Scheduler = state["scheduler"]
         emitter = cast(StudyEmitter, scheduler.emitters[0])
         emitter.problem, emitter.config = problem, config  # same run (checked); n_threads may differ
