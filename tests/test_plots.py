@@ -198,13 +198,17 @@ def test_plot_archive_infers_dims(tmp_path: Path) -> None:
 
 def test_plot_archive_dims_and_ranges(tmp_path: Path) -> None:
     _write_archive(tmp_path / "archive.csv", CELLS)
-    (tmp_path / "config.json").write_text(json.dumps({"config": {"ranges": [[5.0, 25.0], [1.0, 9.0]]}}))
-    ax = plots.plot_archive(tmp_path / "archive.csv", dims=(25, 25))
+    config = {"kind": "map-elites", "config": {"dims": [25, 25], "ranges": [[5.0, 25.0], [1.0, 9.0]]}}
+    (tmp_path / "config.json").write_text(json.dumps(config))
+    ax = plots.plot_archive(tmp_path / "archive.csv")
     data = ax.get_images()[0].get_array()
     assert data is not None
     assert data.shape == (25, 25)
     assert ax.get_images()[0].get_extent() == [5.0, 25.0, 1.0, 9.0]
     assert ax.get_xlabel() == "AMDW"
+    # other dims than the run's: cell indices, not values
+    ax = plots.plot_archive(tmp_path, dims=(30, 30))
+    assert ax.get_xlabel() == "AMDW (archive cell)"
     with pytest.raises(ValueError, match="dims"):
         plots.plot_archive(tmp_path, dims=(3, 3))
     with pytest.raises(FileNotFoundError, match="archive"):

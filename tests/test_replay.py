@@ -117,6 +117,16 @@ def test_to_planviz_replays_to_the_recording(
     assert letters & {"L", "R"}
 
 
+def test_to_planviz_marks_invalid_recordings(
+    problem: tmo.Problem, positions: np.ndarray, tmp_path: Path
+) -> None:
+    clash = positions.copy()
+    clash[:, 1] = clash[:, 0]  # robot 1 shadows robot 0: a vertex conflict at every step
+    assert tmo.check_positions(problem.floor, clash) is not None
+    doc = json.loads(replay.to_planviz(problem, clash, tmp_path / "clash.json").read_text())
+    assert doc["AllValid"] == "No"
+
+
 def test_to_planviz_writes_map(problem: tmo.Problem, positions: np.ndarray, tmp_path: Path) -> None:
     replay.to_planviz(problem, positions, tmp_path / "run.json")
     lines = (tmp_path / "run.map").read_text().splitlines()

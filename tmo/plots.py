@@ -269,20 +269,27 @@ def plot_progress(
     return ax
 
 
-def _archive_ranges(run_dir: Path) -> tuple[tuple[float, float], tuple[float, float]] | None:
-    """The archive's (AMDW, ACD) ranges from a run folder's config.json, when it records them."""
+def _archive_config(
+    run_dir: Path,
+) -> tuple[tuple[int, int] | None, tuple[tuple[float, float], tuple[float, float]] | None]:
+    """The archive's dims and (AMDW, ACD) ranges from a run folder's config.json, where it records them."""
     path = run_dir / "config.json"
-    if not path.is_file():
-        return None
     try:
-        cfg = json.loads(path.read_text())
+        cfg = json.loads(path.read_text()) if path.is_file() else {}
     except (OSError, ValueError):
-        return None
-    for holder in (cfg, cfg.get("config", {}) if isinstance(cfg, dict) else {}):
-        ranges = holder.get("ranges") if isinstance(holder, dict) else None
-        if isinstance(ranges, list) and len(ranges) == 2 and all(len(r) == 2 for r in ranges):
-            return (float(ranges[0][0]), float(ranges[0][1])), (float(ranges[1][0]), float(ranges[1][1]))
-    return None
+        return None, None
+    inner = cfg.get("config", {}) if isinstance(cfg, dict) else {}
+    dims, ranges = inner.get("dims"), inner.get("ranges")
+    try:
+        d = (int(dims[0]), int(dims[1])) if dims is not None and len(dims) == 2 else None
+        r = (
+            ((float(ranges[0][0]), float(ranges[0][1])), (float(ranges[1][0]), float(ranges[1][1])))
+            if ranges is not None and len(ranges) == 2
+            else None
+        )
+    except (TypeError, ValueError, IndexError):
+        return None, None
+    return d, r
 
 
 def plot_archive(archive: str | Path, *, ax: Axes | None = None, dims: tuple[int, int] | None = None) -> Axes:
@@ -290,10 +297,11 @@ def plot_archive(archive: str | Path, *, ax: Axes | None = None, dims: tuple[int
 
     Args:
         archive: A run folder or its ``archive.csv`` (columns ``index_0, index_1, amdw, acd, throughput,
-            theta``). When the folder's ``config.json`` records the archive ``ranges``, the axes show AMDW
-            and ACD values; otherwise cell indices.
+            theta``). When the folder's ``config.json`` records the archive's ``dims`` and ``ranges`` (as
+            :func:`tmo.qd.run_map_elites` does), the axes show AMDW and ACD values; otherwise cell indices.
         ax: Axes to draw into; a new figure when ``None``.
-        dims: Cells along AMDW and ACD; inferred from the largest indices when ``None``.
+        dims: Cells along AMDW and ACD; when ``None``, those of ``config.json``, else inferred from the
+            largest indices.
 
     Returns:
         The Axes (a colour bar is added beside it).
@@ -308,15 +316,15 @@ def plot_archive(archive: str | Path, *, ax: Axes | None = None, dims: tuple[int
     i0 = np.array([int(r["index_0"]) for r in rows], dtype=np.int64)
     i1 = np.array([int(r["index_1"]) for r in rows], dtype=np.int64)
     tp = np.array([float(r["throughput"]) for r in rows])
+    cfg_dims, ranges = _archive_config(run_dir)
     if dims is None:
-        dims = (int(i0.max()) + 1 if i0.size else 1, int(i1.max()) + 1 if i1.size else 1)
+        dims = cfg_dims or (int(i0.max()) + 1 if i0.size else 1, int(i1.max()) + 1 if i1.size else 1)
     if i0.size and (i0.max() >= dims[0] or i1.max() >= dims[1] or min(i0.min(), i1.min()) < 0):
         raise ValueError(f"archive indices exceed dims {dims}: pass the archive's dims or None")
     grid = np.full((dims[1], dims[0]), np.nan)
     grid[i1, i0] = tp
     ax = _new_ax(ax)
-    ranges = _archive_ranges(run_dir)
-    if ranges is not None:
+    if ranges is not None and tuple(dims) == cfg_dims:
         extent = (ranges[0][0], ranges[0][1], ranges[1][0], ranges[1][1])
         ax.set_xlabel("AMDW")
         ax.set_ylabel("ACD")

@@ -27,7 +27,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from tmo._core import Floor, Problem
-from tmo.evaluate import evaluate_batch
+from tmo.evaluate import check_positions, evaluate_batch
 from tmo.mapping import Mapping
 from tmo.plots import _draw_floor, chute_colors
 
@@ -168,7 +168,8 @@ def to_planviz(problem: Problem, positions: npt.ArrayLike, path: str | Path) -> 
 
     The JSON follows the League of Robot Runners' output format with the rotation-free action model:
     ``actionModel`` ``"MAPF"``, ``start`` as ``[row, col, "N/A"]`` per robot, ``actualPaths`` (and the same
-    ``plannerPaths``) as comma-separated actions (:data:`PLANVIZ_MOVES`). The map is written to ``path``
+    ``plannerPaths``) as comma-separated actions (:data:`PLANVIZ_MOVES`), ``AllValid`` ``"Yes"`` when the
+    recording passes :func:`tmo.check_positions` (``"No"`` otherwise). The map is written to ``path``
     with the suffix ``.map`` in PlanViz's letters (:func:`planviz_map`); open both with
     ``python3 plan_viz.py --map RUN.map --plan RUN.json`` from PlanViz's ``script`` folder.
 
@@ -187,10 +188,13 @@ def to_planviz(problem: Problem, positions: npt.ArrayLike, path: str | Path) -> 
     moved = np.diff(pos, axis=0) != 0
     # cost of a robot: steps until its last move (waits at the end are free), as the Start-Kit counts it
     last = np.where(moved.any(axis=0), horizon - np.argmax(moved[::-1], axis=0), 0)
+    # PlanViz's errors are [robot, robot, timestep, text] records; tmo's plan validator reports only its first
+    # violation as text, so errors stays empty and AllValid alone says whether the recording passed it
+    valid = check_positions(floor, pos) is None
     doc = {
         "version": "2023 LoRR",
         "actionModel": "MAPF",
-        "AllValid": "Yes",
+        "AllValid": "Yes" if valid else "No",
         "teamSize": team,
         "start": [[int(p // floor.cols), int(p % floor.cols), "N/A"] for p in pos[0]],
         "numTaskFinished": 0,
