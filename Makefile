@@ -5,7 +5,7 @@
 #   make test      cargo test --workspace, pytest -q
 #   make check     lint + test + maps-check: the gate (.ci/run calls it); reports every failing step
 #   make bench     criterion benches of tmo-core and the Python evaluate_batch benchmark
-#   make demo      evaluate a random valid mapping on the bundled small floor and print its throughput
+#   make demo      run `tmo optimize`: a small complete optimisation on the bundled small floor, printing the best
 #   make maps      regenerate maps/ from the generator
 #   make fmt       apply cargo fmt and ruff format
 

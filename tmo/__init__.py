@@ -11,8 +11,12 @@ Example:
     >>> res.mean("throughput")  # doctest: +SKIP
 """
 
-from tmo import mapping, measures
+import importlib
+from typing import Any
+
+from tmo import ea, mapping, measures, mutation, runs
 from tmo._core import Floor, Problem, SimConfig, __version__, load_floor, seven_two_one
+from tmo.ea import EAConfig, OptimResult, run_ea
 from tmo.errors import (
     ConfigError,
     FloorError,
@@ -25,28 +29,56 @@ from tmo.errors import (
 )
 from tmo.evaluate import BatchResult, check_positions, evaluate, evaluate_batch
 from tmo.mapping import Mapping, repair
+from tmo.runs import RunFolder
+
+# Imported on first use: MAP-Elites loads pyribs (about 1.7 s), the pictures load matplotlib.
+_LAZY_MODULES = ("qd", "plots", "replay")
+_LAZY_NAMES = {"MapElitesConfig": "qd", "QDResult": "qd", "run_map_elites": "qd"}
+
+
+def __getattr__(name: str) -> Any:
+    """Imports the optional heavy submodules (``qd``, ``plots``, ``replay``) and their names on first use."""
+    if name in _LAZY_MODULES:
+        return importlib.import_module(f"tmo.{name}")
+    if name in _LAZY_NAMES:
+        return getattr(importlib.import_module(f"tmo.{_LAZY_NAMES[name]}"), name)
+    raise AttributeError(f"module 'tmo' has no attribute {name!r}")
+
 
 __all__ = [
     "BatchResult",
     "ConfigError",
+    "EAConfig",
     "Floor",
     "FloorError",
     "InputError",
     "InternalError",
+    "MapElitesConfig",
     "Mapping",
     "MappingError",
+    "OptimResult",
     "Problem",
+    "QDResult",
+    "RunFolder",
     "SimConfig",
     "SolverNotFoundError",
     "TmoError",
     "TmoIOError",
     "__version__",
     "check_positions",
+    "ea",
     "evaluate",
     "evaluate_batch",
     "load_floor",
     "mapping",
     "measures",
+    "mutation",
+    "plots",
+    "qd",
     "repair",
+    "replay",
+    "run_ea",
+    "run_map_elites",
+    "runs",
     "seven_two_one",
 ]

@@ -22,13 +22,14 @@ Example:
     >>> out = pathlib.Path(tempfile.mkdtemp()) / "run"
     >>> res = run_map_elites(problem, MapElitesConfig(lam=8, n_evals=40, n_sims=2), out=out, progress=False)
     >>> res.n_evals, res.archive_size > 1, sorted(p.name for p in out.iterdir())[:3]
-    (40, True, ['archive.csv', 'best.json', 'best.npy'])
+    (40, True, ['archive.csv', 'archive.png', 'best.json'])
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -352,6 +353,19 @@ def _resolved(config: MapElitesConfig, problem: Problem) -> MapElitesConfig:
     return dataclasses.replace(config, ranges=default_ranges(problem, config.top_share))
 
 
+def _write_heatmap(folder: RunFolder) -> None:
+    """Writes ``archive.png`` (:func:`tmo.plots.plot_archive`) atomically into the run folder."""
+    from matplotlib.figure import Figure
+
+    from tmo.plots import plot_archive
+
+    fig = Figure(figsize=(6.4, 5.2), layout="constrained")
+    plot_archive(folder.path, ax=fig.add_subplot())
+    tmp = folder.path / "archive.png.tmp"
+    fig.savefig(tmp, format="png", dpi=110)
+    os.replace(tmp, folder.path / "archive.png")
+
+
 def run_map_elites(
     problem: Problem,
     config: MapElitesConfig = MapElitesConfig(),
@@ -374,7 +388,7 @@ def run_map_elites(
 
     Returns:
         The :class:`QDResult`; the run folder holds ``config.json``, ``checkpoint.pkl``, ``history.csv``,
-        ``archive.csv``, ``best.json`` and ``best.npy``.
+        ``archive.csv``, ``best.json`` and ``best.npy``, and at the end ``archive.png`` (the archive heatmap).
 
     Raises:
         ConfigError: If the repair is infeasible for ``problem`` (``M < N`` or ``M > sum U_j``), ``out``
@@ -489,6 +503,7 @@ def run_map_elites(
 
     if archive.empty:  # pragma: no cover - n_evals >= 1 and every first mapping of a cell is kept
         raise InternalError("MAP-Elites ended with an empty archive")
+    _write_heatmap(folder)
     best, best_tp = _best(archive, problem)
     stats = archive.stats
     return QDResult(
