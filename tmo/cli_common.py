@@ -1,0 +1,145 @@
+"""Shared pieces of the ``tmo`` command line: problem options, budgets, picture helpers."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import click
+
+from tmo import maps
+from tmo._core import Floor, Problem, SimConfig, load_floor
+from tmo.evaluate import evaluate_batch
+from tmo.mapping import Mapping
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+#: The demo optimisation that plain ``tmo optimize`` runs on the bundled small floor.
+DEMO_LAM, DEMO_EVALS, DEMO_SIMS = 20, 5000, 3
+#: The study's optimiser budgets (SPEC section 7), used with ``--setup`` or ``--floor`` unless given.
+STUDY = {"ea": (100, 10_000, 5), "ea-greedy": (100, 10_000, 5), "map-elites": (100, 100_000, 5)}
+METHODS = ("ea", "ea-greedy", "map-elites")
+GREEDY = ("min-dist", "cluster", "sampled")
+
+
+# --- problems -----------------------------------------------------------------------------------------------
+
+
+def build_problem(
+    setup: int | None,
+    floor: Path | None,
+    preset: str,
+    agents: int | None,
+    horizon: int | None,
+    destinations: int | None,
+) -> Problem:
+    """Builds the problem selected by the common options."""
+    if setup is not None and floor is not None:
+        raise click.UsageError("give --setup or --floor, not both")
+    if floor is not None:
+        fl = load_floor(floor)
+    elif setup is not None:
+        if destinations is not None:
+            raise click.UsageError(
+                "--destinations is fixed by --setup; use it with --floor or the small floor"
+            )
+        prob = Problem.setup(setup, preset)
+        return prob.replace(n_agents=agents, horizon=horizon)
+    else:
+        fl = Floor.small()
+    n_dest = destinations if destinations is not None else max(2, fl.n_chutes // 3)
+    n_agents = agents if agents is not None else max(1, fl.n_traversable // 6)
+    return Problem(
+        fl, n_dest, n_agents, horizon if horizon is not None else 1000, config=SimConfig.preset(preset)
+    )
+
+
+def problem_options(f: F) -> F:
+    """The options that select a problem (see :func:`build_problem`)."""
+    options = [
+        click.option(
+            "--setup",
+            type=click.IntRange(1, 4),
+            help="A study setup (1-4); default: the small bundled floor.",
+        ),
+        click.option(
+            "--floor", type=click.Path(exists=True, dir_okay=False, path_type=Path), help="A floor file."
+        ),
+        click.option("--preset", default="paper", type=click.Choice(SimConfig.presets()), show_default=True),
+        click.option(
+            "--agents",
+            type=click.IntRange(min=1),
+            help="Robots (default: the setup's, or 1/6 of free cells).",
+        ),
+        click.option(
+            "--horizon", type=click.IntRange(min=1), help="Timesteps (default: 5000 for setups, else 1000)."
+        ),
+        click.option(
+            "--destinations",
+            type=click.IntRange(min=2),
+            help="N incl. recirculation (default for floors: a third of the chutes; setups fix it).",
+        ),
+    ]
+    for option in reversed(options):
+        f = option(f)
+    return f
+
+
+def floor_named(name: str) -> Floor:
+    """A bundled floor by name, or a floor file."""
+    bundled = maps.bundled_floors()
+    if name in bundled:
+        return bundled[name]
+    if Path(name).is_file():
+        return load_floor(name)
+    raise click.BadParameter(
+        f"unknown floor {name!r}; choose one of {', '.join(bundled)} or give a floor file"
+    )
+
+
+def evaluate_and_print(
+    m: Mapping, sims: int, seed: int, threads: int | None, check_plan: bool = False
+) -> None:
+    """Simulates ``m`` and prints mean ± standard error of throughput and recirculation."""
+    t0 = time.perf_counter()
+    res = evaluate_batch([m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan)
+    dt = time.perf_counter() - t0
+    click.echo(res.summary())
+    click.echo(f"{sims} simulations in {dt:.2f} s ({dt / sims:.3f} s each)")
+
+
+def sims_option(default: int = 5) -> Callable[[F], F]:
+    """The ``--sims`` option with the given default."""
+    return click.option(
+        "--sims", default=default, show_default=True, type=click.IntRange(min=1), help="Simulations."
+    )
+
+
+seed_option = click.option(
+    "--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Master seed."
+)
+threads_option = click.option(
+    "--threads", type=click.IntRange(min=1), help="Worker threads (default: all cores)."
+)
+
+
+def matplotlib_and_plots() -> tuple[Any, Any]:
+    """Pyplot on the Agg backend (no display) and tmo.plots."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tmo import plots
+
+    return plt, plots
+
+
+def save_figure(plt: Any, ax: Any, out: Path) -> None:
+    """Saves the figure of ``ax`` to ``out`` (creating its folder) and closes it."""
+    fig = ax.get_figure()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120, bbox_inches="tight")
+    plt.close(fig)

@@ -1,0 +1,305 @@
+"""The ``tmo optimize`` and ``tmo plot`` commands: optimisation runs and their pictures."""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+from tmo import maps
+from tmo._core import Problem, SimConfig, load_floor
+from tmo.cli_common import (
+    DEMO_EVALS,
+    DEMO_LAM,
+    DEMO_SIMS,
+    METHODS,
+    STUDY,
+    build_problem,
+    matplotlib_and_plots,
+    problem_options,
+    save_figure,
+    threads_option,
+)
+from tmo.mapping import Mapping
+
+# --- optimize -----------------------------------------------------------------------------------------------
+
+#: optimize's options that define a run (on --resume they come from the run folder and must not conflict).
+RUN_OPTIONS = (
+    "method",
+    "setup",
+    "floor",
+    "preset",
+    "agents",
+    "horizon",
+    "destinations",
+    "evals",
+    "lam",
+    "sims",
+)
+
+
+@click.command()
+@click.option(
+    "--method",
+    type=click.Choice(METHODS),
+    help="ea: the (1+lambda) EA from sampled mappings; ea-greedy: with the greedy mappings in its initial "
+    "population; map-elites: MAP-Elites over (AMDW, ACD).  [default: ea-greedy]",
+)
+@problem_options
+@click.option(
+    "--evals",
+    type=click.IntRange(min=1),
+    help="Budget N_eval: mappings to evaluate (default: 5000 on the small floor, else the study's 10,000; "
+    "100,000 for map-elites).",
+)
+@click.option(
+    "--lam",
+    type=click.IntRange(min=1),
+    help="lambda: mappings per iteration (default: 20 on the small floor, else 100).",
+)
+@click.option(
+    "--sims",
+    type=click.IntRange(min=1),
+    help="N_e: simulations per mapping (default: 3 on the small floor, else 5).",
+)
+@click.option(
+    "--dims",
+    nargs=2,
+    type=click.IntRange(min=1),
+    help="map-elites: archive cells along AMDW and ACD.  [default: 25 25]",
+)
+@click.option("--seed", type=click.IntRange(min=0), help="Master seed.  [default: 0]")
+@threads_option
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Run folder (default: runs/<kind>-<floor>-<UTC time>).",
+)
+@click.option(
+    "--resume",
+    type=click.Path(exists=True, file_okay=False, path_type=Path),
+    help="Continue the run in this folder (its configuration is read from the folder).",
+)
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+@click.pass_context
+def optimize(
+    ctx: click.Context,
+    method: str | None,
+    setup: int | None,
+    floor: Path | None,
+    preset: str,
+    agents: int | None,
+    horizon: int | None,
+    destinations: int | None,
+    evals: int | None,
+    lam: int | None,
+    sims: int | None,
+    dims: tuple[int, int] | None,
+    seed: int | None,
+    threads: int | None,
+    out: Path | None,
+    resume: Path | None,
+    no_progress: bool,
+) -> None:
+    """Optimise a mapping with the EA or MAP-Elites; print the best throughput and the run folder.
+
+    With no options it runs a small, complete optimisation on the bundled small floor (N = 13, 55 robots,
+    T = 1000; ea-greedy, lambda 20, 5000 evaluations, 3 simulations each). A progress bar on stderr shows
+    evaluations/s and the ETA. --resume DIR continues a run (killed or finished) from its last checkpoint.
+    """
+    t0 = time.perf_counter()
+    if resume is not None:
+        if out is not None:
+            raise click.UsageError("--resume continues the run in its own folder; drop --out")
+        given = {
+            name: ctx.params[name]
+            for name in (*RUN_OPTIONS, "seed", "dims")
+            if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE
+        }
+        result, sims = _resume(resume, given, floor, threads, progress=not no_progress)
+    else:
+        small = setup is None and floor is None
+        method = method if method is not None else "ea-greedy"
+        study_lam, study_evals, study_sims = STUDY[method]
+        lam = lam if lam is not None else (DEMO_LAM if small else study_lam)
+        evals = evals if evals is not None else (DEMO_EVALS if small else study_evals)
+        sims = sims if sims is not None else (DEMO_SIMS if small else study_sims)
+        problem = build_problem(setup, floor, preset, agents, horizon, destinations)
+        if method != "map-elites" and dims is not None:
+            raise click.UsageError("--dims is for --method map-elites")
+        click.echo(f"{problem!r}")
+        click.echo(f"{method}: lambda {lam}, {evals} evaluations, {sims} simulations each, seed {seed or 0}")
+        params: dict[str, Any] = {"lam": lam, "n_evals": evals, "n_sims": sims, "seed": seed or 0}
+        params["n_threads"] = threads
+        if method == "map-elites":
+            if dims is not None:
+                params["dims"] = (dims[0], dims[1])
+        else:
+            params["greedy_init"] = method == "ea-greedy"
+        result = _run(
+            problem,
+            method,
+            params,
+            out=out,
+            resume=None,
+            progress=not no_progress,
+        )
+    _report(result, sims, time.perf_counter() - t0, resumed=resume is not None)
+
+
+def _run(
+    problem: Problem,
+    method: str,
+    params: dict[str, Any],
+    *,
+    out: Path | None,
+    resume: Path | None,
+    progress: bool,
+) -> Any:
+    """Runs (or resumes) the optimiser with config fields ``params``; returns its OptimResult or QDResult."""
+    if method == "map-elites":
+        from tmo import qd
+
+        qd_config = qd.MapElitesConfig(**params)
+        return qd.run_map_elites(problem, qd_config, out=out, resume=resume, progress=progress)
+    from tmo import ea
+
+    ea_config = ea.EAConfig(**params)
+    return ea.run_ea(problem, ea_config, out=out, resume=resume, progress=progress)
+
+
+def _tuples(value: Any) -> Any:
+    """JSON lists back to tuples (the configs' tuple fields)."""
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
+
+
+def _report(result: Any, n_sims: int, elapsed: float, *, resumed: bool) -> None:
+    click.echo(
+        f"best throughput {result.best_throughput:.4f} (the run's best mean over {n_sims} simulations of one "
+        "mapping, as evaluated during the run; not re-evaluated)"
+    )
+    if hasattr(result, "archive_size"):
+        click.echo(f"archive: {result.archive_size} elites, coverage {100 * result.coverage:.1f}%")
+    if resumed:
+        click.echo(f"the run holds {result.n_evals} evaluations; resumed in {elapsed:.1f} s")
+    else:
+        rate = result.n_evals / elapsed if elapsed > 0 else float("nan")
+        click.echo(f"{result.n_evals} evaluations in {elapsed:.1f} s ({rate:.1f} evaluations/s)")
+    click.echo(f"run folder: {result.run_dir}")
+
+
+def _run_problem(config: dict[str, Any], floor_file: Path | None) -> Problem:
+    """Rebuilds a run's problem from its config.json (bundled floors by name, others from --floor FILE)."""
+    desc = config["problem"]
+    name = desc["floor"]
+    bundled = maps.bundled_floors()
+    if floor_file is not None:
+        fl = load_floor(floor_file)
+    elif name in bundled:
+        fl = bundled[name]
+    else:
+        raise click.UsageError(f"the run's floor {name!r} is not bundled: give its file with --floor FILE")
+    want = desc.get("layout_sha256")
+    if want is not None and hashlib.sha256("\n".join(fl.layout).encode()).hexdigest() != want:
+        raise click.UsageError(f"floor {fl.name} is not the run's floor {name!r} (its layout differs)")
+    return Problem(
+        fl,
+        int(desc["n_destinations"]),
+        int(desc["n_agents"]),
+        int(desc["horizon"]),
+        weights=desc["weights"],
+        config=SimConfig(**desc["sim_config"]),
+    )
+
+
+def _method_of(config: dict[str, Any]) -> str:
+    if config["kind"] == "map-elites":
+        return "map-elites"
+    return "ea-greedy" if config["config"].get("greedy_init") else "ea"
+
+
+def _resume(
+    path: Path, given: dict[str, Any], floor_file: Path | None, threads: int | None, *, progress: bool
+) -> tuple[Any, int]:
+    """Resumes the run in ``path``; options given on the command line must agree with its configuration."""
+    from tmo import runs
+
+    config = runs.RunFolder.open(path).config
+    problem = _run_problem(config, floor_file)
+    run = config["config"]
+    method = _method_of(config)
+    stored: dict[str, Any] = {
+        "method": method,
+        "preset": None,
+        "agents": problem.n_agents,
+        "horizon": problem.horizon,
+        "destinations": problem.n_destinations,
+        "evals": run["n_evals"],
+        "lam": run["lam"],
+        "sims": run["n_sims"],
+        "seed": run["seed"],
+        "dims": _tuples(run.get("dims")),
+    }
+    for name, value in given.items():
+        if name in ("setup", "floor", "preset"):
+            if name == "floor":
+                continue  # checked against the run's layout in _run_problem
+            raise click.UsageError(f"--{name} conflicts with --resume: the run folder fixes the problem")
+        if name in stored and stored[name] != (tuple(value) if isinstance(value, (list, tuple)) else value):
+            raise click.UsageError(
+                f"--{name} {value} conflicts with the run in {path} ({name} = {stored[name]}); "
+                f"drop --{name} to resume it"
+            )
+    click.echo(f"resuming {path}: {problem!r}")
+    click.echo(
+        f"{method}: lambda {run['lam']}, {run['n_evals']} evaluations, {run['n_sims']} simulations each"
+    )
+    params = {key: _tuples(value) for key, value in run.items()}
+    if threads is not None:
+        params["n_threads"] = threads
+    return _run(problem, method, params, out=None, resume=path, progress=progress), int(run["n_sims"])
+
+
+# --- plot ---------------------------------------------------------------------------------------------------
+
+
+@click.command()
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Folder for the pictures (default: RUN_DIR).",
+)
+@click.option(
+    "--floor",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="The run's floor file (if not bundled).",
+)
+def plot(run_dir: Path, out: Path | None, floor: Path | None) -> None:
+    """Draw a run: progress.png, best_mapping.png and, for MAP-Elites, archive.png."""
+    from tmo import runs
+
+    config = runs.RunFolder.open(run_dir).config
+    problem = _run_problem(config, floor)
+    best = run_dir / "best.json"
+    if not best.is_file():
+        raise click.UsageError(f"{run_dir} has no best.json yet: has the run finished an iteration?")
+    out = out if out is not None else run_dir
+    plt, plots = matplotlib_and_plots()
+    written = []
+    ax = plots.plot_progress(run_dir)
+    save_figure(plt, ax, out / "progress.png")
+    written.append(out / "progress.png")
+    ax = plots.plot_mapping(Mapping.load(best, problem))
+    save_figure(plt, ax, out / "best_mapping.png")
+    written.append(out / "best_mapping.png")
+    if (run_dir / "archive.csv").is_file():
+        ax = plots.plot_archive(run_dir)
+        save_figure(plt, ax, out / "archive.png")
+        written.append(out / "archive.png")
+    for p in written:
+        click.echo(f"wrote {p}")
