@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import doctest
 from pathlib import Path
 from typing import Any
 
@@ -46,3 +47,16 @@ def fixed_closure(capacity: int, steps: int, **kwargs: Any) -> tmo.SimConfig:
 
 #: Eight chutes in one row (cells 18..25), workstations at (0, 0) and (0, 8).
 LINE = ["w.......w", "eeeeeeee.", "@@@@@@@@T"]
+
+
+def markdown_doctest(text: str, name: str) -> doctest.DocTest:
+    """The ``>>>`` examples of a Markdown text; a code fence ends an example's expected output."""
+    text = "\n".join("" if line.startswith("```") else line for line in text.split("\n"))
+    return doctest.DocTestParser().get_doctest(text, {}, name, name, 0)
+
+
+def run_doctest(test: doctest.DocTest) -> None:
+    """Runs a doctest (whitespace-normalised) and fails if any example printed something else."""
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    runner.run(test)
+    assert runner.failures == 0, f"{runner.failures} example(s) of {test.name} failed (output above)"

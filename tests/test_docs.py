@@ -7,22 +7,13 @@ import importlib
 
 import pytest
 
-from tests.helpers import REPO
-
-
-def _run(test: doctest.DocTest) -> None:
-    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
-    runner.run(test)
-    assert runner.failures == 0, f"{runner.failures} example(s) of {test.name} failed (output above)"
+from tests.helpers import REPO, markdown_doctest, run_doctest
 
 
 def test_mapping_doc_examples() -> None:
-    text = (REPO / "docs" / "mapping.md").read_text()
-    # fences end an example's expected output
-    text = "\n".join("" if line.startswith("```") else line for line in text.split("\n"))
-    test = doctest.DocTestParser().get_doctest(text, {}, "docs/mapping.md", "docs/mapping.md", 0)
+    test = markdown_doctest((REPO / "docs" / "mapping.md").read_text(), "docs/mapping.md")
     assert len(test.examples) >= 15
-    _run(test)
+    run_doctest(test)
 
 
 # by module name (the package namespace holds the functions)
@@ -32,4 +23,4 @@ def test_mapping_doc_examples() -> None:
 def test_docstring_examples(name: str) -> None:
     tests = [t for t in doctest.DocTestFinder().find(importlib.import_module(name)) if t.examples]
     for test in tests:
-        _run(test)
+        run_doctest(test)

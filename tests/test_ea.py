@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import doctest
 import itertools
 import json
 import os
@@ -22,7 +21,7 @@ import tmo
 import tmo.ea
 import tmo.mutation
 import tmo.runs
-from tests.helpers import REPO
+from tests.helpers import REPO, markdown_doctest, run_doctest
 from tmo.ea import EAConfig, OptimResult, run_ea
 from tmo.mutation import initial_population
 
@@ -353,9 +352,6 @@ def test_killed_twice_resumed_twice(problem: tmo.Problem, tmp_path: Path) -> Non
 def test_docs_examples_run() -> None:
     """The EA example of docs/optimisers.md prints what it shows (the MAP-Elites part is tmo.qd's)."""
     text = (REPO / "docs" / "optimisers.md").read_text().split("\n## MAP-Elites")[0]
-    text = "\n".join("" if line.startswith("```") else line for line in text.split("\n"))
-    test = doctest.DocTestParser().get_doctest(text, {}, "docs/optimisers.md", "docs/optimisers.md", 0)
+    test = markdown_doctest(text, "docs/optimisers.md")
     assert len(test.examples) >= 10
-    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
-    runner.run(test)
-    assert runner.failures == 0, f"{runner.failures} example(s) of docs/optimisers.md failed (output above)"
+    run_doctest(test)

@@ -20,7 +20,7 @@ import pytest
 import tmo
 import tmo.qd as qd
 import tmo.runs
-from tests.helpers import REPO
+from tests.helpers import REPO, markdown_doctest, run_doctest
 from tmo.qd import MapElitesConfig, QDResult, default_ranges, run_map_elites
 
 TIMING = ("evals_per_s", "elapsed_s")
@@ -343,21 +343,16 @@ def test_config_round_trips_through_json() -> None:
 def test_docs_examples() -> None:
     """The MAP-Elites section of docs/optimisers.md prints what it shows (the part before is tmo.ea's)."""
     text = (REPO / "docs" / "optimisers.md").read_text().split("\n## MAP-Elites")[1]
-    text = "\n".join("" if line.startswith("```") else line for line in text.split("\n"))
-    test = doctest.DocTestParser().get_doctest(text, {}, "docs/optimisers.md", "docs/optimisers.md", 0)
+    test = markdown_doctest(text, "docs/optimisers.md")
     assert len(test.examples) >= 10
-    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
-    runner.run(test)
-    assert runner.failures == 0, f"{runner.failures} example(s) of docs/optimisers.md failed (output above)"
+    run_doctest(test)
 
 
 def test_docstring_examples() -> None:
     tests = [t for t in doctest.DocTestFinder().find(qd) if t.examples]
     assert tests
     for test in tests:
-        runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
-        runner.run(test)
-        assert runner.failures == 0, f"{test.name} failed (output above)"
+        run_doctest(test)
 
 
 def test_default_ranges_checks_top_share(problem: tmo.Problem) -> None:
