@@ -15,7 +15,7 @@ PY := $(VENV)/bin/python
 
 # Python packages the build, lint and tests need, pinned so that lint results do not drift with new releases.
 PY_PACKAGES := maturin==1.16.0 numpy==2.4.6 click==8.5.1 pulp==3.3.2 ribs==0.12.0 matplotlib==3.11.2 pillow==13.0.0 \
-	tqdm==4.70.1 pytest==9.2.0 hypothesis==6.173.2 ruff==0.17.7 mypy==2.4.1 types-tqdm==4.70.0.20261201
+	tqdm==4.70.1 dask==2026.11.0 distributed==2026.11.0 pytest==9.2.0 hypothesis==6.173.2 ruff==0.17.7 mypy==2.4.1 types-tqdm==4.70.0.20261201
 
 # Build pyo3 against the venv's interpreter for cargo and maturin alike (otherwise they invalidate each other's
 # build cache), and let maturin find the venv without activation.

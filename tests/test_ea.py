@@ -140,7 +140,16 @@ def test_run_folder_contents(problem: tmo.Problem, tmp_path: Path) -> None:
     with open(d / "history.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == len(res.history)
-    assert list(rows[0]) == ["iteration", "evaluations", "best", "mean", "evals_per_s", "elapsed_s"]
+    assert list(rows[0]) == [
+        "iteration",
+        "evaluations",
+        "best",
+        "mean",
+        "evals_per_s",
+        "elapsed_s",
+        "sim_s",
+        "iteration_s",
+    ]
     assert [float(r["best"]) for r in rows] == [r["best"] for r in res.history]
     assert not list(d.glob("*.tmp"))
 

@@ -142,7 +142,9 @@ class OptimResult:
         best_throughput: Its mean throughput over the N_e simulations it was evaluated with.
         n_evals: Mappings evaluated (initial population included).
         history: One dict per iteration (iteration 0 = the initial population) with the keys of
-            :data:`tmo.runs.HISTORY_COLUMNS`.
+            :data:`tmo.runs.HISTORY_COLUMNS`, plus ``sim_s`` (seconds spent in :func:`tmo.evaluate_batch`)
+            and ``iteration_s`` (seconds of the iteration before its checkpoint: mutation, repair and
+            simulation).
         run_dir: The run folder.
     """
 
@@ -256,6 +258,7 @@ def run_ea(
                     [geometric_mutation(best_theta, n, rng, config.p_mutation) for _ in range(size)]
                 )
                 thetas = repair_array(children, problem, delta=config.delta, n_threads=config.n_threads)
+            t_sim = time.monotonic()
             tp = evaluate_batch(
                 thetas,
                 problem,
@@ -264,6 +267,7 @@ def run_ea(
                 index_offset=done,
                 n_threads=config.n_threads,
             ).mean("throughput")
+            t_sim = time.monotonic() - t_sim
             done += len(thetas)
             i = int(np.argmax(tp))
             improved = bool(tp[i] > best_tp)
@@ -279,6 +283,8 @@ def run_ea(
                     "mean": float(tp.mean()),
                     "evals_per_s": len(thetas) / max(now - t0, 1e-9),
                     "elapsed_s": elapsed,
+                    "sim_s": t_sim,
+                    "iteration_s": now - t0,
                 }
             )
             state = {
