@@ -34,6 +34,7 @@ from tmo.cli_common import (
 from tmo.cli_runs import optimize, plot
 from tmo.errors import TmoError
 from tmo.mapping import DEFAULT_DELTA, Mapping, cluster, is_valid, min_dist, random_valid, repair, sampled
+from tmo.study.command import study
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -268,6 +269,7 @@ def repair_cmd(
 
 cli.add_command(optimize)
 cli.add_command(plot)
+cli.add_command(study)
 
 
 def main() -> None:

@@ -1,0 +1,84 @@
+"""The ``tmo study`` command (also ``python -m tmo.study``): reproduce the study and write its page."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from tmo.errors import TmoError
+from tmo.study.budgets import BUDGETS, budget_named
+from tmo.study.setups import SETUP_KEYS, parse_setups
+
+__all__ = ["main", "study"]
+
+
+@click.command()
+@click.option(
+    "--budget",
+    default="smoke",
+    show_default=True,
+    type=click.Choice(list(BUDGETS)),
+    help="smoke: every part in minutes; full: the study's budgets (days on 2 cores); tiny: a test on the "
+    "small floor (use with --setups small).",
+)
+@click.option(
+    "--setups",
+    default="1 2 3 4",
+    show_default=True,
+    help=f"Setups to run, comma- or space-separated, among {', '.join(SETUP_KEYS)} (small: the bundled small "
+    "floor, no published figures).",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Output folder of run folders and cached steps (default: runs/study-<budget>); re-running with the "
+    "same folder skips finished work.",
+)
+@click.option(
+    "--docs",
+    default=Path("docs"),
+    show_default=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Where results.md and img/results/*.png are written.",
+)
+@click.option("--threads", type=click.IntRange(min=1), help="Worker threads (default: all cores).")
+@click.option("--no-progress", is_flag=True, help="No progress bars.")
+def study(
+    budget: str, setups: str, out: Path | None, docs: Path, threads: int | None, no_progress: bool
+) -> None:
+    """Reproduce the study (Table II, robots sweep, MAP-Elites, speed) and write DOCS/results.md.
+
+    Every EA and MAP-Elites run has its own run folder under --out and every evaluation step is cached
+    there, so an interrupted study continues where it stopped when the same command is run again.
+    """
+    from tmo.study.runner import run_study
+
+    try:
+        chosen = parse_setups(setups)
+    except TmoError as e:
+        raise click.BadParameter(str(e), param_hint="--setups") from None
+    b = budget_named(budget)
+    folder = out if out is not None else Path("runs") / f"study-{b.name}"
+    click.echo(f"tmo study: budget {b.name}, setups {' '.join(s.key for s in chosen)}, output {folder}")
+    outcome = run_study(b, chosen, out=folder, docs=docs, threads=threads, progress=not no_progress)
+    click.echo(f"wrote {outcome.page} and {len(outcome.figures)} figures under {docs / 'img' / 'results'}")
+    click.echo(
+        f"this invocation: {outcome.wall_s:.1f} s; compute time of all steps (all sessions): "
+        f"{outcome.compute_s:.1f} s"
+    )
+
+
+def main() -> None:
+    """Entry point of ``python -m tmo.study``: tmo errors become one line on stderr and exit status 2."""
+    try:
+        study.main(standalone_mode=False)
+    except click.exceptions.Abort:
+        sys.exit(130)
+    except click.ClickException as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except TmoError as e:
+        click.echo(f"error: {e}", err=True)
+        sys.exit(2)
