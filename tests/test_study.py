@@ -346,3 +346,13 @@ def test_registered_in_the_tmo_group() -> None:
     assert "--budget [smoke|full|tiny]" in out.stdout
     assert "--setups" in out.stdout
     assert "--docs" in out.stdout
+
+
+def test_a_malformed_page_fails_before_any_work(tmp_path: Path) -> None:
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "results.md").write_text("# old\n<!-- keep:discussion -->\nunfinished\n")
+    with pytest.raises(InputError, match="never closed"):
+        run_study(TINY, SMALL, out=tmp_path / "out", docs=docs, progress=False)
+    assert not (tmp_path / "out").exists()
+    assert (docs / "results.md").read_text() == "# old\n<!-- keep:discussion -->\nunfinished\n"

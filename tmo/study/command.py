@@ -20,8 +20,8 @@ __all__ = ["main", "study"]
     default="smoke",
     show_default=True,
     type=click.Choice(list(BUDGETS)),
-    help="smoke: every part in minutes; full: the study's budgets (days on 2 cores); tiny: a test on the "
-    "small floor (use with --setups small).",
+    help="smoke: every part in minutes; full: the study's budgets (about 10 hours on one core); tiny: a "
+    "test on the small floor (use with --setups small).",
 )
 @click.option(
     "--setups",

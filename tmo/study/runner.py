@@ -21,6 +21,7 @@ from tmo.errors import ConfigError
 from tmo.runs import _atomic_write, git_revision, package_versions
 from tmo.study import tasks
 from tmo.study.budgets import Budget
+from tmo.study.keep import extract_kept
 from tmo.study.setups import CONFIGS, Setup
 
 __all__ = ["StudyOutcome", "collect_setup", "run_study"]
@@ -234,6 +235,9 @@ def run_study(
     if not setups:
         raise ConfigError("no setups to run; give at least one (e.g. --setups '1 2 3 4')")
     out = Path(out)
+    page_path = Path(docs) / "results.md"
+    if page_path.exists():  # a malformed kept section fails now, not after hours of work
+        extract_kept(page_path.read_text(), str(page_path))
     _check_study_record(out, budget)
     results = {s.key: collect_setup(s, budget, out, threads=threads, progress=progress) for s in setups}
     figures = write_figures(results, setups, Path(docs) / "img" / "results", budget)
