@@ -87,8 +87,8 @@ def write_figures(
         draw_sweep(
             fig.add_subplot(),
             res["sweep"],
-            f"{setup.label} ({prob['floor']}), T = {prob['horizon']}: mean and 95% interval of {n} runs\n"
-            f"preset published, {budget.name} budget",
+            f"{setup.label} ({prob['floor']}), T = {prob['horizon']}, preset published\n"
+            f"mean and 95% interval of {n} simulations, {budget.name} budget",
         )
         written.append(_save(fig, folder / f"sweep-{setup.folder}.png"))
         qd = res.get("qd")
