@@ -14,10 +14,11 @@ Example:
 import importlib
 from typing import Any
 
-from tmo import ea, mapping, measures, mutation, runs
+from tmo import ea, mapping, measures, mutation, parallel, runs
 from tmo._core import Floor, Problem, SimConfig, __version__, load_floor, seven_two_one
 from tmo.ea import EAConfig, OptimResult, run_ea
 from tmo.errors import (
+    ClusterError,
     ConfigError,
     FloorError,
     InputError,
@@ -47,6 +48,7 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "BatchResult",
+    "ClusterError",
     "ConfigError",
     "EAConfig",
     "Floor",
@@ -73,6 +75,7 @@ __all__ = [
     "mapping",
     "measures",
     "mutation",
+    "parallel",
     "plots",
     "qd",
     "repair",

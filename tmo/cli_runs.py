@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import time
+from concurrent.futures import Executor
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +26,7 @@ from tmo.cli_common import (
     threads_option,
 )
 from tmo.mapping import Mapping
+from tmo.parallel import dask_executor
 
 # --- optimize -----------------------------------------------------------------------------------------------
 
@@ -84,6 +87,12 @@ RUN_OPTIONS = (
     type=click.Path(exists=True, file_okay=False, path_type=Path),
     help="Continue the run in this folder (its configuration is read from the folder).",
 )
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    help="Evaluate on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786); results do not change. "
+    "See docs/cluster.md.",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.pass_context
 def optimize(
@@ -103,6 +112,7 @@ def optimize(
     threads: int | None,
     out: Path | None,
     resume: Path | None,
+    scheduler: str | None,
     no_progress: bool,
 ) -> None:
     """Optimise a mapping with the EA or MAP-Elites; print the best throughput and the run folder.
@@ -110,7 +120,32 @@ def optimize(
     With no options it runs a small, complete optimisation on the bundled small floor (N = 13, 55 robots,
     T = 1000; ea-greedy, lambda 20, 5000 evaluations, 3 simulations each). A progress bar on stderr shows
     evaluations/s and the ETA. --resume DIR continues a run (killed or finished) from its last checkpoint.
+    --scheduler ADDRESS evaluates the batches on a Dask cluster.
     """
+    with ExitStack() as stack:
+        executor = None if scheduler is None else stack.enter_context(dask_executor(scheduler))
+        _optimize(
+            ctx, executor, method, setup, floor, preset, agents, horizon, destinations, evals, lam, sims
+        )
+
+
+def _optimize(
+    ctx: click.Context,
+    executor: Executor | None,
+    method: str | None,
+    setup: int | None,
+    floor: Path | None,
+    preset: str,
+    agents: int | None,
+    horizon: int | None,
+    destinations: int | None,
+    evals: int | None,
+    lam: int | None,
+    sims: int | None,
+) -> None:
+    """The body of :func:`optimize` (the remaining options are read from ``ctx.params``)."""
+    dims, seed, threads = ctx.params["dims"], ctx.params["seed"], ctx.params["threads"]
+    out, resume, no_progress = ctx.params["out"], ctx.params["resume"], ctx.params["no_progress"]
     t0 = time.perf_counter()
     if resume is not None:
         if out is not None:
@@ -120,7 +155,7 @@ def optimize(
             for name in (*RUN_OPTIONS, "seed", "dims")
             if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE
         }
-        result, sims = _resume(resume, given, floor, threads, progress=not no_progress)
+        result, sims = _resume(resume, given, floor, threads, progress=not no_progress, executor=executor)
     else:
         small = setup is None and floor is None
         method = method if method is not None else "ea-greedy"
@@ -147,6 +182,7 @@ def optimize(
             out=out,
             resume=None,
             progress=not no_progress,
+            executor=executor,
         )
     _report(result, sims, time.perf_counter() - t0, resumed=resume is not None)
 
@@ -159,17 +195,20 @@ def _run(
     out: Path | None,
     resume: Path | None,
     progress: bool,
+    executor: Executor | None,
 ) -> Any:
     """Runs (or resumes) the optimiser with config fields ``params``; returns its OptimResult or QDResult."""
     if method == "map-elites":
         from tmo import qd
 
         qd_config = qd.MapElitesConfig(**params)
-        return qd.run_map_elites(problem, qd_config, out=out, resume=resume, progress=progress)
+        return qd.run_map_elites(
+            problem, qd_config, out=out, resume=resume, progress=progress, executor=executor
+        )
     from tmo import ea
 
     ea_config = ea.EAConfig(**params)
-    return ea.run_ea(problem, ea_config, out=out, resume=resume, progress=progress)
+    return ea.run_ea(problem, ea_config, out=out, resume=resume, progress=progress, executor=executor)
 
 
 def _tuples(value: Any) -> Any:
@@ -223,7 +262,13 @@ def _method_of(config: dict[str, Any]) -> str:
 
 
 def _resume(
-    path: Path, given: dict[str, Any], floor_file: Path | None, threads: int | None, *, progress: bool
+    path: Path,
+    given: dict[str, Any],
+    floor_file: Path | None,
+    threads: int | None,
+    *,
+    progress: bool,
+    executor: Executor | None,
 ) -> tuple[Any, int]:
     """Resumes the run in ``path``; options given on the command line must agree with its configuration."""
     from tmo import runs
@@ -261,7 +306,8 @@ def _resume(
     params = {key: _tuples(value) for key, value in run.items()}
     if threads is not None:
         params["n_threads"] = threads
-    return _run(problem, method, params, out=None, resume=path, progress=progress), int(run["n_sims"])
+    result = _run(problem, method, params, out=None, resume=path, progress=progress, executor=executor)
+    return result, int(run["n_sims"])
 
 
 # --- plot ---------------------------------------------------------------------------------------------------

@@ -25,6 +25,7 @@ import math
 import sys
 import time
 from collections.abc import Mapping as MappingABC
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,7 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from tmo._core import Problem
-from tmo.errors import ConfigError, TmoIOError
+from tmo.errors import ClusterError, ConfigError, TmoIOError
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import geometric_mutation, initial_population
@@ -185,6 +186,7 @@ def run_ea(
     out: Path | None = None,
     resume: Path | None = None,
     progress: bool = True,
+    executor: Executor | None = None,
 ) -> OptimResult:
     """Runs the (1 + lambda) EA, checkpointing into a run folder after every iteration.
 
@@ -197,6 +199,8 @@ def run_ea(
             given; with the default ``config`` (any ``n_threads``) the run's own configuration is used. A
             resumed run ends with exactly the result of an uninterrupted one.
         progress: Show a tqdm bar over evaluations (evaluations/s, ETA) on stderr.
+        executor: Evaluate each batch in chunks on this executor (e.g. a Dask ``Client.get_executor()``; see
+            :mod:`tmo.parallel`); None evaluates here. The result does not depend on it.
 
     Returns:
         The best mapping, its mean throughput, the number of evaluations, the history and the run folder.
@@ -204,6 +208,8 @@ def run_ea(
     Raises:
         ConfigError: If the repair is infeasible for ``problem``, ``out`` already holds a run, ``resume``
             holds a different run, or both ``out`` and ``resume`` are given (and differ).
+        ClusterError: If ``executor`` cannot run a batch (a lost scheduler, a broken pool); the message names
+            the run folder and how to resume from its last checkpoint.
         TmoIOError: If the run folder cannot be read or written.
     """
     config = _resume_config(config, resume)
@@ -259,14 +265,18 @@ def run_ea(
                 )
                 thetas = repair_array(children, problem, delta=config.delta, n_threads=config.n_threads)
             t_sim = time.monotonic()
-            tp = evaluate_batch(
-                thetas,
-                problem,
-                n_sims=config.n_sims,
-                seed=config.seed,
-                index_offset=done,
-                n_threads=config.n_threads,
-            ).mean("throughput")
+            try:
+                tp = evaluate_batch(
+                    thetas,
+                    problem,
+                    n_sims=config.n_sims,
+                    seed=config.seed,
+                    index_offset=done,
+                    n_threads=config.n_threads,
+                    executor=executor,
+                ).mean("throughput")
+            except ClusterError as e:
+                raise ClusterError(f"{e}; {folder.resume_hint(done)}") from e
             t_sim = time.monotonic() - t_sim
             done += len(thetas)
             i = int(np.argmax(tp))

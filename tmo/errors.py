@@ -7,6 +7,7 @@ are also :class:`ValueError`, so ``except ValueError`` keeps working; file error
 from __future__ import annotations
 
 __all__ = [
+    "ClusterError",
     "ConfigError",
     "FloorError",
     "InputError",
@@ -43,6 +44,14 @@ class TmoIOError(TmoError, OSError):
 
 class SolverNotFoundError(TmoError):
     """No CBC executable was found for ``method="milp"`` repair; the message says how to install one."""
+
+
+class ClusterError(TmoError):
+    """An executor or a Dask cluster that cannot run tmo's work.
+
+    A lost scheduler, a broken pool, or a chunk that kept failing: the message says what failed, and the
+    optimisers add the run folder to resume from.
+    """
 
 
 class InternalError(TmoError):

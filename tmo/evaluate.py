@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -12,6 +14,7 @@ from tmo import _core
 from tmo._core import Floor, Problem
 from tmo.errors import ConfigError, InputError, MappingError
 from tmo.mapping import Mapping
+from tmo.parallel import run_chunks
 
 __all__ = ["COUNTS", "METRICS", "BatchResult", "check_positions", "evaluate", "evaluate_batch"]
 
@@ -132,13 +135,16 @@ def evaluate_batch(
     record_visits: bool = False,
     record_positions: bool = False,
     check_plan: bool = False,
+    executor: Executor | None = None,
+    chunk_size: int | None = None,
 ) -> BatchResult:
     """Simulates every mapping ``n_sims`` times in parallel and returns all counts and metrics.
 
-    The GIL is released for the whole batch, which runs on a local pool of ``n_threads`` threads. Simulation
-    ``s`` of mapping ``b`` uses the random stream named by ``(seed, index_offset + b, s)``, so results are
-    bit-identical for any number of threads, and a batch split into chunks with matching ``index_offset``
-    gives the same results.
+    The GIL is released for the whole batch, which runs on a local pool of ``n_threads`` threads, or, with
+    ``executor``, in chunks on that executor's workers (:mod:`tmo.parallel`). Simulation ``s`` of mapping
+    ``b`` uses the random stream named by ``(seed, index_offset + b, s)``, so results are bit-identical for
+    any number of threads or workers, and a batch split into chunks with matching ``index_offset`` gives the
+    same results.
 
     Args:
         mappings: A list of :class:`tmo.Mapping` (then ``problem`` may be omitted) or an integer array
@@ -152,13 +158,18 @@ def evaluate_batch(
         record_positions: Also return every robot's cell at every step (``positions``; large).
         check_plan: Check every step with the plan validator (raises :class:`tmo.errors.InternalError` on a
             violation, which would be a bug).
+        executor: A :class:`concurrent.futures.Executor` (a ``ProcessPoolExecutor``, a Dask
+            ``Client.get_executor()``) to run the batch on, in chunks; None runs it here. ``n_threads`` is
+            then the threads per chunk (None: each worker decides, see :func:`tmo.parallel.worker_threads`).
+        chunk_size: Mappings per chunk with ``executor`` (None: about two chunks per worker thread).
 
     Returns:
         A :class:`BatchResult` with arrays ``[B, n_sims]``.
 
     Raises:
         MappingError: If a mapping is invalid (the message names the first invalid one).
-        ConfigError: If ``n_sims`` or ``n_threads`` is not positive.
+        ConfigError: If ``n_sims``, ``n_threads`` or ``chunk_size`` is not positive.
+        ClusterError: If the executor cannot run the chunks (see :func:`tmo.parallel.run_chunks`).
     """
     thetas, prob = _as_thetas(mappings, problem)
     for name, value in (("n_sims", n_sims), ("n_threads", 1 if n_threads is None else n_threads)):
@@ -167,17 +178,23 @@ def evaluate_batch(
     for name, value in (("seed", seed), ("index_offset", index_offset)):
         if not 0 <= value < 2**64:
             raise ConfigError(f"invalid parameter {name} = {value}: use an integer in 0 <= {name} < 2**64")
-    raw = _core.evaluate_batch(
-        prob,
-        thetas,
-        n_sims=n_sims,
-        seed=seed,
-        n_threads=n_threads,
-        index_offset=index_offset,
-        record_visits=record_visits,
-        record_positions=record_positions,
-        check_plan=check_plan,
-    )
+    flags = {"record_visits": record_visits, "record_positions": record_positions, "check_plan": check_plan}
+    if executor is not None:
+        raw = run_chunks(
+            executor,
+            prob,
+            thetas,
+            n_sims=n_sims,
+            seed=seed,
+            index_offset=index_offset,
+            n_threads=n_threads,
+            flags=flags,
+            chunk_size=chunk_size,
+        )
+    else:
+        raw = _core.evaluate_batch(
+            prob, thetas, n_sims=n_sims, seed=seed, n_threads=n_threads, index_offset=index_offset, **flags
+        )
     return BatchResult(**raw, horizon=prob.horizon, seed=seed)
 
 
@@ -188,9 +205,9 @@ def evaluate(
     n_sims: int = 5,
     seed: int = 0,
     n_threads: int | None = None,
-    **kwargs: bool,
+    **kwargs: Any,
 ) -> BatchResult:
-    """Evaluates a single mapping: :func:`evaluate_batch` with a batch of one."""
+    """Evaluates a single mapping: :func:`evaluate_batch` with a batch of one (``kwargs`` are its options)."""
     batch: Sequence[Mapping] | npt.ArrayLike = [mapping] if isinstance(mapping, Mapping) else mapping
     return evaluate_batch(batch, problem, n_sims=n_sims, seed=seed, n_threads=n_threads, **kwargs)
 

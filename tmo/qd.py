@@ -32,6 +32,7 @@ import math
 import os
 import sys
 import time
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
@@ -44,7 +45,7 @@ from ribs.schedulers import Scheduler
 from tqdm import tqdm
 
 from tmo._core import Problem
-from tmo.errors import ConfigError, InternalError, TmoIOError
+from tmo.errors import ClusterError, ConfigError, InternalError, TmoIOError
 from tmo.evaluate import evaluate_batch
 from tmo.mapping.core import Mapping
 from tmo.mapping.exact_repair import check_feasible, repair_array
@@ -373,6 +374,7 @@ def run_map_elites(
     out: Path | str | None = None,
     resume: Path | str | None = None,
     progress: bool = True,
+    executor: Executor | None = None,
 ) -> QDResult:
     """Runs MAP-Elites until ``config.n_evals`` mappings are evaluated.
 
@@ -385,6 +387,8 @@ def run_map_elites(
             checkpoint yet starts over; a finished run returns its result without evaluating). ``out``, if
             given too, must be the same folder.
         progress: Show a tqdm bar over evaluations on stderr.
+        executor: Evaluate each batch in chunks on this executor (e.g. a Dask ``Client.get_executor()``; see
+            :mod:`tmo.parallel`); None evaluates here. The result does not depend on it.
 
     Returns:
         The :class:`QDResult`; the run folder holds ``config.json``, ``checkpoint.pkl``, ``history.csv``,
@@ -394,6 +398,7 @@ def run_map_elites(
         ConfigError: If the repair is infeasible for ``problem`` (``M < N`` or ``M > sum U_j``), ``out``
             already holds a run, ``resume`` holds a different run (kind, config, seed or problem), or ``out``
             and ``resume`` differ.
+        ClusterError: If ``executor`` cannot run a batch; the message names the run folder to resume.
         TmoIOError: If the run folder cannot be read or written, or its checkpoint is not a MAP-Elites one.
     """
     check_feasible(problem, config.delta)
@@ -457,14 +462,18 @@ def run_map_elites(
             t0 = time.perf_counter()
             emitter.batch_size = min(config.lam, config.n_evals - n_done)
             thetas = np.asarray(scheduler.ask(), dtype=np.int64)
-            res = evaluate_batch(
-                thetas,
-                problem,
-                n_sims=config.n_sims,
-                seed=config.seed,
-                index_offset=n_done,
-                n_threads=config.n_threads,
-            )
+            try:
+                res = evaluate_batch(
+                    thetas,
+                    problem,
+                    n_sims=config.n_sims,
+                    seed=config.seed,
+                    index_offset=n_done,
+                    n_threads=config.n_threads,
+                    executor=executor,
+                )
+            except ClusterError as e:
+                raise ClusterError(f"{e}; {folder.resume_hint(n_done)}") from e
             objective = res.mean("throughput")
             measures = amdw_acd(thetas, problem, top_share=config.top_share)
             scheduler.tell(objective, measures)

@@ -456,5 +456,20 @@ class RunFolder:
             raise ConfigError(f"write_text takes a plain file name inside the run folder, got {name!r}")
         _atomic_write(self.path / name, text.encode())
 
+    def resume_hint(self, n_evals: int) -> str:
+        """How to continue this run after it stopped with ``n_evals`` mappings checkpointed.
+
+        Args:
+            n_evals: Mappings evaluated in the last checkpoint.
+
+        Returns:
+            A sentence naming the folder and the command (and function argument) that resumes the run.
+        """
+        return (
+            f"the run stopped; its last checkpoint ({n_evals} mappings evaluated) is in {self.path}: "
+            f"resume it with `tmo optimize --resume {self.path}` (add `--scheduler ADDRESS` to use a cluster "
+            f"again), or from Python with resume={str(self.path)!r}"
+        )
+
     def __repr__(self) -> str:
         return f"RunFolder({str(self.path)!r}, kind={self.config.get('kind')!r})"
