@@ -356,3 +356,22 @@ def test_a_malformed_page_fails_before_any_work(tmp_path: Path) -> None:
         run_study(TINY, SMALL, out=tmp_path / "out", docs=docs, progress=False)
     assert not (tmp_path / "out").exists()
     assert (docs / "results.md").read_text() == "# old\n<!-- keep:discussion -->\nunfinished\n"
+
+
+def test_table_scatter_draws_every_published_cell() -> None:
+    from matplotlib.figure import Figure
+
+    from tmo.study.figures import draw_table_scatter
+
+    setups = parse_setups("1 3")
+    results: dict[str, Any] = {}
+    for s in setups:
+        pub = TABLE_II[s.number or 0]
+        one = {m: {"throughput": pub[m].throughput, "throughput_se": 0.1} for m in METHODS}
+        results[s.key] = {"table": dict.fromkeys(CONFIGS, one)}
+    axes = draw_table_scatter(Figure(), results, setups)
+    assert len(axes) == len(CONFIGS)
+    for ax in axes:
+        points = [line for line in ax.get_lines() if line.get_linestyle() == "None"]
+        assert len(points) == 2 * len(METHODS)
+        assert all(line.get_xdata()[0] == line.get_ydata()[0] for line in points)  # on the diagonal

@@ -14,13 +14,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.lines import Line2D
 
 from tmo.mapping import Mapping
 from tmo.study.budgets import Budget
-from tmo.study.published import METHOD_LABELS
-from tmo.study.setups import Setup
+from tmo.study.published import METHOD_LABELS, METHODS, TABLE_II
+from tmo.study.setups import CONFIG_LABELS, CONFIGS, Setup
 
-__all__ = ["draw_sweep", "write_figures"]
+__all__ = ["draw_sweep", "draw_table_scatter", "write_figures"]
 
 
 def _save(fig: Any, path: Path) -> Path:
@@ -60,10 +61,60 @@ def draw_sweep(ax: Any, points: MappingABC[str, Sequence[MappingABC[str, Any]]],
     return ax
 
 
+def draw_table_scatter(
+    fig: Any, results: MappingABC[str, MappingABC[str, Any]], setups: Sequence[Setup]
+) -> Any:
+    """Draws tmo's Table II throughputs against the study's, a panel per configuration, 5% and 10% bands.
+
+    Args:
+        fig: A matplotlib Figure.
+        results: Per setup key, :func:`tmo.study.runner.collect_setup`'s data.
+        setups: The setups (those with published figures are drawn).
+
+    Returns:
+        The Axes, one per configuration.
+    """
+    axes = fig.subplots(1, len(CONFIGS), sharex=True, sharey=True)
+    published = [s for s in setups if s.number is not None]
+    lo = min(TABLE_II[s.number][m].throughput for s in published for m in METHODS)  # type: ignore[index]
+    hi = max(TABLE_II[s.number][m].throughput for s in published for m in METHODS)  # type: ignore[index]
+    line = np.array([0.9 * lo, 1.1 * hi])
+    markers = dict(zip(METHODS, ("o", "s", "^", "D"), strict=True))
+    for ax, config in zip(axes, CONFIGS, strict=True):
+        ax.plot(line, line, color="black", linewidth=0.8)
+        for f, alpha in ((0.10, 0.08), (0.05, 0.15)):
+            ax.fill_between(line, line * (1 - f), line * (1 + f), color="grey", alpha=alpha, linewidth=0)
+        for s in published:
+            for m in METHODS:
+                c = results[s.key]["table"][config][m]
+                ax.errorbar(
+                    TABLE_II[s.number][m].throughput,  # type: ignore[index]
+                    c["throughput"],
+                    yerr=c["throughput_se"],
+                    marker=markers[m],
+                    color=f"C{(s.number or 1) - 1}",
+                    linestyle="none",
+                    markersize=5,
+                )
+        ax.set_title(CONFIG_LABELS[config], fontsize="medium")
+        ax.set_xlabel("study's throughput")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("tmo's throughput")
+    handles = [
+        Line2D([], [], marker=markers[m], color="grey", linestyle="none", label=METHOD_LABELS[m])
+        for m in METHODS
+    ] + [
+        Line2D([], [], marker="o", color=f"C{(s.number or 1) - 1}", linestyle="none", label=s.label)
+        for s in published
+    ]
+    fig.legend(handles=handles, fontsize="small", loc="outside right upper")
+    return axes
+
+
 def write_figures(
     results: MappingABC[str, MappingABC[str, Any]], setups: Sequence[Setup], folder: Path, budget: Budget
 ) -> list[Path]:
-    """Writes ``sweep-<setup>.png`` for every setup and ``qd-<setup>.png`` where MAP-Elites ran.
+    """Writes ``table2.png``, ``sweep-<setup>.png`` per setup and ``qd-<setup>.png`` where MAP-Elites ran.
 
     Args:
         results: Per setup key, :func:`tmo.study.runner.collect_setup`'s data.
@@ -79,6 +130,10 @@ def write_figures(
     from tmo.plots import plot_archive, plot_mapping
 
     written = []
+    if any(s.number is not None for s in setups):
+        fig = Figure(figsize=(15.0, 5.0), layout="constrained")
+        draw_table_scatter(fig, results, setups)
+        written.append(_save(fig, folder / "table2.png"))
     for setup in setups:
         res = results[setup.key]
         prob = res["problem"]

@@ -111,7 +111,8 @@ def _header(
 ) -> list[str]:
     names = " ".join(s.key for s in setups)
     v = machine["versions"]
-    rev = machine["git_revision"] or "unknown"
+    rev = machine.get("started_revision") or "unknown"
+    now_rev = machine["git_revision"] or "unknown"
     lines = [
         "# Results: the study reproduced with tmo",
         "",
@@ -131,10 +132,12 @@ def _header(
         "",
         f"- **Machine**: {machine['cores']} cores ({machine['usable_cores']} usable), {machine['cpu']}; "
         f"{machine['platform']}",
-        f"- **Software**: tmo {v['tmo']} (git revision `{rev}`), numpy {v['numpy']}, ribs {v['ribs']}, "
+        f"- **Software**: tmo {v['tmo']} (git revision `{rev}` when the output folder was started), "
+        f"numpy {v['numpy']}, ribs {v['ribs']}, "
         f"Python {v['python']}",
         f"- **Compute time** of all steps, summed over the sessions that made them: {_dur(compute_s)}",
-        f"- This invocation: {_dur(wall_s)} wall time, threads: {threads or 'all cores'} "
+        f"- This invocation: {_dur(wall_s)} wall time, threads: {threads or 'all cores'}, git revision "
+        f"`{now_rev}` "
         f"(finished {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC; steps cached by earlier runs "
         "were read, not recomputed)",
         "",
@@ -192,7 +195,7 @@ def _method_section(budget: Budget, results: Results, setups: Sequence[Setup], o
     return [*lines, ""]
 
 
-def _table_section(results: Results, setups: Sequence[Setup]) -> list[str]:
+def _table_section(results: Results, setups: Sequence[Setup], figures: MappingABC[str, str]) -> list[str]:
     lines = [
         "## Table II",
         "",
@@ -200,6 +203,12 @@ def _table_section(results: Results, setups: Sequence[Setup]) -> list[str]:
         "recirculation rate as the study reports it; Δ = (tmo - study) / study.",
         "",
     ]
+    if "table2.png" in figures:
+        lines += [
+            "![tmo's Table II throughputs against the study's; bands: within 5% and 10%]"
+            f"({figures['table2.png']})",
+            "",
+        ]
     for config in CONFIGS:
         lines += [
             f"### {CONFIG_LABELS[config]}",
@@ -436,7 +445,7 @@ def render_page(
     """
     lines = _header(budget, setups, machine, out, wall_s, compute_s, threads)
     lines += _method_section(budget, results, setups, out)
-    lines += _table_section(results, setups)
+    lines += _table_section(results, setups, figures)
     lines += _summary_section(results, setups)
     lines += _sweep_section(results, setups, figures, budget)
     lines += _qd_section(results, setups, figures, budget)

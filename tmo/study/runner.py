@@ -46,8 +46,11 @@ class StudyOutcome:
     compute_s: float
 
 
-def _check_study_record(out: Path, budget: Budget) -> None:
-    """Writes ``<out>/study.json`` (the budget) or checks that the folder holds a study of this budget."""
+def _check_study_record(out: Path, budget: Budget) -> dict[str, Any]:
+    """Writes ``<out>/study.json`` or checks that the folder holds a study of this budget; returns the record.
+
+    The record holds the budget and the git revision and versions of the code that started the folder.
+    """
     path = out / "study.json"
     want = budget.to_dict()
     if path.exists():
@@ -63,9 +66,11 @@ def _check_study_record(out: Path, budget: Budget) -> None:
                 f"{budget.name!r} (or another version of it); use another --out folder (default "
                 f"runs/study-{budget.name})"
             )
-        return
+        return dict(stored)
+    record = {"format": 1, "budget": want, "git_revision": git_revision(), "versions": package_versions()}
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(path, (json.dumps({"format": 1, "budget": want}, indent=1) + "\n").encode())
+    _atomic_write(path, (json.dumps(record, indent=1) + "\n").encode())
+    return record
 
 
 def _steps(setup: Setup, budget: Budget) -> int:
@@ -238,7 +243,7 @@ def run_study(
     page_path = Path(docs) / "results.md"
     if page_path.exists():  # a malformed kept section fails now, not after hours of work
         extract_kept(page_path.read_text(), str(page_path))
-    _check_study_record(out, budget)
+    record = _check_study_record(out, budget)
     results = {s.key: collect_setup(s, budget, out, threads=threads, progress=progress) for s in setups}
     figures = write_figures(results, setups, Path(docs) / "img" / "results", budget)
     compute_s = sum(float(r["compute_s"]) for r in results.values())
@@ -248,7 +253,7 @@ def run_study(
         results=results,
         setups=setups,
         budget=budget,
-        machine=machine_info(),
+        machine=machine_info() | {"started_revision": record.get("git_revision")},
         figures=figures,
         out=out,
         wall_s=wall_s,
