@@ -108,6 +108,8 @@ def _header(
     wall_s: float,
     compute_s: float,
     threads: int | None,
+    per_setup: MappingABC[str, float],
+    sessions: Sequence[MappingABC[str, Any]],
 ) -> list[str]:
     names = " ".join(s.key for s in setups)
     v = machine["versions"]
@@ -135,11 +137,15 @@ def _header(
         f"- **Software**: tmo {v['tmo']} (git revision `{rev}` when the output folder was started), "
         f"numpy {v['numpy']}, ribs {v['ribs']}, "
         f"Python {v['python']}",
-        f"- **Compute time** of all steps, summed over the sessions that made them: {_dur(compute_s)}",
+        f"- **Compute time** of all steps, summed over the sessions that made them: {_dur(compute_s)} ("
+        + ", ".join(f"{s.label} {_dur(float(per_setup[s.key]))}" for s in setups)
+        + ")",
         f"- This invocation: {_dur(wall_s)} wall time, threads: {threads or 'all cores'}, git revision "
         f"`{now_rev}` "
         f"(finished {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC; steps cached by earlier runs "
-        "were read, not recomputed)",
+        "were read, not recomputed); all "
+        f"{len(sessions)} invocation(s) on this output folder: "
+        f"{_dur(sum(float(x['wall_s']) for x in sessions))}",
         "",
     ]
     return lines
@@ -426,6 +432,7 @@ def render_page(
     wall_s: float,
     compute_s: float,
     threads: int | None,
+    sessions: Sequence[MappingABC[str, Any]] = (),
 ) -> str:
     """The page's Markdown, its kept sections holding their defaults.
 
@@ -439,11 +446,13 @@ def render_page(
         wall_s: This invocation's wall time.
         compute_s: The compute time of all steps.
         threads: The threads option.
+        sessions: Every invocation on the output folder (``<out>/sessions.json``): wall time, setups...
 
     Returns:
         The page.
     """
-    lines = _header(budget, setups, machine, out, wall_s, compute_s, threads)
+    per_setup = {s.key: float(results[s.key]["compute_s"]) for s in setups}
+    lines = _header(budget, setups, machine, out, wall_s, compute_s, threads, per_setup, sessions)
     lines += _method_section(budget, results, setups, out)
     lines += _table_section(results, setups, figures)
     lines += _summary_section(results, setups)

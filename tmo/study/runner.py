@@ -73,6 +73,30 @@ def _check_study_record(out: Path, budget: Budget) -> dict[str, Any]:
     return record
 
 
+def _record_session(
+    out: Path, budget: Budget, setups: Sequence[Setup], wall_s: float, threads: int | None
+) -> list[dict[str, Any]]:
+    """Appends this invocation to ``<out>/sessions.json`` (atomically) and returns every invocation so far."""
+    path = out / "sessions.json"
+    try:
+        sessions = json.loads(path.read_text()) if path.exists() else []
+    except (OSError, ValueError):
+        sessions = []  # the record is informative only; a damaged one starts over
+    if not isinstance(sessions, list):
+        sessions = []
+    sessions.append(
+        {
+            "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "wall_s": wall_s,
+            "setups": [s.key for s in setups],
+            "threads": threads,
+            "git_revision": git_revision(),
+        }
+    )
+    _atomic_write(path, (json.dumps(sessions, indent=1) + "\n").encode())
+    return sessions
+
+
 def _steps(setup: Setup, budget: Budget) -> int:
     n = 2 + len(CONFIGS) * 4 + 4 * len(tasks.sweep_robots(setup, budget)) + 2 + 1
     return n + (2 if setup.has_qd else 0)
@@ -248,6 +272,7 @@ def run_study(
     figures = write_figures(results, setups, Path(docs) / "img" / "results", budget)
     compute_s = sum(float(r["compute_s"]) for r in results.values())
     wall_s = time.perf_counter() - t0
+    sessions = _record_session(out, budget, setups, wall_s, threads)
     page = write_page(
         Path(docs) / "results.md",
         results=results,
@@ -259,5 +284,6 @@ def run_study(
         wall_s=wall_s,
         compute_s=compute_s,
         threads=threads,
+        sessions=sessions,
     )
     return StudyOutcome(page=page, figures=figures, results=results, wall_s=wall_s, compute_s=compute_s)
