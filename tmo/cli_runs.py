@@ -93,6 +93,13 @@ RUN_OPTIONS = (
     help="Evaluate on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786); results do not change. "
     "See docs/cluster.md.",
 )
+@click.option(
+    "--scheduler-timeout",
+    default=30.0,
+    show_default=True,
+    type=click.FloatRange(min=0, min_open=True),
+    help="Seconds to wait for the scheduler and a first worker.",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.pass_context
 def optimize(
@@ -113,6 +120,7 @@ def optimize(
     out: Path | None,
     resume: Path | None,
     scheduler: str | None,
+    scheduler_timeout: float,
     no_progress: bool,
 ) -> None:
     """Optimise a mapping with the EA or MAP-Elites; print the best throughput and the run folder.
@@ -123,7 +131,11 @@ def optimize(
     --scheduler ADDRESS evaluates the batches on a Dask cluster.
     """
     with ExitStack() as stack:
-        executor = None if scheduler is None else stack.enter_context(dask_executor(scheduler))
+        executor = (
+            None
+            if scheduler is None
+            else stack.enter_context(dask_executor(scheduler, timeout=scheduler_timeout))
+        )
         _optimize(
             ctx, executor, method, setup, floor, preset, agents, horizon, destinations, evals, lam, sims
         )
