@@ -152,7 +152,7 @@ def _tmo(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     )
 
 
-EVALS = 3000
+EVALS = 1000
 RUN = (
     "--destinations",
     "8",

@@ -63,6 +63,8 @@ __all__ = [
 DEFAULT_RETRIES = 2
 #: Chunks per executor slot when ``chunk_size`` is not given.
 CHUNKS_PER_SLOT = 2
+#: Seconds between checks that the executor is still connected while chunks run.
+POLL_S = 0.5
 
 Arrays = dict[str, npt.NDArray[Any]]
 
@@ -139,7 +141,11 @@ def executor_slots(executor: Executor) -> int:
         At least 1.
     """
     client = getattr(executor, "_client", None)  # distributed.client.ClientExecutor
-    if client is not None and hasattr(client, "nthreads"):
+    identity = getattr(client, "_scheduler_identity", None)  # refreshed by the client, no round trip
+    cached = identity.get("total_threads") if isinstance(identity, dict) else None
+    if isinstance(cached, int) and cached > 0:
+        return cached
+    if client is not None and hasattr(client, "nthreads") and _lost_executor(executor) is None:
         try:
             threads = sum(int(n) for n in client.nthreads().values())
         except Exception:  # a client in trouble: fall back to the cores
@@ -203,6 +209,8 @@ def run_chunks(
         TmoError: An error tmo raised in a worker (an invalid mapping names its chunk's rows).
     """
     b = int(thetas.shape[0])
+    if (lost := _lost_executor(executor)) is not None:
+        raise ClusterError(f"{lost}; the batch's chunks cannot run")
     if chunk_size is None:
         chunk_size = max(1, math.ceil(b / (CHUNKS_PER_SLOT * executor_slots(executor))))
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
@@ -230,7 +238,10 @@ def run_chunks(
         for start in starts:
             pending[submit(start)] = start
         while pending:
-            done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+            done, _ = cf.wait(pending, timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
+            if not done and (lost := _lost_executor(executor)) is not None:
+                # The futures of a lost scheduler may stay pending until the client gives up reconnecting.
+                raise ClusterError(f"{lost}; the batch's chunks cannot run")
             for fut in done:
                 start = pending.pop(fut)
                 rows = f"rows {start}..{min(start + chunk_size, b) - 1}"
@@ -337,7 +348,8 @@ def dask_executor(address: str, *, timeout: float = 30.0) -> Iterator[Executor]:
         log.setLevel(logging.CRITICAL)
         yield client.get_executor()
     finally:
-        log.setLevel(level)
-        # Closing a client whose scheduler is gone may time out: nothing is left to save.
+        # Closing a client whose scheduler is gone may time out (nothing is left to save) and makes the client
+        # log its cancelled reconnection: the log stays muted until it is closed.
         with contextlib.suppress(Exception):
             client.close(timeout=5)
+        log.setLevel(level)
