@@ -234,3 +234,25 @@ def test_unreachable_scheduler_is_a_clear_error() -> None:
     res = _tmo("optimize", *RUN, "--evals", "20", "--scheduler", address, "--scheduler-timeout", "2")
     assert res.returncode == 2
     assert f"error: cannot reach the Dask scheduler at {address} within 2 s" in res.stderr
+
+
+def test_study_on_the_cluster_gives_the_local_results(client: Any, tmp_path: Path) -> None:
+    from tmo.study import TINY, parse_setups, run_study
+
+    small = parse_setups("small")
+    local = run_study(TINY, small, out=tmp_path / "local", docs=tmp_path / "d1", threads=1, progress=False)
+    dist = run_study(
+        TINY,
+        small,
+        out=tmp_path / "dask",
+        docs=tmp_path / "d2",
+        progress=False,
+        executor=client.get_executor(),
+    )
+    a, b = local.results["small"], dist.results["small"]
+    assert a["mappings"] == b["mappings"]
+    assert a["table"] == b["table"]
+    assert [r["best_throughput"] for r in a["ea"].values()] == [
+        r["best_throughput"] for r in b["ea"].values()
+    ]
+    assert a["qd"]["best_throughput"] == b["qd"]["best_throughput"]

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 import click
 
 from tmo.errors import TmoError
+from tmo.parallel import dask_executor
 from tmo.study.budgets import BUDGETS, budget_named
 from tmo.study.setups import SETUP_KEYS, parse_setups
 
@@ -44,9 +46,29 @@ __all__ = ["main", "study"]
     help="Where results.md and img/results/*.png are written.",
 )
 @click.option("--threads", type=click.IntRange(min=1), help="Worker threads (default: all cores).")
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    help="Run the EA and MAP-Elites batches on the Dask cluster of this scheduler (docs/cluster.md); the "
+    "results do not change.",
+)
+@click.option(
+    "--scheduler-timeout",
+    default=30.0,
+    show_default=True,
+    type=click.FloatRange(min=0, min_open=True),
+    help="Seconds to wait for the scheduler and a first worker.",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 def study(
-    budget: str, setups: str, out: Path | None, docs: Path, threads: int | None, no_progress: bool
+    budget: str,
+    setups: str,
+    out: Path | None,
+    docs: Path,
+    threads: int | None,
+    scheduler: str | None,
+    scheduler_timeout: float,
+    no_progress: bool,
 ) -> None:
     """Reproduce the study (Table II, robots sweep, MAP-Elites, speed) and write DOCS/results.md.
 
@@ -62,7 +84,13 @@ def study(
     b = budget_named(budget)
     folder = out if out is not None else Path("runs") / f"study-{b.name}"
     click.echo(f"tmo study: budget {b.name}, setups {' '.join(s.key for s in chosen)}, output {folder}")
-    outcome = run_study(b, chosen, out=folder, docs=docs, threads=threads, progress=not no_progress)
+    with ExitStack() as stack:
+        executor = None
+        if scheduler is not None:
+            executor = stack.enter_context(dask_executor(scheduler, timeout=scheduler_timeout))
+        outcome = run_study(
+            b, chosen, out=folder, docs=docs, threads=threads, progress=not no_progress, executor=executor
+        )
     click.echo(f"wrote {outcome.page} and {len(outcome.figures)} figures under {docs / 'img' / 'results'}")
     click.echo(
         f"this invocation: {outcome.wall_s:.1f} s; compute time of all steps (all sessions): "

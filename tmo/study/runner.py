@@ -11,6 +11,7 @@ import json
 import sys
 import time
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -103,7 +104,13 @@ def _steps(setup: Setup, budget: Budget) -> int:
 
 
 def collect_setup(
-    setup: Setup, budget: Budget, out: Path, *, threads: int | None, progress: bool
+    setup: Setup,
+    budget: Budget,
+    out: Path,
+    *,
+    threads: int | None,
+    progress: bool,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
     """Runs (or reads) every step of one setup and returns what the page shows.
 
@@ -114,6 +121,8 @@ def collect_setup(
         threads: Threads of the optimisers and evaluations (None: all cores); the speed section always
             measures 1 and 2 threads.
         progress: Show tqdm bars (the optimisers' and one over this setup's steps) on stderr.
+        executor: Where the EA and MAP-Elites runs evaluate their batches (None: here); the re-evaluations
+            and timings always run here.
 
     Returns:
         JSON data: ``problem``, ``mappings`` (method -> theta), ``ea``, ``table`` (config -> method ->
@@ -144,7 +153,15 @@ def collect_setup(
         for method, greedy in (("ea", False), ("ea-greedy", True)):
             bar.set_postfix_str(method, refresh=True)
             rec = done(
-                tasks.ea_run(setup, budget, base / method, greedy=greedy, threads=threads, progress=progress)
+                tasks.ea_run(
+                    setup,
+                    budget,
+                    base / method,
+                    greedy=greedy,
+                    threads=threads,
+                    progress=progress,
+                    executor=executor,
+                )
             )
             ea[method] = {k: v for k, v in rec.items() if k != "theta"}
             thetas[method] = rec["theta"]
@@ -174,7 +191,10 @@ def collect_setup(
         qd = None
         if setup.has_qd:
             bar.set_postfix_str("MAP-Elites", refresh=True)
-            run = done(tasks.qd_run(setup, budget, base / "qd", threads=threads, progress=progress))
+            qd_folder = base / "qd"
+            run = done(
+                tasks.qd_run(setup, budget, qd_folder, threads=threads, progress=progress, executor=executor)
+            )
             best = done(tasks.qd_best_eval(setup, budget, out, theta=run["theta"], threads=threads))
             qd = run | {"stats": tasks.qd_summary(base / "qd"), "best_eval": best["result"]}
         bar.set_postfix_str("speed", refresh=True)
@@ -236,6 +256,7 @@ def run_study(
     docs: Path,
     threads: int | None = None,
     progress: bool = True,
+    executor: Executor | None = None,
 ) -> StudyOutcome:
     """Runs (or resumes) the study and writes ``<docs>/results.md`` and its figures.
 
@@ -248,6 +269,8 @@ def run_study(
             kept.
         threads: Threads of optimisers and evaluations (None: all cores); results do not depend on it.
         progress: Show progress bars on stderr.
+        executor: Where the optimisers evaluate their batches (e.g. a Dask ``Client.get_executor()``;
+            None: here). Results do not depend on it.
 
     Returns:
         The :class:`StudyOutcome`.
@@ -268,7 +291,10 @@ def run_study(
     if page_path.exists():  # a malformed kept section fails now, not after hours of work
         extract_kept(page_path.read_text(), str(page_path))
     record = _check_study_record(out, budget)
-    results = {s.key: collect_setup(s, budget, out, threads=threads, progress=progress) for s in setups}
+    results = {
+        s.key: collect_setup(s, budget, out, threads=threads, progress=progress, executor=executor)
+        for s in setups
+    }
     figures = write_figures(results, setups, Path(docs) / "img" / "results", budget)
     compute_s = sum(float(r["compute_s"]) for r in results.values())
     wall_s = time.perf_counter() - t0

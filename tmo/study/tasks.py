@@ -17,6 +17,7 @@ import json
 import os
 import time
 from collections.abc import Callable
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
@@ -114,13 +115,21 @@ def ea_config(setup: Setup, budget: Budget, *, greedy: bool, threads: int | None
 
 
 def ea_run(
-    setup: Setup, budget: Budget, folder: Path, *, greedy: bool, threads: int | None, progress: bool
+    setup: Setup,
+    budget: Budget,
+    folder: Path,
+    *,
+    greedy: bool,
+    threads: int | None,
+    progress: bool,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
     """Runs, resumes or (when finished) reads the EA run in ``folder``, under preset ``published``.
 
     A folder with a ``config.json`` is resumed (:func:`tmo.ea.run_ea` with ``resume=``), so a finished run
     copied there (e.g. made by ``tmo optimize --method ea-greedy --setup 2 --preset published --evals 10000
-    --lam 100 --sims 5 --seed 0``) is picked up as done; otherwise the run starts in ``folder``.
+    --lam 100 --sims 5 --seed 0``) is picked up as done; otherwise the run starts in ``folder``. With
+    ``executor`` its batches run there (:mod:`tmo.parallel`; the result is the same).
 
     Returns:
         ``theta`` (the best mapping), ``best_throughput`` (the run's own estimate), ``n_evals``, ``elapsed_s``
@@ -146,7 +155,9 @@ def ea_run(
             "run_dir": str(folder),
         }
     resume = folder if (folder / "config.json").exists() else None
-    res = run_ea(problem, config, out=None if resume else folder, resume=resume, progress=progress)
+    res = run_ea(
+        problem, config, out=None if resume else folder, resume=resume, progress=progress, executor=executor
+    )
     return {
         "theta": [int(x) for x in res.best.theta],
         "best_throughput": float(res.best_throughput),
@@ -172,9 +183,17 @@ def qd_config(budget: Budget, threads: int | None) -> Any:
 
 
 def qd_run(
-    setup: Setup, budget: Budget, folder: Path, *, threads: int | None, progress: bool
+    setup: Setup,
+    budget: Budget,
+    folder: Path,
+    *,
+    threads: int | None,
+    progress: bool,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
     """Runs, resumes or reads the MAP-Elites run in ``folder`` (AMDW x ACD, preset ``published``).
+
+    With ``executor`` its batches run there (:mod:`tmo.parallel`; the result is the same).
 
     Returns:
         ``theta`` (the archive's best), ``best_throughput``, ``n_evals``, ``archive_size``, ``coverage``,
@@ -204,7 +223,9 @@ def qd_run(
             "run_dir": str(folder),
         }
     resume = folder if (folder / "config.json").exists() else None
-    res = run_map_elites(problem, config, out=None if resume else folder, resume=resume, progress=progress)
+    res = run_map_elites(
+        problem, config, out=None if resume else folder, resume=resume, progress=progress, executor=executor
+    )
     return {
         "theta": [int(x) for x in res.best.theta],
         "best_throughput": float(res.best_throughput),
