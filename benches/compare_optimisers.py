@@ -1,0 +1,296 @@
+"""The screened EA against the study's EA w/ Greedy Initialization at the same budget (issue 7).
+
+For each preset, setup and optimiser seed: ``tmo.ea.run_ea`` with ``EAConfig(lam=100, n_sims=5,
+n_evals=EVALS, greedy_init=True, seed=s)`` and ``tmo.screened_ea.run_screened_ea`` with the same budget in
+simulated timesteps (EVALS x 5 x T) and each variant's configuration. Each run has its own run folder under
+``--out``; a run found finished is not run again and an unfinished one is resumed, so the script can be
+stopped and started again at any time. Measurement (not part of any optimiser's budget): the final
+incumbents and the incumbents at every 5% of the budget are re-scored with 20 simulations of master seed
+``RESCORE_SEED`` (never used by an optimiser run), the same 20 streams for every mapping. Re-scores are cached
+in ``rescores.json``; ``summary.json`` and ``convergence.png`` are rewritten after every run.
+
+The EA records no incumbents over time, so this script wraps ``RunFolder.write_best`` (called whenever the
+EA's best improves) to log ``(evaluations, theta)`` to ``ea_incumbents.jsonl`` beside the run folder.
+
+Examples::
+
+    python benches/compare_optimisers.py --setups 1 2 --presets paper --seeds 0 1 2 --threads 1 --out runs/cmp
+    python benches/compare_optimisers.py --setups 1 --seeds 0 --evals 500 --variants default uniform-only \
+        --no-ea --out runs/ablation
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import tmo
+from tmo.ea import EAConfig, run_ea
+from tmo.runs import RunFolder
+from tmo.screened_ea import ScreenedEAConfig, run_screened_ea
+
+RESCORE_SEED = 2**40 + 7
+RESCORE_SIMS = 20
+FRACTIONS = tuple(round(0.05 * i, 2) for i in range(1, 21))
+
+#: Variants of the screened EA for the ablation: changes to the default ScreenedEAConfig.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "uniform-only": {"operator_weights": (1.0, 0.0, 0.0, 0.0)},
+    "no-reeval": {"incumbent_sims": 0, "close_sims": 0},
+    "short-screen": {"screen_horizon": 1000, "screen_sims": 2, "lam": 40, "n_promote": 4},
+    "start100": {"n_start": 100},
+    "adaptive": {"adaptive": True},
+    "reuse-screen": {"reuse_screen": True},
+    "lam100": {"lam": 100, "n_promote": 5},
+}
+
+
+def make_problem(setup: int, preset: str) -> tmo.Problem:
+    """The study's setup 1-4, or setup 0 (smoke tests): the small floor, N = 10, 60 robots, T = 300."""
+    if setup == 0:
+        return tmo.Problem(tmo.Floor.small(), 10, 60, 300, config=tmo.SimConfig.preset(preset))
+    return tmo.Problem.setup(setup, preset)
+
+
+def log(msg: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def is_finished(run: Path) -> bool:
+    return (run / "done.json").is_file()
+
+
+def folder_state(run: Path) -> str:
+    if is_finished(run):
+        return "done"
+    return "resume" if (run / "config.json").is_file() else "new"
+
+
+@contextmanager
+def ea_incumbent_log(run: Path, logfile: Path) -> Iterator[None]:
+    """Logs (evaluations, theta) whenever the EA in ``run`` writes its best mapping."""
+    real = RunFolder.write_best
+
+    def hooked(self: RunFolder, mapping: tmo.Mapping, throughput: float) -> None:
+        real(self, mapping, throughput)
+        if Path(self.path).resolve() == run.resolve():
+            lines = (Path(self.path) / "history.csv").read_text().splitlines()
+            evals = int(lines[-1].split(",")[1]) if len(lines) > 1 else 0
+            rec = {"evaluations": evals, "estimate": throughput, "theta": [int(x) for x in mapping.theta]}
+            with open(logfile, "a") as f:
+                f.write(json.dumps(rec) + "\n")
+
+    RunFolder.write_best = hooked  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        RunFolder.write_best = real  # type: ignore[method-assign]
+
+
+def run_ea_cell(problem: tmo.Problem, d: Path, seed: int, evals: int, threads: int) -> dict[str, Any]:
+    run = d / "ea"
+    config = EAConfig(lam=100, n_sims=5, n_evals=evals, greedy_init=True, seed=seed, n_threads=threads)
+    state = folder_state(run)
+    if state != "done":
+        log(f"EA greedy {d} ({state})")
+        t0 = time.monotonic()
+        with ea_incumbent_log(run, d / "ea_incumbents.jsonl"):
+            if state == "new":
+                res = run_ea(problem, config, out=run, progress=False)
+            else:
+                res = run_ea(problem, config, resume=run, progress=False)
+        (run / "done.json").write_text(
+            json.dumps({"n_evals": res.n_evals, "best_throughput": res.best_throughput}) + "\n"
+        )
+        log(f"EA greedy {d}: done in {time.monotonic() - t0:.0f} s, estimate {res.best_throughput:.4f}")
+    final = np.load(run / "best.npy")
+    per_eval = 5 * problem.horizon
+    curve: list[tuple[int, list[int]]] = []
+    logfile = d / "ea_incumbents.jsonl"
+    if logfile.is_file():
+        by_evals: dict[int, list[int]] = {}
+        for line in logfile.read_text().splitlines():
+            rec = json.loads(line)
+            by_evals[int(rec["evaluations"])] = rec["theta"]
+        curve = [(e * per_eval, th) for e, th in sorted(by_evals.items())]
+    return {"final": final, "timesteps": evals * per_eval, "incumbents": curve}
+
+
+def run_new_cell(
+    problem: tmo.Problem, d: Path, seed: int, evals: int, threads: int, variant: str
+) -> dict[str, Any]:
+    run = d / variant
+    config = ScreenedEAConfig(
+        **{
+            "budget": ScreenedEAConfig.budget_of(evals, 5, problem.horizon),
+            "seed": seed,
+            "n_threads": threads,
+        }
+        | VARIANTS[variant]
+    )
+    state = folder_state(run)
+    if state != "done":
+        log(f"screened EA {variant} {d} ({state})")
+        t0 = time.monotonic()
+        if state == "new":
+            res = run_screened_ea(problem, config, out=run, progress=False)
+        else:
+            res = run_screened_ea(problem, config, resume=run, progress=False)
+        (run / "done.json").write_text(
+            json.dumps({"timesteps": res.timesteps, "best_throughput": res.best_throughput}) + "\n"
+        )
+        log(
+            f"screened EA {variant} {d}: done in {time.monotonic() - t0:.0f} s, est {res.best_throughput:.4f}"
+        )
+    final = np.load(run / "best.npy")
+    lines = (run / "incumbents.csv").read_text().splitlines()[1:]
+    curve = [(int(t), [int(x) for x in th.split()]) for t, _, th in (ln.split(",") for ln in lines)]
+    timesteps = int(json.loads((run / "done.json").read_text())["timesteps"])
+    return {"final": final, "timesteps": timesteps, "incumbents": curve}
+
+
+class Rescorer:
+    """20-simulation re-scores of mappings with a master seed no optimiser uses, cached on disk."""
+
+    def __init__(self, path: Path, threads: int) -> None:
+        self.path, self.threads = path, threads
+        self.cache: dict[str, list[float]] = json.loads(path.read_text()) if path.is_file() else {}
+
+    def __call__(self, problem: tmo.Problem, theta: Any) -> float:
+        arr = np.asarray(theta, dtype=np.int64)
+        desc = json.dumps(tmo.runs.problem_description(problem), sort_keys=True)
+        key = hashlib.sha256(desc.encode() + arr.tobytes()).hexdigest()
+        if key not in self.cache:
+            res = tmo.evaluate_batch(
+                arr[None, :], problem, n_sims=RESCORE_SIMS, seed=RESCORE_SEED, n_threads=self.threads
+            )
+            self.cache[key] = [float(x) for x in res.throughput[0]]
+            tmp = self.path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(self.cache))
+            tmp.replace(self.path)
+        return float(np.mean(self.cache[key]))
+
+
+def curve_points(
+    problem: tmo.Problem, cell: dict[str, Any], budget: int, rescore: Rescorer
+) -> list[tuple[float, float]]:
+    """(fraction of budget, re-scored incumbent) at every 5% of the budget."""
+    pts = []
+    incs = cell["incumbents"]
+    for f in FRACTIONS:
+        t = f * budget
+        before = [th for ts, th in incs if ts <= t + 1e-9]
+        if before:
+            pts.append((f, rescore(problem, before[-1])))
+    return pts
+
+
+def summarise(rows: list[dict[str, Any]], out: Path) -> None:
+    (out / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    panels = sorted({(r["preset"], r["setup"]) for r in rows})
+    if not panels:
+        return
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4), squeeze=False)
+    colors = {"ea-greedy": "tab:gray"}
+    for ax, (preset, setup) in zip(axes[0], panels, strict=True):
+        for r in rows:
+            if (r["preset"], r["setup"]) != (preset, setup):
+                continue
+            for method, curve, style in (
+                ("ea-greedy", r.get("ea_curve", []), "--"),
+                (r["variant"], r.get("new_curve", []), "-"),
+            ):
+                if not curve:
+                    continue
+                x = [f * r["budget"] for f, _ in curve]
+                y = [v for _, v in curve]
+                color = colors.setdefault(method, f"C{len(colors)}")
+                ax.plot(x, y, style, color=color, marker=".", label=f"{method} seed {r['seed']}")
+        ax.set_title(f"setup {setup}, preset {preset}")
+        ax.set_xlabel("simulated timesteps used by the optimiser")
+        ax.set_ylabel(f"incumbent throughput ({RESCORE_SIMS} fresh simulations)")
+        handles, labels = ax.get_legend_handles_labels()
+        seen: dict[str, Any] = {}
+        for h, lab in zip(handles, labels, strict=True):
+            seen.setdefault(lab, h)
+        ax.legend(seen.values(), seen.keys(), fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "convergence.png", dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--setups", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--presets", nargs="+", default=["paper"])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--evals", type=int, default=2000, help="the EA's evaluated mappings (x 5 simulations)")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--variants", nargs="+", default=["default"], choices=sorted(VARIANTS))
+    ap.add_argument("--no-ea", action="store_true", help="skip the EA runs")
+    ap.add_argument("--out", type=Path, default=Path("runs/compare-optimisers"))
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rescore = Rescorer(args.out / "rescores.json", args.threads)
+    rows: list[dict[str, Any]] = []
+    for seed in args.seeds:
+        for preset in args.presets:
+            for setup in args.setups:
+                problem = make_problem(setup, preset)
+                d = args.out / preset / f"setup{setup}" / f"seed{seed}"
+                d.mkdir(parents=True, exist_ok=True)
+                budget = ScreenedEAConfig.budget_of(args.evals, 5, problem.horizon)
+                ea = None if args.no_ea else run_ea_cell(problem, d, seed, args.evals, args.threads)
+                ea_final = rescore(problem, ea["final"]) if ea else None
+                ea_curve = curve_points(problem, ea, budget, rescore) if ea else []
+                for variant in args.variants:
+                    new = run_new_cell(problem, d, seed, args.evals, args.threads, variant)
+                    new_final = rescore(problem, new["final"])
+                    new_curve = curve_points(problem, new, budget, rescore)
+                    reach = None
+                    if ea_final is not None:
+                        reach = next((f for f, v in new_curve if v >= ea_final), None)
+                    row = {
+                        "preset": preset,
+                        "setup": setup,
+                        "seed": seed,
+                        "variant": variant,
+                        "budget": budget,
+                        "ea_rescored": ea_final,
+                        "new_rescored": new_final,
+                        "gain_pct": None if ea_final is None else 100 * (new_final / ea_final - 1),
+                        "ea_timesteps": ea["timesteps"] if ea else None,
+                        "new_timesteps": new["timesteps"],
+                        "reach_fraction": reach,
+                        "ea_curve": ea_curve,
+                        "new_curve": new_curve,
+                    }
+                    rows.append(row)
+                    log(
+                        f"{preset} setup {setup} seed {seed} {variant}: EA {ea_final}, new {new_final:.4f}, "
+                        f"gain {row['gain_pct']}, reach {reach}, timesteps {new['timesteps']} / {budget}"
+                    )
+                    summarise(rows, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,582 @@
+"""The screened EA: a (1 + lambda) EA with screening, honest re-evaluation and a timestep budget.
+
+An improvement on the study's EA (Zhang, Barbosa, Pecora, Li, MRS 2025; :mod:`tmo.ea`), built from standard
+ideas for noisy evolutionary search: re-evaluating the incumbent so that its estimate is not the maximum of
+noisy draws (Arnold and Beyer, "A general noise model and its effects on evolution strategy performance",
+IEEE TEC 2006), and racing, i.e. spending few simulations on every child and more only on promising ones
+(Heidrich-Meisner and Igel, "Hoeffding and Bernstein races for selecting policies in evolutionary direct
+policy search", ICML 2009).
+
+1. **Start**: the min-dist and cluster greedy mappings (``greedy_init``) plus sampled ones, ``n_start`` in
+   all, go through steps 3-4 below; the best promoted one is the incumbent.
+2. **Children**: ``lam`` children of the incumbent, each by one operator of :mod:`tmo.screened_ops` drawn
+   with probabilities ``operator_weights``, repaired; a child equal to the parent or to a sibling is drawn
+   again (up to 20 times).
+3. **Screening**: every child gets ``screen_sims`` simulations at horizon ``screen_horizon`` (None: the
+   problem's T).
+4. **Promotion**: the ``n_promote`` best by screening mean get ``n_sims`` fresh full-horizon simulations;
+   their estimates are the means of these only (the screening selected them, so its draws are biased
+   upwards), unless ``reuse_screen`` and the screening ran at the full horizon.
+5. **Incumbent**: gets ``incumbent_sims`` fresh full-horizon simulations each iteration while it has fewer
+   than ``max_incumbent_sims``; its estimate is the mean of all of them.
+6. **Replacement**: the best promoted child replaces the incumbent if its mean is higher; when the lead is
+   below ``close_z`` standard errors, the child first gets ``close_sims`` more simulations and must still
+   lead.
+7. **Budget**: every simulation the method runs costs its horizon in *simulated timesteps*; an iteration
+   starts only if its worst-case cost fits into what is left of ``budget``.
+
+Seeds: one ``np.random.default_rng(seed)`` draws the population, operators and mutations; every call of
+:func:`tmo.evaluate_batch` uses master seed ``seed`` and a fresh range of mapping indices (``index_offset``
+= rows simulated before), so no random stream is ever used twice. The state is checkpointed after every
+iteration and a resumed run ends with exactly the result of an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from collections.abc import Mapping as MappingABC
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from tqdm import tqdm
+
+from tmo._core import Problem
+from tmo.ea import OptimResult
+from tmo.errors import ClusterError, ConfigError, TmoIOError
+from tmo.evaluate import evaluate_batch
+from tmo.mapping import Mapping, check_feasible, repair_array
+from tmo.mutation import initial_population
+from tmo.runs import RunFolder
+from tmo.screened_ops import OPERATORS, Operators
+
+__all__ = ["KIND", "ScreenedEAConfig", "ScreenedResult", "run_screened_ea"]
+
+#: The run folder kind of screened-EA runs.
+KIND = "screened-ea"
+#: Configuration keys that do not change a run's result.
+RESULT_NEUTRAL = ("n_threads",)
+_STATE_KEYS = (
+    "incumbent",
+    "incumbent_sims",
+    "rng_state",
+    "next_index",
+    "timesteps",
+    "n_evals",
+    "elapsed_s",
+    "incumbents",
+    "credit",
+)
+#: Per-iteration decay of the operators' counts with ``adaptive``.
+ADAPT_DECAY = 0.95
+#: Tries to draw a child that differs from the parent and its siblings.
+_REDRAWS = 20
+
+IntArray = npt.NDArray[np.int64]
+
+
+def _int(name: str, value: object, low: int, fix: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ConfigError(f"invalid screened-EA parameter {name} = {value!r}: {fix}")
+
+
+def _real(name: str, value: object, low: float, fix: str, *, strict: bool = False) -> None:
+    ok = isinstance(value, (int, float, np.floating)) and not isinstance(value, bool)
+    if ok:
+        x = float(value)  # type: ignore[arg-type]
+        ok = math.isfinite(x) and (x > low if strict else x >= low)
+    if not ok:
+        raise ConfigError(f"invalid screened-EA parameter {name} = {value!r}: {fix}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScreenedEAConfig:
+    """Parameters of the screened EA (see the module docstring for the algorithm).
+
+    Attributes:
+        budget: Simulated timesteps the optimiser may spend (sum of the horizons of all its simulations);
+            the default is that of the study's EA at 2,000 mappings x 5 simulations x T = 5,000.
+        lam: Children per iteration.
+        n_start: Size of the start population (None: ``lam``).
+        n_sims: Full-horizon simulations of a promoted child (its estimate's sample size).
+        screen_sims: Simulations of every child in the screening.
+        screen_horizon: Horizon of the screening simulations (None: the problem's T).
+        n_promote: Children promoted from the screening to ``n_sims`` full simulations.
+        reuse_screen: Count a promoted child's full-horizon screening simulations in its estimate.
+        incumbent_sims: Fresh full simulations of the incumbent per iteration.
+        max_incumbent_sims: No more re-evaluation once the incumbent has this many simulations.
+        close_sims: Extra simulations of a challenger whose lead is within ``close_z`` standard errors.
+        close_z: See ``close_sims`` (0: never).
+        operator_weights: Probabilities (any scale) of the operators ``uniform, move, swap, closer``.
+        adaptive: Multiply each operator's weight by ``(promoted + 1) / (tried + 2)``, its children's
+            promotion rate, counts decaying by ``ADAPT_DECAY`` per iteration.
+        p_mutation: p of the geometric number of elementary changes of every operator (mean ``1 / p``).
+        neighbours: Nearest chutes a ``swap`` partner is drawn from.
+        greedy_init: Put the min-dist and cluster greedy mappings into the start population.
+        seed: Master seed.
+        delta: Slack factor of the repair's volume bounds ``U_j``.
+        n_threads: Threads for simulation and repair (None = all cores); results do not depend on it.
+
+    Raises:
+        ConfigError: If a value is out of range (the message names it and the fix).
+    """
+
+    budget: int = 50_000_000
+    lam: int = 20
+    n_start: int | None = None
+    n_sims: int = 5
+    screen_sims: int = 1
+    screen_horizon: int | None = None
+    n_promote: int = 3
+    reuse_screen: bool = False
+    incumbent_sims: int = 2
+    max_incumbent_sims: int = 40
+    close_sims: int = 5
+    close_z: float = 1.0
+    operator_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
+    adaptive: bool = False
+    p_mutation: float = 0.5
+    neighbours: int = 8
+    greedy_init: bool = True
+    seed: int = 0
+    delta: float = 1.5
+    n_threads: int | None = None
+
+    def __post_init__(self) -> None:
+        _int("budget", self.budget, 1, "give a positive number of simulated timesteps")
+        _int("lam", self.lam, 2 if self.greedy_init else 1, "use lam >= 2 (>= 1 without greedy_init)")
+        if self.n_start is not None:
+            _int(
+                "n_start", self.n_start, max(2 if self.greedy_init else 1, self.n_promote), self._start_fix()
+            )
+        _int("n_sims", self.n_sims, 1, "use at least 1 full simulation per promoted child")
+        _int("screen_sims", self.screen_sims, 1, "use at least 1 screening simulation per child")
+        if self.screen_horizon is not None:
+            _int("screen_horizon", self.screen_horizon, 1, "use a positive horizon, or None for T")
+        _int("n_promote", self.n_promote, 1, "promote at least 1 child")
+        if self.n_promote > self.lam:
+            raise ConfigError(
+                f"invalid screened-EA parameter n_promote = {self.n_promote}: at most lam = {self.lam} "
+                "children can be promoted; use n_promote <= lam"
+            )
+        _int("incumbent_sims", self.incumbent_sims, 0, "use 0 or more re-evaluations per iteration")
+        _int("max_incumbent_sims", self.max_incumbent_sims, 1, "use a positive cap")
+        _int("close_sims", self.close_sims, 0, "use 0 or more extra simulations")
+        _real("close_z", self.close_z, 0.0, "use a finite close_z >= 0 (0: no extra simulations)")
+        ws = self.operator_weights
+        if (
+            not isinstance(ws, tuple)
+            or len(ws) != len(OPERATORS)
+            or not all(isinstance(w, (int, float)) and math.isfinite(w) and w >= 0 for w in ws)
+            or sum(ws) <= 0
+        ):
+            raise ConfigError(
+                f"invalid screened-EA parameter operator_weights = {ws!r}: give a tuple of {len(OPERATORS)} "
+                f"finite weights >= 0 ({', '.join(OPERATORS)}), not all 0"
+            )
+        _real("p_mutation", self.p_mutation, 0.0, "use 0 < p_mutation <= 1", strict=True)
+        if self.p_mutation > 1:
+            raise ConfigError(f"invalid screened-EA parameter p_mutation = {self.p_mutation}: use <= 1")
+        _int("neighbours", self.neighbours, 1, "use at least 1 nearest chute")
+        if not isinstance(self.reuse_screen, bool):
+            raise ConfigError(
+                f"invalid screened-EA parameter reuse_screen = {self.reuse_screen!r}: use a bool"
+            )
+        if not isinstance(self.adaptive, bool):
+            raise ConfigError(f"invalid screened-EA parameter adaptive = {self.adaptive!r}: use a bool")
+        if not isinstance(self.greedy_init, bool):
+            raise ConfigError(f"invalid screened-EA parameter greedy_init = {self.greedy_init!r}: use a bool")
+        _int("seed", self.seed, 0, "use an integer in 0 <= seed < 2**64")
+        if self.seed >= 2**64:
+            raise ConfigError(f"invalid screened-EA parameter seed = {self.seed}: use 0 <= seed < 2**64")
+        _real("delta", self.delta, 0.0, "use a finite delta > 0 (default 1.5)", strict=True)
+        if self.n_threads is not None:
+            _int("n_threads", self.n_threads, 1, "use at least 1 thread, or None for all cores")
+
+    def _start_fix(self) -> str:
+        return f"use n_start >= n_promote = {self.n_promote} (and >= 2 with greedy_init), or None for lam"
+
+    @property
+    def start_size(self) -> int:
+        """The size of the start population: ``n_start``, or ``lam`` when that is None."""
+        return self.lam if self.n_start is None else self.n_start
+
+    @staticmethod
+    def budget_of(n_evals: int, n_sims: int, horizon: int) -> int:
+        """The timesteps of ``n_evals`` mappings x ``n_sims`` simulations x ``horizon`` (the EA's budget)."""
+        return int(n_evals) * int(n_sims) * int(horizon)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as a plain dict (as stored in the run folder's ``config.json``)."""
+        d = dataclasses.asdict(self)
+        d["operator_weights"] = list(self.operator_weights)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: MappingABC[str, Any]) -> ScreenedEAConfig:
+        """Rebuilds a configuration from :meth:`to_dict` output (lists become tuples).
+
+        Raises:
+            ConfigError: If ``data`` has unknown keys or a value is out of range.
+        """
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(
+                f"unknown ScreenedEAConfig field(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}"
+            )
+        values = dict(data)
+        if isinstance(values.get("operator_weights"), list):
+            values["operator_weights"] = tuple(values["operator_weights"])
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class ScreenedResult(OptimResult):
+    """The result of :func:`run_screened_ea`: an :class:`tmo.ea.OptimResult` with the budget spent.
+
+    ``best_throughput`` is the incumbent's estimate: the mean of all full-horizon simulations it got, every
+    one from a fresh stream. ``n_evals`` counts the mappings screened (start population included).
+
+    Attributes:
+        timesteps: Simulated timesteps spent (never more than the configured budget).
+        incumbents: ``(timesteps, evaluations, theta)`` each time the incumbent changed (the first entry is
+            the start's incumbent): the incumbent after ``timesteps`` spent is the last entry at or below it.
+    """
+
+    timesteps: int = 0
+    incumbents: tuple[tuple[int, int, IntArray], ...] = ()
+
+
+class _Sims:
+    """Runs batches of simulations on fresh streams and counts the timesteps they cost."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        config: ScreenedEAConfig,
+        next_index: int,
+        timesteps: int,
+        executor: Executor | None,
+    ) -> None:
+        self.full, self.executor = problem, executor
+        h = config.screen_horizon
+        self.screen = problem if h is None or h == problem.horizon else problem.replace(horizon=h)
+        self.config = config
+        self.next_index, self.timesteps, self.sim_s = next_index, timesteps, 0.0
+
+    def run(self, thetas: IntArray, n_sims: int, *, screen: bool = False) -> npt.NDArray[np.float64]:
+        prob = self.screen if screen else self.full
+        t0 = time.monotonic()
+        tp = evaluate_batch(
+            thetas,
+            prob,
+            n_sims=n_sims,
+            seed=self.config.seed,
+            index_offset=self.next_index,
+            n_threads=self.config.n_threads,
+            executor=self.executor,
+        ).throughput
+        self.sim_s += time.monotonic() - t0
+        self.next_index += len(thetas)
+        self.timesteps += len(thetas) * n_sims * prob.horizon
+        return np.asarray(tp, dtype=np.float64)
+
+
+def _worst_cost(problem: Problem, config: ScreenedEAConfig, first: bool) -> int:
+    """The most timesteps one iteration (``first``: the start) can spend."""
+    t = problem.horizon
+    ts = t if config.screen_horizon is None else config.screen_horizon
+    extra = config.n_sims - (config.screen_sims if ts == t and config.reuse_screen else 0)
+    rows = config.start_size if first else config.lam
+    cost = rows * config.screen_sims * ts + config.n_promote * max(extra, 0) * t
+    if not first:
+        cost += (config.incumbent_sims + config.close_sims) * t
+    return cost
+
+
+def _children(
+    parent: IntArray,
+    problem: Problem,
+    config: ScreenedEAConfig,
+    ops: Operators,
+    weights: list[float],
+    rng: np.random.Generator,
+) -> tuple[IntArray, list[int]]:
+    """``lam`` distinct repaired children of ``parent`` (fewer if redrawing fails) and their operators."""
+    seen = {parent.tobytes()}
+    kids: list[IntArray] = []
+    used: list[int] = []
+    for _ in range(config.lam):
+        for _try in range(_REDRAWS):
+            op = ops.choose(weights, rng)
+            child = ops.mutate(parent, OPERATORS[op], rng)
+            child = repair_array(child, problem, delta=config.delta, n_threads=config.n_threads)
+            if child.tobytes() not in seen:
+                seen.add(child.tobytes())
+                kids.append(child)
+                used.append(op)
+                break
+    if not kids:
+        kids, used = [parent.copy()], [0]
+    return np.stack(kids).astype(np.int64), used
+
+
+def _op_weights(config: ScreenedEAConfig, credit: list[list[float]]) -> list[float]:
+    """The operators' weights: as configured, times their promotion rates with ``adaptive``."""
+    if not config.adaptive:
+        return list(config.operator_weights)
+    return [w * (p + 1.0) / (t + 2.0) for w, (t, p) in zip(config.operator_weights, credit, strict=True)]
+
+
+def _update_credit(
+    credit: list[list[float]], ops_used: list[int], promoted: npt.NDArray[np.int64]
+) -> list[list[float]]:
+    """Decays the (tried, promoted) counts and adds this iteration's children (start population: none)."""
+    out = [[t * ADAPT_DECAY, p * ADAPT_DECAY] for t, p in credit]
+    for op in ops_used:
+        if op >= 0:
+            out[op][0] += 1.0
+    for i in promoted:
+        if ops_used[int(i)] >= 0:
+            out[ops_used[int(i)]][1] += 1.0
+    return out
+
+
+def _promote(
+    thetas: IntArray, screen: npt.NDArray[np.float64], sims: _Sims, config: ScreenedEAConfig
+) -> tuple[npt.NDArray[np.int64], list[list[float]]]:
+    """The promoted rows (best screening means first) and their full-horizon simulation throughputs."""
+    order = np.argsort(-screen.mean(axis=1), kind="stable")[: config.n_promote]
+    reuse = config.reuse_screen and sims.screen is sims.full
+    extra = config.n_sims - (config.screen_sims if reuse else 0)
+    runs: list[list[float]] = [list(screen[i]) if reuse else [] for i in order]
+    if extra > 0:
+        more = sims.run(thetas[order], extra)
+        for r, row in zip(runs, more, strict=True):
+            r.extend(float(x) for x in row)
+    return order, runs
+
+
+def _se(values: list[float], pooled_var: float) -> float:
+    return math.sqrt(pooled_var / max(len(values), 1))
+
+
+def _open_folder(
+    problem: Problem, config: ScreenedEAConfig, out: Path | None, resume: Path | None
+) -> RunFolder:
+    if resume is None:
+        return RunFolder.create(out, kind=KIND, config=config.to_dict(), seed=config.seed, problem=problem)
+    if out is not None and Path(out).resolve() != Path(resume).resolve():
+        raise ConfigError(f"give out or resume, not both: resume={resume} continues the run in that folder")
+    folder = RunFolder.open(Path(resume))
+    folder.check_matches(
+        kind=KIND, config=config.to_dict(), seed=config.seed, problem=problem, ignore=RESULT_NEUTRAL
+    )
+    folder.remove_stale_tmp()
+    return folder
+
+
+def _resume_config(config: ScreenedEAConfig, resume: Path | None) -> ScreenedEAConfig:
+    """The run's own config when resuming with the default one (``n_threads`` kept), else ``config``."""
+    if resume is None or dataclasses.replace(config, n_threads=None) != ScreenedEAConfig():
+        return config
+    stored = RunFolder.open(Path(resume)).config
+    if stored["kind"] != KIND or not isinstance(stored["config"], dict):
+        return config
+    return dataclasses.replace(ScreenedEAConfig.from_dict(stored["config"]), n_threads=config.n_threads)
+
+
+def _incumbents_csv(incumbents: list[tuple[int, int, IntArray]]) -> str:
+    lines = ["timesteps,evaluations,theta"]
+    lines += [f"{t},{e},{' '.join(str(int(x)) for x in th)}" for t, e, th in incumbents]
+    return "\n".join(lines) + "\n"
+
+
+def run_screened_ea(
+    problem: Problem,
+    config: ScreenedEAConfig = ScreenedEAConfig(),
+    *,
+    out: Path | None = None,
+    resume: Path | None = None,
+    progress: bool = True,
+    executor: Executor | None = None,
+) -> ScreenedResult:
+    """Runs the screened EA within ``config.budget`` simulated timesteps, checkpointing every iteration.
+
+    Args:
+        problem: The problem (its horizon T is the full horizon).
+        config: The method's parameters.
+        out: The run folder to create (None: ``runs/screened-ea-<floor>-<UTC time>``).
+        resume: An existing run folder to continue from its last checkpoint (kind, configuration except
+            ``n_threads``, seed and problem must match; with the default ``config`` the run's own is used).
+            A resumed run ends with exactly the result of an uninterrupted one.
+        progress: Show a tqdm bar over the budget (in timesteps) on stderr.
+        executor: Run each batch of simulations in chunks on this executor (e.g. a Dask
+            ``Client.get_executor()``; see :mod:`tmo.parallel`); None runs them here. The result does not
+            depend on it.
+
+    Returns:
+        The incumbent, its estimate, the mappings screened, the history, the run folder, the timesteps
+        spent and the incumbents over time. The run folder also gets ``incumbents.csv``.
+
+    Raises:
+        ConfigError: If the repair is infeasible, the budget does not cover the start population, the screen
+            horizon exceeds T, or the run folder arguments are wrong (see :func:`tmo.ea.run_ea`).
+        ClusterError: If ``executor`` cannot run a batch; the message names the run folder to resume.
+        TmoIOError: If the run folder cannot be read or written.
+    """
+    config = _resume_config(config, resume)
+    check_feasible(problem, config.delta)
+    if config.screen_horizon is not None and config.screen_horizon > problem.horizon:
+        raise ConfigError(
+            f"invalid screened-EA parameter screen_horizon = {config.screen_horizon}: it exceeds the "
+            f"problem's horizon T = {problem.horizon}; use at most T, or None"
+        )
+    first_cost = _worst_cost(problem, config, first=True)
+    if first_cost > config.budget:
+        raise ConfigError(
+            f"invalid screened-EA parameter budget = {config.budget}: the start population alone may cost "
+            f"{first_cost} simulated timesteps; raise the budget or lower lam, n_sims or n_promote"
+        )
+    folder = _open_folder(problem, config, out, resume)
+    ops = Operators(problem, neighbours=config.neighbours, p=config.p_mutation)
+    rng = np.random.default_rng(config.seed)
+    start = time.monotonic()
+    loaded = folder.load_checkpoint() if resume is not None else None
+    history: list[dict[str, float | int]] = []
+    inc = np.zeros(problem.n_chutes, dtype=np.int64)
+    inc_sims: list[float] = []
+    incumbents: list[tuple[int, int, IntArray]] = []
+    done, prior_s, next_index, timesteps = 0, 0.0, 0, 0
+    credit = [[0.0, 0.0] for _ in OPERATORS]  # (tried, promoted) per operator, decaying
+    if loaded is not None:
+        state, history = loaded
+        missing = [k for k in _STATE_KEYS if k not in state]
+        if missing:
+            raise TmoIOError(f"the checkpoint in {folder.path} is not a screened-EA one: it lacks {missing}")
+        rng.bit_generator.state = state["rng_state"]
+        inc = np.asarray(state["incumbent"], dtype=np.int64)
+        inc_sims = [float(x) for x in state["incumbent_sims"]]
+        done, prior_s = int(state["n_evals"]), float(state["elapsed_s"])
+        next_index, timesteps = int(state["next_index"]), int(state["timesteps"])
+        incumbents = [(int(t), int(e), np.asarray(th, dtype=np.int64)) for t, e, th in state["incumbents"]]
+        credit = [[float(a), float(b)] for a, b in state["credit"]]
+        folder.write_history(history)
+    sims = _Sims(problem, config, next_index, timesteps, executor)
+    bar = tqdm(
+        total=config.budget,
+        initial=timesteps,
+        unit="step",
+        unit_scale=True,
+        desc="screened EA",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    try:
+        while True:
+            first = not history
+            if sims.timesteps + _worst_cost(problem, config, first) > config.budget:
+                break
+            t0, sim_s0, ts0 = time.monotonic(), sims.sim_s, sims.timesteps
+            accepted, op_won = 0, -1
+            if first:
+                thetas = initial_population(
+                    problem,
+                    config.start_size,
+                    greedy_init=config.greedy_init,
+                    rng=rng,
+                    delta=config.delta,
+                    n_threads=config.n_threads,
+                )
+                ops_used = [-1] * len(thetas)
+            else:
+                thetas, ops_used = _children(inc, problem, config, ops, _op_weights(config, credit), rng)
+            screen = sims.run(thetas, config.screen_sims, screen=True)
+            done += len(thetas)
+            order, runs = _promote(thetas, screen, sims, config)
+            if not first and config.incumbent_sims > 0 and len(inc_sims) < config.max_incumbent_sims:
+                inc_sims.extend(float(x) for x in sims.run(inc[None, :], config.incumbent_sims)[0])
+            credit = _update_credit(credit, ops_used, order)
+            means = [float(np.mean(r)) for r in runs]
+            c = int(np.argmax(means))
+            if first:
+                inc, inc_sims, accepted = thetas[order[c]].copy(), runs[c], 1
+            else:
+                inc_mean = float(np.mean(inc_sims))
+                lead = means[c] - inc_mean
+                if lead > 0 and config.close_sims > 0 and config.close_z > 0:
+                    pooled = [x - np.mean(r) for r in (*runs, inc_sims) for x in r]
+                    var = float(np.var(pooled, ddof=1)) if len(pooled) > 1 else 0.0
+                    se = math.hypot(_se(runs[c], var), _se(inc_sims, var))
+                    if lead < config.close_z * se:
+                        runs[c].extend(
+                            float(x) for x in sims.run(thetas[order[c]][None, :], config.close_sims)[0]
+                        )
+                        lead = float(np.mean(runs[c])) - inc_mean
+                if lead > 0:
+                    inc, inc_sims, accepted = thetas[order[c]].copy(), runs[c], 1
+                    op_won = ops_used[int(order[c])]
+            if accepted:
+                incumbents.append((sims.timesteps, done, inc.copy()))
+            now = time.monotonic()
+            elapsed = prior_s + (now - start)
+            best = float(np.mean(inc_sims))
+            history.append(
+                {
+                    "iteration": len(history),
+                    "evaluations": done,
+                    "best": best,
+                    "mean": float(screen.mean()),
+                    "evals_per_s": len(thetas) / max(now - t0, 1e-9),
+                    "elapsed_s": elapsed,
+                    "timesteps": sims.timesteps,
+                    "incumbent_sims": len(inc_sims),
+                    "accepted": accepted,
+                    "operator": op_won,
+                    "sim_s": sims.sim_s - sim_s0,
+                    "iteration_s": now - t0,
+                }
+            )
+            state = {
+                "incumbent": [int(x) for x in inc],
+                "incumbent_sims": list(inc_sims),
+                "rng_state": rng.bit_generator.state,
+                "next_index": sims.next_index,
+                "timesteps": sims.timesteps,
+                "n_evals": done,
+                "elapsed_s": elapsed,
+                "incumbents": [(t, e, [int(x) for x in th]) for t, e, th in incumbents],
+                "credit": credit,
+            }
+            folder.save_checkpoint(state, history)
+            if accepted:
+                folder.write_text("incumbents.csv", _incumbents_csv(incumbents))
+            folder.write_best(Mapping(inc, problem), best)
+            bar.update(sims.timesteps - ts0)
+            bar.set_postfix(best=f"{best:.4f}", refresh=False)
+    except ClusterError as e:
+        saved = int(history[-1]["evaluations"]) if history else 0
+        raise ClusterError(f"{e}; {folder.resume_hint(saved)}") from e
+    finally:
+        bar.close()
+    best_tp = float(np.mean(inc_sims)) if inc_sims else -math.inf
+    best_map = Mapping(inc, problem)
+    folder.write_best(best_map, best_tp)
+    folder.write_text("incumbents.csv", _incumbents_csv(incumbents))
+    return ScreenedResult(
+        best=best_map,
+        best_throughput=best_tp,
+        n_evals=done,
+        history=history,
+        run_dir=folder.path,
+        timesteps=sims.timesteps,
+        incumbents=tuple(incumbents),
+    )
