@@ -50,16 +50,22 @@ def main() -> None:
     ap.add_argument("--mappings", type=int, default=100)
     ap.add_argument("--sims", type=int, default=5)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--cores", type=int, default=os.cpu_count() or 1, help="cores to use in all (default: all)"
+    )
     args = ap.parse_args()
-    cores = os.cpu_count() or 1
+    cores = args.cores
     per_worker = max(1, cores // args.workers)
-    print(f"tmo {tmo.__version__}, Python {platform.python_version()}, {platform.machine()}, {cores} CPUs")
+    print(
+        f"tmo {tmo.__version__}, Python {platform.python_version()}, {platform.machine()}, "
+        f"{os.cpu_count()} CPUs, using {cores}"
+    )
     problem = tmo.Problem.setup(args.setup, args.preset)
     thetas = np.stack([tmo.mapping.random_valid(problem, seed=s).theta for s in range(args.mappings)])
     n = args.mappings * args.sims
     print(f"setup {args.setup}, preset {args.preset}: {args.mappings} mappings x {args.sims} sims = {n} sims")
 
-    t_local, local = timed(problem, thetas, args.sims, None, None)
+    t_local, local = timed(problem, thetas, args.sims, None, cores)
     print(f"  local rayon pool, {cores} threads: {t_local:.2f} s ({n / t_local:.2f} sims/s)")
 
     os.environ["RAYON_NUM_THREADS"] = str(per_worker)  # inherited by the worker processes

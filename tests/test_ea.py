@@ -257,7 +257,7 @@ def test_resume_after_an_exception_equals_an_uninterrupted_run(
     problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     full = run_ea(problem, SMALL, out=tmp_path / "full", progress=False)
-    real = tmo.ea.evaluate_batch
+    real = tmo.runs.evaluate_batch
     for crash_at in (1, 4):
         calls = 0
 
@@ -268,7 +268,7 @@ def test_resume_after_an_exception_equals_an_uninterrupted_run(
                 raise CrashError
             return real(*args, **kwargs)
 
-        monkeypatch.setattr(tmo.ea, "evaluate_batch", flaky)
+        monkeypatch.setattr(tmo.runs, "evaluate_batch", flaky)
         run = tmp_path / f"crash{crash_at}"
         with pytest.raises(CrashError):
             run_ea(problem, SMALL, out=run, progress=False)
@@ -304,11 +304,11 @@ KILLED_RUN = """
 import sys, time
 from pathlib import Path
 import tmo, tmo.ea
-real = tmo.ea.evaluate_batch
+real = tmo.runs.evaluate_batch
 def slow(*args, **kwargs):
     time.sleep(0.2)
     return real(*args, **kwargs)
-tmo.ea.evaluate_batch = slow
+tmo.runs.evaluate_batch = slow
 problem = tmo.Problem(tmo.Floor.small(), 6, 20, 200)
 config = tmo.ea.EAConfig(lam=8, n_evals=60, n_sims=2, seed=3)
 folder = Path(sys.argv[1])

@@ -194,7 +194,7 @@ class InterruptError(Exception):
 def test_resume_after_an_interruption_equals_uninterrupted(
     problem: tmo.Problem, full_run: QDResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fail_at: int
 ) -> None:
-    real = qd.evaluate_batch
+    real = tmo.runs.evaluate_batch
     calls = {"n": 0}
 
     def failing(*args: Any, **kwargs: Any) -> tmo.BatchResult:
@@ -203,10 +203,10 @@ def test_resume_after_an_interruption_equals_uninterrupted(
             raise InterruptError
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(qd, "evaluate_batch", failing)
+    monkeypatch.setattr(tmo.runs, "evaluate_batch", failing)
     with pytest.raises(InterruptError):
         run_map_elites(problem, CONFIG, out=tmp_path / "r", progress=False)
-    monkeypatch.setattr(qd, "evaluate_batch", real)
+    monkeypatch.setattr(tmo.runs, "evaluate_batch", real)
     # interrupted in the first iteration: no checkpoint yet, the resumed run starts over
     assert (tmp_path / "r" / "checkpoint.pkl").exists() == (fail_at > 1)
     if fail_at > 1:
@@ -224,7 +224,7 @@ def test_resume_of_a_finished_run_evaluates_nothing(
     def no_eval(*args: Any, **kwargs: Any) -> tmo.BatchResult:
         raise AssertionError("a finished run was evaluated again")
 
-    monkeypatch.setattr(qd, "evaluate_batch", no_eval)
+    monkeypatch.setattr(tmo.runs, "evaluate_batch", no_eval)
     again = run_map_elites(problem, CONFIG, resume=full_run.run_dir, progress=False)
     assert_same_run(again, full_run)
 
@@ -258,11 +258,11 @@ def test_resume_refuses_another_run(problem: tmo.Problem, full_run: QDResult) ->
 CHILD = """
 import json, sys, time
 import tmo, tmo.qd as qd
-real = qd.evaluate_batch
+real = tmo.runs.evaluate_batch
 def slow(*args, **kwargs):
     time.sleep(0.1)
     return real(*args, **kwargs)
-qd.evaluate_batch = slow
+tmo.runs.evaluate_batch = slow
 problem = tmo.Problem(tmo.Floor.small(), 6, 20, 200)
 config = qd.MapElitesConfig.from_dict(json.loads(sys.argv[2]))
 if sys.argv[3:] == ["resume"]:

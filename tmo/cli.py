@@ -10,7 +10,6 @@ floor, evaluation, greedy and repair commands; ``tmo.cli_runs`` holds ``optimize
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import click
@@ -26,13 +25,13 @@ from tmo.cli_common import (
     floor_named,
     matplotlib_and_plots,
     problem_options,
+    run_command,
     save_figure,
     seed_option,
     sims_option,
     threads_option,
 )
 from tmo.cli_runs import optimize, plot
-from tmo.errors import TmoError
 from tmo.mapping import DEFAULT_DELTA, Mapping, cluster, is_valid, min_dist, random_valid, repair, sampled
 from tmo.study.command import study
 
@@ -274,16 +273,7 @@ cli.add_command(study)
 
 def main() -> None:
     """Entry point of the ``tmo`` command: turns tmo errors into a one-line message and exit status 2."""
-    try:
-        cli.main(standalone_mode=False)
-    except click.exceptions.Abort:
-        sys.exit(130)
-    except click.ClickException as e:
-        e.show()
-        sys.exit(e.exit_code)
-    except TmoError as e:
-        click.echo(f"error: {e}", err=True)
-        sys.exit(2)
+    run_command(cli)
 
 
 if __name__ == "__main__":

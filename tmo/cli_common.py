@@ -1,9 +1,12 @@
-"""Shared pieces of the ``tmo`` command line: problem options, budgets, picture helpers."""
+"""Shared pieces of the ``tmo`` command line: problem and scheduler options, budgets, picture helpers."""
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
+from concurrent.futures import Executor
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -11,8 +14,10 @@ import click
 
 from tmo import maps
 from tmo._core import Floor, Problem, SimConfig, load_floor
+from tmo.errors import TmoError
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping
+from tmo.parallel import dask_executor
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -143,3 +148,41 @@ def save_figure(plt: Any, ax: Any, out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
+
+
+def scheduler_options(f: F) -> F:
+    """The ``--scheduler`` and ``--scheduler-timeout`` options (evaluation on a Dask cluster)."""
+    f = click.option(
+        "--scheduler-timeout",
+        default=30.0,
+        show_default=True,
+        type=click.FloatRange(min=0, min_open=True),
+        help="Seconds to wait for the scheduler and a first worker.",
+    )(f)
+    return click.option(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Evaluate the optimisers' batches on the Dask cluster of this scheduler (e.g. "
+        "tcp://10.0.0.5:8786); results do not change. See docs/cluster.md.",
+    )(f)
+
+
+def open_executor(stack: ExitStack, scheduler: str | None, timeout: float) -> Executor | None:
+    """The executor of ``--scheduler`` (closed with ``stack``), or None to evaluate here."""
+    if scheduler is None:
+        return None
+    return stack.enter_context(dask_executor(scheduler, timeout=timeout))
+
+
+def run_command(command: click.Command) -> None:
+    """Runs a click command as a program: tmo errors become ``error: ...`` on stderr and exit status 2."""
+    try:
+        command.main(standalone_mode=False)
+    except click.exceptions.Abort:
+        sys.exit(130)
+    except click.ClickException as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except TmoError as e:
+        click.echo(f"error: {e}", err=True)
+        sys.exit(2)

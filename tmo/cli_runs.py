@@ -21,12 +21,13 @@ from tmo.cli_common import (
     STUDY,
     build_problem,
     matplotlib_and_plots,
+    open_executor,
     problem_options,
     save_figure,
+    scheduler_options,
     threads_option,
 )
 from tmo.mapping import Mapping
-from tmo.parallel import dask_executor
 
 # --- optimize -----------------------------------------------------------------------------------------------
 
@@ -87,42 +88,10 @@ RUN_OPTIONS = (
     type=click.Path(exists=True, file_okay=False, path_type=Path),
     help="Continue the run in this folder (its configuration is read from the folder).",
 )
-@click.option(
-    "--scheduler",
-    metavar="ADDRESS",
-    help="Evaluate on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786); results do not change. "
-    "See docs/cluster.md.",
-)
-@click.option(
-    "--scheduler-timeout",
-    default=30.0,
-    show_default=True,
-    type=click.FloatRange(min=0, min_open=True),
-    help="Seconds to wait for the scheduler and a first worker.",
-)
+@scheduler_options
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.pass_context
-def optimize(
-    ctx: click.Context,
-    method: str | None,
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
-    evals: int | None,
-    lam: int | None,
-    sims: int | None,
-    dims: tuple[int, int] | None,
-    seed: int | None,
-    threads: int | None,
-    out: Path | None,
-    resume: Path | None,
-    scheduler: str | None,
-    scheduler_timeout: float,
-    no_progress: bool,
-) -> None:
+def optimize(ctx: click.Context, /, **options: Any) -> None:
     """Optimise a mapping with the EA or MAP-Elites; print the best throughput and the run folder.
 
     With no options it runs a small, complete optimisation on the bundled small floor (N = 13, 55 robots,
@@ -131,33 +100,23 @@ def optimize(
     --scheduler ADDRESS evaluates the batches on a Dask cluster.
     """
     with ExitStack() as stack:
-        executor = (
-            None
-            if scheduler is None
-            else stack.enter_context(dask_executor(scheduler, timeout=scheduler_timeout))
-        )
-        _optimize(
-            ctx, executor, method, setup, floor, preset, agents, horizon, destinations, evals, lam, sims
-        )
+        _optimize(ctx, open_executor(stack, options["scheduler"], options["scheduler_timeout"]))
 
 
-def _optimize(
-    ctx: click.Context,
-    executor: Executor | None,
-    method: str | None,
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
-    evals: int | None,
-    lam: int | None,
-    sims: int | None,
-) -> None:
-    """The body of :func:`optimize` (the remaining options are read from ``ctx.params``)."""
-    dims, seed, threads = ctx.params["dims"], ctx.params["seed"], ctx.params["threads"]
-    out, resume, no_progress = ctx.params["out"], ctx.params["resume"], ctx.params["no_progress"]
+def _optimize(ctx: click.Context, executor: Executor | None) -> None:
+    """The body of :func:`optimize`, with the options in ``ctx.params``."""
+    p = ctx.params
+    method, setup, floor, preset = p["method"], p["setup"], p["floor"], p["preset"]
+    agents, horizon, destinations = p["agents"], p["horizon"], p["destinations"]
+    evals, lam, sims, dims, seed, threads = (
+        p["evals"],
+        p["lam"],
+        p["sims"],
+        p["dims"],
+        p["seed"],
+        p["threads"],
+    )
+    out, resume, no_progress = p["out"], p["resume"], p["no_progress"]
     t0 = time.perf_counter()
     if resume is not None:
         if out is not None:

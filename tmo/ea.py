@@ -34,11 +34,10 @@ import numpy as np
 from tqdm import tqdm
 
 from tmo._core import Problem
-from tmo.errors import ClusterError, ConfigError, TmoIOError
-from tmo.evaluate import evaluate_batch
+from tmo.errors import ConfigError, TmoIOError
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import geometric_mutation, initial_population
-from tmo.runs import RunFolder
+from tmo.runs import RunFolder, evaluate_for_run
 
 __all__ = ["KIND", "EAConfig", "OptimResult", "run_ea"]
 
@@ -265,18 +264,17 @@ def run_ea(
                 )
                 thetas = repair_array(children, problem, delta=config.delta, n_threads=config.n_threads)
             t_sim = time.monotonic()
-            try:
-                tp = evaluate_batch(
-                    thetas,
-                    problem,
-                    n_sims=config.n_sims,
-                    seed=config.seed,
-                    index_offset=done,
-                    n_threads=config.n_threads,
-                    executor=executor,
-                ).mean("throughput")
-            except ClusterError as e:
-                raise ClusterError(f"{e}; {folder.resume_hint(done)}") from e
+            tp = evaluate_for_run(
+                folder,
+                thetas,
+                problem,
+                n_sims=config.n_sims,
+                seed=config.seed,
+                index_offset=done,
+                n_threads=config.n_threads,
+                executor=executor,
+                checkpointed=done,
+            ).mean("throughput")
             t_sim = time.monotonic() - t_sim
             done += len(thetas)
             i = int(np.argmax(tp))

@@ -45,14 +45,13 @@ from ribs.schedulers import Scheduler
 from tqdm import tqdm
 
 from tmo._core import Problem
-from tmo.errors import ClusterError, ConfigError, InternalError, TmoIOError
-from tmo.evaluate import evaluate_batch
+from tmo.errors import ConfigError, InternalError, TmoIOError
 from tmo.mapping.core import Mapping
 from tmo.mapping.exact_repair import check_feasible, repair_array
 from tmo.mapping.validity import DEFAULT_DELTA
 from tmo.measures import DEFAULT_TOP_SHARE, amdw_acd, chute_workstation_distance, top_destinations
 from tmo.mutation import geometric_mutation, initial_population
-from tmo.runs import RunFolder
+from tmo.runs import RunFolder, evaluate_for_run
 
 __all__ = [
     "ARCHIVE_COLUMNS",
@@ -462,18 +461,17 @@ def run_map_elites(
             t0 = time.perf_counter()
             emitter.batch_size = min(config.lam, config.n_evals - n_done)
             thetas = np.asarray(scheduler.ask(), dtype=np.int64)
-            try:
-                res = evaluate_batch(
-                    thetas,
-                    problem,
-                    n_sims=config.n_sims,
-                    seed=config.seed,
-                    index_offset=n_done,
-                    n_threads=config.n_threads,
-                    executor=executor,
-                )
-            except ClusterError as e:
-                raise ClusterError(f"{e}; {folder.resume_hint(n_done)}") from e
+            res = evaluate_for_run(
+                folder,
+                thetas,
+                problem,
+                n_sims=config.n_sims,
+                seed=config.seed,
+                index_offset=n_done,
+                n_threads=config.n_threads,
+                executor=executor,
+                checkpointed=n_done,
+            )
             objective = res.mean("throughput")
             measures = amdw_acd(thetas, problem, top_share=config.top_share)
             scheduler.tell(objective, measures)

@@ -29,6 +29,7 @@ import platform
 import subprocess
 from collections.abc import Iterable, Sequence
 from collections.abc import Mapping as MappingABC
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
@@ -36,10 +37,18 @@ import numpy as np
 
 import tmo
 from tmo._core import Problem
-from tmo.errors import ConfigError, TmoIOError
+from tmo.errors import ClusterError, ConfigError, TmoIOError
+from tmo.evaluate import BatchResult, evaluate_batch
 from tmo.mapping import Mapping
 
-__all__ = ["HISTORY_COLUMNS", "RunFolder", "git_revision", "package_versions", "problem_description"]
+__all__ = [
+    "HISTORY_COLUMNS",
+    "RunFolder",
+    "evaluate_for_run",
+    "git_revision",
+    "package_versions",
+    "problem_description",
+]
 
 #: The first columns of ``history.csv``, in order; optimisers may add their own after these.
 HISTORY_COLUMNS = ("iteration", "evaluations", "best", "mean", "evals_per_s", "elapsed_s")
@@ -473,3 +482,48 @@ class RunFolder:
 
     def __repr__(self) -> str:
         return f"RunFolder({str(self.path)!r}, kind={self.config.get('kind')!r})"
+
+
+def evaluate_for_run(
+    folder: RunFolder,
+    thetas: np.ndarray,
+    problem: Problem,
+    *,
+    n_sims: int,
+    seed: int,
+    index_offset: int,
+    n_threads: int | None,
+    executor: Executor | None,
+    checkpointed: int,
+) -> BatchResult:
+    """An optimiser's batch: :func:`tmo.evaluate_batch`, with cluster failures naming the run to resume.
+
+    Args:
+        folder: The run's folder.
+        thetas: ``[B, M]`` valid mappings.
+        problem: The problem.
+        n_sims: Simulations per mapping.
+        seed: The run's master seed.
+        index_offset: Index of the first mapping in the seed derivation (the optimisers' stream scheme).
+        n_threads: Threads (per chunk with ``executor``).
+        executor: Where to evaluate (None: here).
+        checkpointed: Mappings evaluated in the run's last checkpoint (named in the error message).
+
+    Returns:
+        The batch's results.
+
+    Raises:
+        ClusterError: If ``executor`` cannot run the batch; the message ends with how to resume the run.
+    """
+    try:
+        return evaluate_batch(
+            thetas,
+            problem,
+            n_sims=n_sims,
+            seed=seed,
+            index_offset=index_offset,
+            n_threads=n_threads,
+            executor=executor,
+        )
+    except ClusterError as e:
+        raise ClusterError(f"{e}; {folder.resume_hint(checkpointed)}") from e

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 from contextlib import ExitStack
 from pathlib import Path
 
 import click
 
+from tmo.cli_common import open_executor, run_command, scheduler_options
 from tmo.errors import TmoError
-from tmo.parallel import dask_executor
 from tmo.study.budgets import BUDGETS, budget_named
 from tmo.study.setups import SETUP_KEYS, parse_setups
 
@@ -46,19 +45,7 @@ __all__ = ["main", "study"]
     help="Where results.md and img/results/*.png are written.",
 )
 @click.option("--threads", type=click.IntRange(min=1), help="Worker threads (default: all cores).")
-@click.option(
-    "--scheduler",
-    metavar="ADDRESS",
-    help="Run the EA and MAP-Elites batches on the Dask cluster of this scheduler (docs/cluster.md); the "
-    "results do not change.",
-)
-@click.option(
-    "--scheduler-timeout",
-    default=30.0,
-    show_default=True,
-    type=click.FloatRange(min=0, min_open=True),
-    help="Seconds to wait for the scheduler and a first worker.",
-)
+@scheduler_options
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 def study(
     budget: str,
@@ -85,9 +72,7 @@ def study(
     folder = out if out is not None else Path("runs") / f"study-{b.name}"
     click.echo(f"tmo study: budget {b.name}, setups {' '.join(s.key for s in chosen)}, output {folder}")
     with ExitStack() as stack:
-        executor = None
-        if scheduler is not None:
-            executor = stack.enter_context(dask_executor(scheduler, timeout=scheduler_timeout))
+        executor = open_executor(stack, scheduler, scheduler_timeout)
         outcome = run_study(
             b, chosen, out=folder, docs=docs, threads=threads, progress=not no_progress, executor=executor
         )
@@ -100,13 +85,4 @@ def study(
 
 def main() -> None:
     """Entry point of ``python -m tmo.study``: tmo errors become one line on stderr and exit status 2."""
-    try:
-        study.main(standalone_mode=False)
-    except click.exceptions.Abort:
-        sys.exit(130)
-    except click.ClickException as e:
-        e.show()
-        sys.exit(e.exit_code)
-    except TmoError as e:
-        click.echo(f"error: {e}", err=True)
-        sys.exit(2)
+    run_command(study)
