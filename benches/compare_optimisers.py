@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 import tmo
+import tmo.mutation
 from tmo.ea import EAConfig, run_ea
 from tmo.runs import RunFolder
 from tmo.screened_ea import ScreenedEAConfig, run_screened_ea
@@ -237,6 +238,44 @@ def summarise(rows: list[dict[str, Any]], out: Path) -> None:
     plt.close(fig)
 
 
+def _spearman(a: Any, b: Any) -> float:
+    ra = np.argsort(np.argsort(np.asarray(a)))
+    rb = np.argsort(np.argsort(np.asarray(b)))
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def screening_check(setup: int, preset: str, threads: int) -> None:
+    """Does short-horizon throughput rank mappings like full-horizon throughput? (prints the numbers)
+
+    24 mappings: min-dist, cluster, 6 sampled, 16 mutants of min-dist (3 study mutations each, repaired),
+    4 simulations at the full horizon, 3 at T = 1000 and 2 at T = 2000.
+    """
+    p = make_problem(setup, preset)
+    rng = np.random.default_rng(5)
+    base = tmo.mapping.min_dist(p).theta
+    maps = [base, tmo.mapping.cluster(p).theta] + [tmo.mapping.sampled(p, seed=s).theta for s in range(6)]
+    for _ in range(16):
+        c = base.copy()
+        for _ in range(3):
+            c = tmo.mutation.geometric_mutation(c, p.n_destinations, rng, 0.5)
+        maps.append(tmo.mapping.repair_array(c, p))
+    x = np.stack(maps)
+    full = tmo.evaluate_batch(x, p, n_sims=4, seed=777, n_threads=threads).throughput
+    fm = full.mean(axis=1)
+    print(f"full horizon {p.horizon}: means {np.round(fm, 3).tolist()}")
+    one = _spearman(full[8:, 0], full[8:, 1:].mean(1))
+    print(f"  one full simulation vs the mean of the other 3, mutants: {one:.3f}")
+    for h, n in ((1000, 3), (2000, 2)):
+        short = tmo.evaluate_batch(
+            x, p.replace(horizon=h), n_sims=n, seed=778 + h, n_threads=threads
+        ).throughput
+        sm = short.mean(axis=1)
+        print(
+            f"T = {h} x {n}: mean of mutants {sm[8:].mean():.3f} (full {fm[8:].mean():.3f}); Spearman with "
+            f"the full mean: all {_spearman(sm, fm):.3f}, mutants {_spearman(sm[8:], fm[8:]):.3f}"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--setups", type=int, nargs="+", default=[1, 2])
@@ -247,7 +286,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", nargs="+", default=["default"], choices=sorted(VARIANTS))
     ap.add_argument("--no-ea", action="store_true", help="skip the EA runs")
     ap.add_argument("--out", type=Path, default=Path("runs/compare-optimisers"))
+    ap.add_argument("--screening-check", action="store_true", help="only the short-horizon ranking check")
     args = ap.parse_args(argv)
+    if args.screening_check:
+        for preset in args.presets:
+            for setup in args.setups:
+                screening_check(setup, preset, args.threads)
+        return 0
     args.out.mkdir(parents=True, exist_ok=True)
     rescore = Rescorer(args.out / "rescores.json", args.threads)
     rows: list[dict[str, Any]] = []
