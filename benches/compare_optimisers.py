@@ -216,7 +216,11 @@ def summarise(rows: list[dict[str, Any]], out: Path) -> None:
                 continue
             for method, curve, style in (
                 ("ea-greedy", r.get("ea_curve", []), "--"),
-                (r["variant"], r.get("new_curve", []), "-"),
+                (
+                    "screened EA" + ("" if r["variant"] == "default" else f" ({r['variant']})"),
+                    r.get("new_curve", []),
+                    "-",
+                ),
             ):
                 if not curve:
                     continue
