@@ -385,3 +385,25 @@ def test_repair_rejects_files_that_are_no_mapping(tmp_path: Path) -> None:
     out = tmo_cli("repair", str(tmp_path / "short.npy"), "--out", str(tmp_path / "o.json"))
     assert out.returncode == 2
     assert "expected 40 integer destinations" in out.stderr
+
+
+def test_optimize_screened_ea_then_resume(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    out = tmo_cli("optimize", "--method", "screened-ea", *TINY_RUN, "--out", str(run))
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[1] == "screened-ea: lambda 5, 20 evaluations, 2 simulations each, seed 0"
+    assert lines[2] == "screened-ea budget: 4,000 simulated timesteps (the EA's at 20)"
+    config = json.loads((run / "config.json").read_text())
+    assert config["kind"] == "screened-ea"
+    assert config["config"]["budget"] == 20 * 2 * 100
+    summary = json.loads((run / "summary.json").read_text())
+    assert best_line(out.stdout).startswith(f"best throughput {summary['best_throughput']:.4f} ")
+    spent = int(best_line(out.stdout).split("; ")[1].split()[0].replace(",", ""))
+    assert 0 < spent <= 4000
+    again = tmo_cli("optimize", "--resume", str(run), "--evals", "20", "--no-progress")
+    assert again.returncode == 0, again.stderr
+    assert best_line(again.stdout) == best_line(out.stdout)
+    bad = tmo_cli("optimize", "--resume", str(run), "--evals", "30")
+    assert bad.returncode == 2
+    assert "--evals 30 conflicts with the run" in bad.stderr

@@ -24,8 +24,15 @@ F = TypeVar("F", bound=Callable[..., Any])
 #: The demo optimisation that plain ``tmo optimize`` runs on the bundled small floor.
 DEMO_LAM, DEMO_EVALS, DEMO_SIMS = 20, 5000, 3
 #: The study's optimiser budgets (SPEC section 7), used with ``--setup`` or ``--floor`` unless given.
-STUDY = {"ea": (100, 10_000, 5), "ea-greedy": (100, 10_000, 5), "map-elites": (100, 100_000, 5)}
-METHODS = ("ea", "ea-greedy", "map-elites")
+#: For ``screened-ea`` the budget is the simulated timesteps of the EA at that many evaluations (and lambda is
+#: its own default, 20 children per iteration).
+STUDY = {
+    "ea": (100, 10_000, 5),
+    "ea-greedy": (100, 10_000, 5),
+    "map-elites": (100, 100_000, 5),
+    "screened-ea": (20, 10_000, 5),
+}
+METHODS = ("ea", "ea-greedy", "map-elites", "screened-ea")
 GREEDY = ("min-dist", "cluster", "sampled")
 
 

@@ -51,7 +51,8 @@ RUN_OPTIONS = (
     "--method",
     type=click.Choice(METHODS),
     help="ea: the (1+lambda) EA from sampled mappings; ea-greedy: with the greedy mappings in its initial "
-    "population; map-elites: MAP-Elites over (AMDW, ACD).  [default: ea-greedy]",
+    "population; map-elites: MAP-Elites over (AMDW, ACD); screened-ea: tmo's screened EA "
+    "(docs/optimisers.md) with the timestep budget of the EA at --evals.  [default: ea-greedy]",
 )
 @problem_options
 @click.option(
@@ -141,7 +142,10 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> None:
         click.echo(f"{method}: lambda {lam}, {evals} evaluations, {sims} simulations each, seed {seed or 0}")
         params: dict[str, Any] = {"lam": lam, "n_evals": evals, "n_sims": sims, "seed": seed or 0}
         params["n_threads"] = threads
-        if method == "map-elites":
+        if method == "screened-ea":
+            params["budget"] = params.pop("n_evals") * sims * problem.horizon
+            click.echo(f"screened-ea budget: {params['budget']:,} simulated timesteps (the EA's at {evals})")
+        elif method == "map-elites":
             if dims is not None:
                 params["dims"] = (dims[0], dims[1])
         else:
@@ -169,6 +173,13 @@ def _run(
     executor: Executor | None,
 ) -> Any:
     """Runs (or resumes) the optimiser with config fields ``params``; returns its OptimResult or QDResult."""
+    if method == "screened-ea":
+        from tmo import screened_ea
+
+        se_config = screened_ea.ScreenedEAConfig(**params)
+        return screened_ea.run_screened_ea(
+            problem, se_config, out=out, resume=resume, progress=progress, executor=executor
+        )
     if method == "map-elites":
         from tmo import qd
 
@@ -188,17 +199,25 @@ def _tuples(value: Any) -> Any:
 
 
 def _report(result: Any, n_sims: int, elapsed: float, *, resumed: bool) -> None:
-    click.echo(
-        f"best throughput {result.best_throughput:.4f} (the run's best mean over {n_sims} simulations of one "
-        "mapping, as evaluated during the run; not re-evaluated)"
-    )
+    if hasattr(result, "timesteps"):
+        click.echo(
+            f"best throughput {result.best_throughput:.4f} (the incumbent's mean over all its fresh "
+            f"simulations; {result.timesteps:,} simulated timesteps spent)"
+        )
+    else:
+        click.echo(
+            f"best throughput {result.best_throughput:.4f} (the run's best mean over {n_sims} simulations of "
+            "one mapping, as evaluated during the run; not re-evaluated)"
+        )
     if hasattr(result, "archive_size"):
         click.echo(f"archive: {result.archive_size} elites, coverage {100 * result.coverage:.1f}%")
+    what = "mappings screened" if hasattr(result, "timesteps") else "evaluations"
     if resumed:
-        click.echo(f"the run holds {result.n_evals} evaluations; resumed in {elapsed:.1f} s")
+        click.echo(f"the run holds {result.n_evals} {what}; resumed in {elapsed:.1f} s")
     else:
         rate = result.n_evals / elapsed if elapsed > 0 else float("nan")
-        click.echo(f"{result.n_evals} evaluations in {elapsed:.1f} s ({rate:.1f} evaluations/s)")
+        unit = "mappings" if hasattr(result, "timesteps") else "evaluations"
+        click.echo(f"{result.n_evals} {what} in {elapsed:.1f} s ({rate:.1f} {unit}/s)")
     click.echo(f"run folder: {result.run_dir}")
 
 
@@ -227,8 +246,8 @@ def _run_problem(config: dict[str, Any], floor_file: Path | None) -> Problem:
 
 
 def _method_of(config: dict[str, Any]) -> str:
-    if config["kind"] == "map-elites":
-        return "map-elites"
+    if config["kind"] in ("map-elites", "screened-ea"):
+        return str(config["kind"])
     return "ea-greedy" if config["config"].get("greedy_init") else "ea"
 
 
@@ -254,7 +273,7 @@ def _resume(
         "agents": problem.n_agents,
         "horizon": problem.horizon,
         "destinations": problem.n_destinations,
-        "evals": run["n_evals"],
+        "evals": run["n_evals"] if "n_evals" in run else run["budget"] // (run["n_sims"] * problem.horizon),
         "lam": run["lam"],
         "sims": run["n_sims"],
         "seed": run["seed"],
@@ -272,7 +291,7 @@ def _resume(
             )
     click.echo(f"resuming {path}: {problem!r}")
     click.echo(
-        f"{method}: lambda {run['lam']}, {run['n_evals']} evaluations, {run['n_sims']} simulations each"
+        f"{method}: lambda {run['lam']}, {stored['evals']} evaluations, {run['n_sims']} simulations each"
     )
     params = {key: _tuples(value) for key, value in run.items()}
     if threads is not None:
