@@ -156,16 +156,15 @@ class OptimResult:
 
 
 def _open_folder(problem: Problem, config: EAConfig, out: Path | None, resume: Path | None) -> RunFolder:
-    if resume is None:
-        return RunFolder.create(out, kind=KIND, config=config.to_dict(), seed=config.seed, problem=problem)
-    if out is not None and Path(out).resolve() != Path(resume).resolve():
-        raise ConfigError(f"give out or resume, not both: resume={resume} continues the run in that folder")
-    folder = RunFolder.open(Path(resume))
-    folder.check_matches(
-        kind=KIND, config=config.to_dict(), seed=config.seed, problem=problem, ignore=RESULT_NEUTRAL
+    return RunFolder.create_or_resume(
+        out,
+        resume,
+        kind=KIND,
+        config=config.to_dict(),
+        seed=config.seed,
+        problem=problem,
+        ignore=RESULT_NEUTRAL,
     )
-    folder.remove_stale_tmp()
-    return folder
 
 
 def _resume_config(config: EAConfig, resume: Path | None) -> EAConfig:

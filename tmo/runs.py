@@ -465,6 +465,49 @@ class RunFolder:
             raise ConfigError(f"write_text takes a plain file name inside the run folder, got {name!r}")
         _atomic_write(self.path / name, text.encode())
 
+    @classmethod
+    def create_or_resume(
+        cls,
+        out: Path | None,
+        resume: Path | None,
+        *,
+        kind: str,
+        config: dict[str, Any],
+        seed: int,
+        problem: Problem,
+        ignore: Sequence[str] = (),
+    ) -> RunFolder:
+        """An optimiser's folder: a new one at ``out``, or ``resume`` checked to hold the same run.
+
+        Args:
+            out: The folder to create (None: a time-stamped one under ``runs/``); with ``resume`` it must be
+                the same folder or None.
+            resume: An existing run folder to continue (stale ``*.tmp`` files are removed).
+            kind: The optimiser's kind.
+            config: Its resolved configuration (as stored in ``config.json``).
+            seed: The master seed.
+            problem: The problem.
+            ignore: Configuration keys that may differ when resuming (they do not change the result).
+
+        Returns:
+            The run folder.
+
+        Raises:
+            ConfigError: If both folders are given and differ, ``out`` already holds a run, or ``resume``
+                holds another run (:meth:`check_matches`).
+            TmoIOError: If the folder cannot be read or written.
+        """
+        if resume is None:
+            return cls.create(out, kind=kind, config=config, seed=seed, problem=problem)
+        if out is not None and Path(out).resolve() != Path(resume).resolve():
+            raise ConfigError(
+                f"give out or resume, not both: resume={resume} continues the run in that folder"
+            )
+        folder = cls.open(Path(resume))
+        folder.check_matches(kind=kind, config=config, seed=seed, problem=problem, ignore=ignore)
+        folder.remove_stale_tmp()
+        return folder
+
     def resume_hint(self, n_evals: int) -> str:
         """How to continue this run after it stopped with ``n_evals`` mappings checkpointed.
 
