@@ -37,7 +37,7 @@ from tmo._core import Problem
 from tmo.errors import ConfigError, TmoIOError
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import geometric_mutation, initial_population
-from tmo.runs import RunFolder, evaluate_for_run
+from tmo.runs import RunFolder, evaluate_for_run, resume_config
 
 __all__ = ["KIND", "EAConfig", "OptimResult", "run_ea"]
 
@@ -155,28 +155,6 @@ class OptimResult:
     run_dir: Path | None
 
 
-def _open_folder(problem: Problem, config: EAConfig, out: Path | None, resume: Path | None) -> RunFolder:
-    return RunFolder.create_or_resume(
-        out,
-        resume,
-        kind=KIND,
-        config=config.to_dict(),
-        seed=config.seed,
-        problem=problem,
-        ignore=RESULT_NEUTRAL,
-    )
-
-
-def _resume_config(config: EAConfig, resume: Path | None) -> EAConfig:
-    """The run's own config when resuming with the default one (``n_threads`` kept), else ``config``."""
-    if resume is None or dataclasses.replace(config, n_threads=None) != EAConfig():
-        return config
-    stored = RunFolder.open(Path(resume)).config
-    if stored["kind"] != KIND or not isinstance(stored["config"], dict):
-        return config  # check_matches reports the mismatch
-    return dataclasses.replace(EAConfig.from_dict(stored["config"]), n_threads=config.n_threads)
-
-
 def run_ea(
     problem: Problem,
     config: EAConfig = EAConfig(),
@@ -210,9 +188,17 @@ def run_ea(
             the run folder and how to resume from its last checkpoint.
         TmoIOError: If the run folder cannot be read or written.
     """
-    config = _resume_config(config, resume)
+    config = resume_config(config, resume, kind=KIND)
     check_feasible(problem, config.delta)
-    folder = _open_folder(problem, config, out, resume)
+    folder = RunFolder.create_or_resume(
+        out,
+        resume,
+        kind=KIND,
+        config=config.to_dict(),
+        seed=config.seed,
+        problem=problem,
+        ignore=RESULT_NEUTRAL,
+    )
     m, n = problem.n_chutes, problem.n_destinations
     start = time.monotonic()
     loaded = folder.load_checkpoint() if resume is not None else None

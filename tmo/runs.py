@@ -17,6 +17,7 @@ therefore leaves each file either old or new, never partial; since the history l
 from __future__ import annotations
 
 import csv
+import dataclasses
 import datetime as dt
 import hashlib
 import importlib.metadata
@@ -31,7 +32,7 @@ from collections.abc import Iterable, Sequence
 from collections.abc import Mapping as MappingABC
 from concurrent.futures import Executor
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -48,6 +49,7 @@ __all__ = [
     "git_revision",
     "package_versions",
     "problem_description",
+    "resume_config",
 ]
 
 #: The first columns of ``history.csv``, in order; optimisers may add their own after these.
@@ -570,3 +572,43 @@ def evaluate_for_run(
         )
     except ClusterError as e:
         raise ClusterError(f"{e}; {folder.resume_hint(checkpointed)}") from e
+
+
+class _OptimiserConfig(Protocol):
+    """What :func:`resume_config` needs of an optimiser's configuration: a dataclass with these members."""
+
+    @property
+    def n_threads(self) -> int | None: ...
+
+    def to_dict(self) -> dict[str, Any]: ...
+
+
+_C = TypeVar("_C", bound=_OptimiserConfig)
+
+
+def resume_config(config: _C, resume: Path | None, *, kind: str) -> _C:
+    """The configuration a run continues with: the stored one when ``config`` is the default.
+
+    Resuming with the default configuration of its class (any ``n_threads``) means "the run's own": the
+    configuration stored in the run folder is read back with the class's ``from_dict`` and ``config``'s
+    ``n_threads`` kept. Any other ``config`` is returned as it is, for the optimiser to check against the
+    folder (:meth:`RunFolder.check_matches` reports a mismatch).
+
+    Args:
+        config: The configuration given (a frozen dataclass with ``n_threads``, ``to_dict`` and
+            ``from_dict``).
+        resume: The run folder to continue, or None for a new run.
+        kind: The optimiser's run folder kind.
+
+    Returns:
+        The configuration to run with.
+    """
+    cls = type(config)
+    default = cls()  # every optimiser's configuration has all-default fields
+    if resume is None or dataclasses.replace(config, n_threads=None) != default:  # type: ignore[type-var]
+        return config
+    stored = RunFolder.open(Path(resume)).config
+    if stored["kind"] != kind or not isinstance(stored["config"], dict):
+        return config
+    loaded: _C = cls.from_dict(stored["config"])  # type: ignore[attr-defined]
+    return dataclasses.replace(loaded, n_threads=config.n_threads)  # type: ignore[type-var]

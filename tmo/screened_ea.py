@@ -53,7 +53,7 @@ from tmo.errors import ClusterError, ConfigError, TmoIOError
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import initial_population
-from tmo.runs import RunFolder
+from tmo.runs import RunFolder, resume_config
 from tmo.screened_ops import OPERATORS, Operators
 
 __all__ = ["KIND", "ScreenedEAConfig", "ScreenedResult", "run_screened_ea"]
@@ -368,30 +368,6 @@ def _se(values: list[float], pooled_var: float) -> float:
     return math.sqrt(pooled_var / max(len(values), 1))
 
 
-def _open_folder(
-    problem: Problem, config: ScreenedEAConfig, out: Path | None, resume: Path | None
-) -> RunFolder:
-    return RunFolder.create_or_resume(
-        out,
-        resume,
-        kind=KIND,
-        config=config.to_dict(),
-        seed=config.seed,
-        problem=problem,
-        ignore=RESULT_NEUTRAL,
-    )
-
-
-def _resume_config(config: ScreenedEAConfig, resume: Path | None) -> ScreenedEAConfig:
-    """The run's own config when resuming with the default one (``n_threads`` kept), else ``config``."""
-    if resume is None or dataclasses.replace(config, n_threads=None) != ScreenedEAConfig():
-        return config
-    stored = RunFolder.open(Path(resume)).config
-    if stored["kind"] != KIND or not isinstance(stored["config"], dict):
-        return config
-    return dataclasses.replace(ScreenedEAConfig.from_dict(stored["config"]), n_threads=config.n_threads)
-
-
 def _incumbents_csv(incumbents: list[tuple[int, int, IntArray]]) -> str:
     lines = ["timesteps,evaluations,theta"]
     lines += [f"{t},{e},{' '.join(str(int(x)) for x in th)}" for t, e, th in incumbents]
@@ -431,7 +407,7 @@ def run_screened_ea(
         ClusterError: If ``executor`` cannot run a batch; the message names the run folder to resume.
         TmoIOError: If the run folder cannot be read or written.
     """
-    config = _resume_config(config, resume)
+    config = resume_config(config, resume, kind=KIND)
     check_feasible(problem, config.delta)
     if config.screen_horizon is not None and config.screen_horizon > problem.horizon:
         raise ConfigError(
@@ -444,7 +420,15 @@ def run_screened_ea(
             f"invalid screened-EA parameter budget = {config.budget}: the start population alone may cost "
             f"{first_cost} simulated timesteps; raise the budget or lower lam, n_sims or n_promote"
         )
-    folder = _open_folder(problem, config, out, resume)
+    folder = RunFolder.create_or_resume(
+        out,
+        resume,
+        kind=KIND,
+        config=config.to_dict(),
+        seed=config.seed,
+        problem=problem,
+        ignore=RESULT_NEUTRAL,
+    )
     ops = Operators(problem, neighbours=config.neighbours, p=config.p_mutation)
     rng = np.random.default_rng(config.seed)
     start = time.monotonic()
