@@ -168,6 +168,13 @@ def _lost_executor(executor: Executor) -> str | None:
     return None
 
 
+def _raise_if_lost(executor: Executor, cause: BaseException | None = None) -> None:
+    """Raises :class:`ClusterError` (from ``cause``) when :func:`_lost_executor` finds the executor lost."""
+    lost = _lost_executor(executor)
+    if lost is not None:
+        raise ClusterError(f"{lost}; the batch's chunks cannot run") from cause
+
+
 def _describe(e: BaseException) -> str:
     text = str(e).strip()
     return f"{type(e).__name__}: {text}" if text else type(e).__name__
@@ -206,11 +213,11 @@ def run_chunks(
     Raises:
         ConfigError: If ``chunk_size`` is not positive or ``retries`` is negative.
         ClusterError: If the executor cannot run tasks any more, or a chunk failed ``retries + 1`` times.
-        TmoError: An error tmo raised in a worker (an invalid mapping names its chunk's rows).
+        TmoError: An error tmo raised in a worker (the message names the chunk's rows); an invalid mapping
+            is found before any chunk is sent, and named by its row in the whole batch.
     """
     b = int(thetas.shape[0])
-    if (lost := _lost_executor(executor)) is not None:
-        raise ClusterError(f"{lost}; the batch's chunks cannot run")
+    _raise_if_lost(executor)
     if chunk_size is None:
         chunk_size = max(1, math.ceil(b / (CHUNKS_PER_SLOT * executor_slots(executor))))
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
@@ -239,9 +246,9 @@ def run_chunks(
             pending[submit(start)] = start
         while pending:
             done, _ = cf.wait(pending, timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
-            if not done and (lost := _lost_executor(executor)) is not None:
+            if not done:
                 # The futures of a lost scheduler may stay pending until the client gives up reconnecting.
-                raise ClusterError(f"{lost}; the batch's chunks cannot run")
+                _raise_if_lost(executor)
             for fut in done:
                 start = pending.pop(fut)
                 rows = f"rows {start}..{min(start + chunk_size, b) - 1}"
@@ -253,9 +260,7 @@ def run_chunks(
                 except BaseException as e:  # a fault of the executor, not of tmo
                     if isinstance(e, (KeyboardInterrupt, SystemExit)):
                         raise
-                    lost = _lost_executor(executor)
-                    if lost is not None:
-                        raise ClusterError(f"{lost}; the batch's chunks cannot run") from e
+                    _raise_if_lost(executor, e)
                     if isinstance(e, cf.BrokenExecutor):
                         raise ClusterError(
                             f"a worker of the executor died and the executor cannot run tasks any more "
