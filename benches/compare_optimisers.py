@@ -196,7 +196,8 @@ def curve_points(
     return pts
 
 
-def summarise(rows: list[dict[str, Any]], out: Path) -> None:
+def summarise(rows: list[dict[str, Any]], out: Path, figure: Path | None = None) -> None:
+    """Writes ``summary.json`` and the convergence figure (``convergence.png``, and ``figure`` if given)."""
     (out / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
     try:
         import matplotlib
@@ -208,38 +209,103 @@ def summarise(rows: list[dict[str, Any]], out: Path) -> None:
     panels = sorted({(r["preset"], r["setup"]) for r in rows})
     if not panels:
         return
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4), squeeze=False)
-    colors = {"ea-greedy": "tab:gray"}
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.2), squeeze=False)
     for ax, (preset, setup) in zip(axes[0], panels, strict=True):
-        for r in rows:
-            if (r["preset"], r["setup"]) != (preset, setup):
+        cell = [r for r in rows if (r["preset"], r["setup"]) == (preset, setup)]
+        series: list[tuple[str, str, str, list[list[tuple[float, float]]]]] = [
+            ("EA w/ greedy init", "tab:gray", "--", [r["ea_curve"] for r in cell if r.get("ea_curve")]),
+        ]
+        for variant in sorted({r["variant"] for r in cell}):
+            name = "screened EA" + ("" if variant == "default" else f" ({variant})")
+            curves = [r["new_curve"] for r in cell if r["variant"] == variant and r.get("new_curve")]
+            series.append((name, f"C{len(series) - 1}", "-", curves))
+        budget = cell[0]["budget"]
+        for name, color, style, curves in series:
+            if not curves:
                 continue
-            for method, curve, style in (
-                ("ea-greedy", r.get("ea_curve", []), "--"),
-                (
-                    "screened EA" + ("" if r["variant"] == "default" else f" ({r['variant']})"),
-                    r.get("new_curve", []),
-                    "-",
-                ),
-            ):
-                if not curve:
-                    continue
-                x = [f * r["budget"] for f, _ in curve]
-                y = [v for _, v in curve]
-                color = colors.setdefault(method, f"C{len(colors)}")
-                ax.plot(x, y, style, color=color, marker=".", label=f"{method} seed {r['seed']}")
+            for curve in curves:
+                ax.plot(
+                    [f * budget for f, _ in curve],
+                    [v for _, v in curve],
+                    style,
+                    color=color,
+                    alpha=0.35,
+                    lw=1,
+                )
+            # the mean over seeds at the fractions every seed has
+            common = sorted(set.intersection(*({f for f, _ in c} for c in curves)))
+            mean = [float(np.mean([dict(c)[f] for c in curves])) for f in common]
+            label = f"{name}, mean of {len(curves)} seed{'s' if len(curves) > 1 else ''}"
+            ax.plot([f * budget for f in common], mean, style, color=color, lw=2.2, marker=".", label=label)
         ax.set_title(f"setup {setup}, preset {preset}")
         ax.set_xlabel("simulated timesteps used by the optimiser")
         ax.set_ylabel(f"incumbent throughput ({RESCORE_SIMS} fresh simulations)")
-        handles, labels = ax.get_legend_handles_labels()
-        seen: dict[str, Any] = {}
-        for h, lab in zip(handles, labels, strict=True):
-            seen.setdefault(lab, h)
-        ax.legend(seen.values(), seen.keys(), fontsize=7)
+        ax.legend(fontsize=8, loc="lower right")
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "convergence.png", dpi=120)
+    for path in (out / "convergence.png", figure):
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """The comparison as a Markdown table, one row per run pair, with the bar's verdict per row."""
+    lines = [
+        "| setup | preset | seed | variant | EA w/ greedy init | screened EA | gain | timesteps (new / EA) "
+        "| reached EA's final at | bar met |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ea, gain, reach = r["ea_rescored"], r["gain_pct"], r["reach_fraction"]
+        met = (
+            gain is not None
+            and gain >= 3.0
+            and reach is not None
+            and reach <= 0.3
+            and r["new_timesteps"] <= r["ea_timesteps"]
+        )
+        lines.append(
+            f"| {r['setup']} | `{r['preset']}` | {r['seed']} | {r['variant']} | "
+            + ("-" if ea is None else f"{ea:.3f}")
+            + f" | {r['new_rescored']:.3f} | "
+            + ("-" if gain is None else f"{gain:+.2f}%")
+            + f" | {r['new_timesteps']:,} / "
+            + ("-" if r["ea_timesteps"] is None else f"{r['ea_timesteps']:,}")
+            + " | "
+            + ("not reached" if reach is None else f"{100 * reach:.0f}%")
+            + f" | {'yes' if met else 'no'} |"
+        )
+    return "\n".join(lines)
+
+
+def merge_from(sources: list[Path], out: Path) -> None:
+    """Copies run folders that ``out`` lacks from other output folders and merges their re-score caches.
+
+    Lets several processes run disjoint parts of a comparison side by side (one ``--out`` each) and the
+    summary be made from all of them; folders already in ``out`` are never overwritten.
+    """
+    import shutil
+
+    cache_path = out / "rescores.json"
+    cache: dict[str, list[float]] = json.loads(cache_path.read_text()) if cache_path.is_file() else {}
+    for src in sources:
+        for seed_dir in sorted(src.glob("*/setup*/seed*")):
+            target = out / seed_dir.relative_to(src)
+            for item in seed_dir.iterdir():
+                dest = target / item.name
+                if not dest.exists():
+                    target.mkdir(parents=True, exist_ok=True)
+                    (shutil.copytree if item.is_dir() else shutil.copy2)(item, dest)
+        other = src / "rescores.json"
+        if other.is_file():
+            for key, value in json.loads(other.read_text()).items():
+                cache.setdefault(key, value)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = cache_path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(cache))
+    tmp.replace(cache_path)
 
 
 def _spearman(a: Any, b: Any) -> float:
@@ -291,6 +357,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-ea", action="store_true", help="skip the EA runs")
     ap.add_argument("--out", type=Path, default=Path("runs/compare-optimisers"))
     ap.add_argument("--screening-check", action="store_true", help="only the short-horizon ranking check")
+    ap.add_argument(
+        "--merge-from",
+        type=Path,
+        nargs="+",
+        default=[],
+        help="first copy the run folders --out lacks (and the re-scores) from these output folders",
+    )
+    ap.add_argument("--figure", type=Path, help="also save the convergence figure here")
     args = ap.parse_args(argv)
     if args.screening_check:
         for preset in args.presets:
@@ -298,6 +372,8 @@ def main(argv: list[str] | None = None) -> int:
                 screening_check(setup, preset, args.threads)
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.merge_from:
+        merge_from(args.merge_from, args.out)
     rescore = Rescorer(args.out / "rescores.json", args.threads)
     rows: list[dict[str, Any]] = []
     for seed in args.seeds:
@@ -337,7 +413,8 @@ def main(argv: list[str] | None = None) -> int:
                         f"{preset} setup {setup} seed {seed} {variant}: EA {ea_final}, new {new_final:.4f}, "
                         f"gain {row['gain_pct']}, reach {reach}, timesteps {new['timesteps']} / {budget}"
                     )
-                    summarise(rows, args.out)
+                    summarise(rows, args.out, args.figure)
+    print(markdown_table(rows))
     return 0
 
 
