@@ -88,7 +88,7 @@ def test_tiny_run_writes_the_page_and_figures(tiny: dict[str, Any]) -> None:
     ]
     assert len(rows) >= len(CONFIGS) * len(METHODS)
     assert "<!-- keep:discussion -->" in page
-    assert "<!-- keep:scale-out -->" in page
+    assert "keep:scale-out" not in page  # records such as the full-budget run are kept sections of their own
 
 
 def test_page_numbers_are_the_cached_ones(tiny: dict[str, Any]) -> None:
@@ -140,9 +140,9 @@ def test_kept_sections_survive_regeneration(tiny: dict[str, Any], tmp_path: Path
     run_study(TINY, SMALL, out=tiny["out"], docs=docs, threads=1, progress=False)
     new = (docs / "results.md").read_text()
     kept = extract_kept(new)
-    assert list(kept) == ["discussion", "scale-out", "notes"]
+    assert list(kept) == ["discussion", "notes"]
     assert "Our own words, **kept**.\n\n| a | b |\n" in kept["discussion"]
-    assert new.index("## Discussion") < new.index("Our own words") < new.index("## Scale-out run")
+    assert new.index("## Discussion") < new.index("Our own words") < new.index("A section the template")
     assert new.rstrip().endswith("<!-- /keep:notes -->")
     assert new.count("Our own words") == 1
 

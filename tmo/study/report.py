@@ -31,15 +31,13 @@ from tmo.study.published import (
 from tmo.study.setups import CONFIG_LABELS, CONFIGS, Setup
 from tmo.study.stats import pct_diff
 
-__all__ = ["DEFAULT_DISCUSSION", "DEFAULT_SCALE_OUT", "agreement", "render_page", "write_page"]
+__all__ = ["DEFAULT_DISCUSSION", "agreement", "render_page", "write_page"]
 
 #: The discussion slot's text until someone writes one.
 DEFAULT_DISCUSSION = (
     "*(Hand-written discussion goes here: it is kept when the page is regenerated. Cite the summary "
     "statistics above.)*"
 )
-#: The scale-out slot's text until its record is added.
-DEFAULT_SCALE_OUT = "*(The record of the scale-out run goes here; it is kept when the page is regenerated.)*"
 
 Results = MappingABC[str, MappingABC[str, Any]]
 
@@ -460,7 +458,6 @@ def render_page(
     lines += _qd_section(results, setups, figures, budget)
     lines += _speed_section(results, setups)
     lines += ["## Discussion", "", keep_block("discussion", DEFAULT_DISCUSSION), ""]
-    lines += ["## Scale-out run", "", keep_block("scale-out", DEFAULT_SCALE_OUT), ""]
     return "\n".join(lines)
 
 
