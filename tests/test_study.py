@@ -88,6 +88,9 @@ def test_tiny_run_writes_the_page_and_figures(tiny: dict[str, Any]) -> None:
     ]
     assert len(rows) >= len(CONFIGS) * len(METHODS)
     assert "<!-- keep:discussion -->" in page
+    # the page names its output folder without this machine's folders (tmp_path is outside the working dir)
+    assert f"(output folder `{tiny['out'].name}`)" in page
+    assert str(tiny["out"].parent) not in page
     assert "keep:scale-out" not in page  # records such as the full-budget run are kept sections of their own
 
 

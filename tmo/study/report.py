@@ -50,6 +50,17 @@ def _pct(x: float) -> str:
     return "n/a" if not math.isfinite(x) else f"{x:+.1f}%"
 
 
+def _shown(path: Path) -> str:
+    """A path as the page shows it: relative to the working directory when under it, else only its name.
+
+    A committed page should not name the folders of the machine that made it.
+    """
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return path.name
+
+
 def _dur(s: float) -> str:
     if s < 120:
         return f"{s:.1f} s"
@@ -128,7 +139,7 @@ def _header(
         ]
     lines += [
         f"Every number on this page comes from `tmo study --budget {budget.name} --setups '{names}'` "
-        f"(output folder `{out}`). Figures of the study: {SOURCE}.",
+        f"(output folder `{_shown(out)}`). Figures of the study: {SOURCE}.",
         "",
         f"- **Machine**: {machine['cores']} cores ({machine['usable_cores']} usable), {machine['cpu']}; "
         f"{machine['platform']}",
