@@ -281,10 +281,12 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
 
 
 def merge_from(sources: list[Path], out: Path) -> None:
-    """Copies run folders that ``out`` lacks from other output folders and merges their re-score caches.
+    """Copies run folders from other output folders into ``out`` and merges their re-score caches.
 
     Lets several processes run disjoint parts of a comparison side by side (one ``--out`` each) and the
-    summary be made from all of them; folders already in ``out`` are never overwritten.
+    summary be made from all of them. A run folder is copied when ``out`` lacks it, or when the source's run
+    is finished and ``out``'s is not (the EA's incumbent log goes with its folder); a finished run in ``out``
+    is never overwritten.
     """
     import shutil
 
@@ -293,11 +295,15 @@ def merge_from(sources: list[Path], out: Path) -> None:
     for src in sources:
         for seed_dir in sorted(src.glob("*/setup*/seed*")):
             target = out / seed_dir.relative_to(src)
-            for item in seed_dir.iterdir():
-                dest = target / item.name
-                if not dest.exists():
-                    target.mkdir(parents=True, exist_ok=True)
-                    (shutil.copytree if item.is_dir() else shutil.copy2)(item, dest)
+            for run in sorted(x for x in seed_dir.iterdir() if x.is_dir()):
+                dest = target / run.name
+                if dest.exists() and (is_finished(dest) or not is_finished(run)):
+                    continue
+                shutil.rmtree(dest, ignore_errors=True)
+                target.mkdir(parents=True, exist_ok=True)
+                shutil.copytree(run, dest)
+                if run.name == "ea" and (seed_dir / "ea_incumbents.jsonl").is_file():
+                    shutil.copy2(seed_dir / "ea_incumbents.jsonl", target / "ea_incumbents.jsonl")
         other = src / "rescores.json"
         if other.is_file():
             for key, value in json.loads(other.read_text()).items():
