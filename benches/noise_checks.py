@@ -1,0 +1,135 @@
+"""Two checks of ideas against simulation noise for the screened EA (docs/optimisers.md, issue 7).
+
+1. **Common random numbers**: is a mapping's throughput correlated with its mutants' when both are simulated
+   with the same random streams (master seed and row index)? If it were, paired comparisons would need fewer
+   simulations. Setup 1, preset ``paper``: a sampled mapping and 4 mutants, 16 simulations each.
+2. **A surrogate**: does a ridge regression on per-chute destination volumes and per-destination chute counts,
+   fitted to mappings simulated once, rank the children of one incumbent better than one simulation does? The
+   incumbents of finished screened-EA runs (``incumbents.csv`` of ``benches/compare_optimisers.py``'s run
+   folders) are the parents: 100 of them with 10 children each (1 simulation) for fitting, 8 late ones with 20
+   children each (4 simulations) for testing; each predictor is compared with the mean of simulations 2-4.
+
+Example::
+
+    python benches/noise_checks.py --runs runs/cmp/paper/setup1/seed0/default runs/cmp/paper/setup1/seed1/default
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import tmo
+import tmo.mutation
+from tmo.screened_ops import OPERATORS, Operators
+
+
+def spearman(a: Any, b: Any) -> float:
+    ra = np.argsort(np.argsort(np.asarray(a)))
+    rb = np.argsort(np.argsort(np.asarray(b)))
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def crn_check(problem: tmo.Problem, threads: int) -> None:
+    rng = np.random.default_rng(3)
+    base = tmo.mapping.sampled(problem, seed=1).theta
+    kids = []
+    for _ in range(4):
+        c = base.copy()
+        for _ in range(2):
+            c = tmo.mutation.geometric_mutation(c, problem.n_destinations, rng, 0.5)
+        kids.append(tmo.mapping.repair_array(c, problem))
+    n = 16
+    b = tmo.evaluate_batch(base[None], problem, n_sims=n, seed=99, n_threads=threads).throughput[0]
+    for k in kids:
+        same = tmo.evaluate_batch(k[None], problem, n_sims=n, seed=99, n_threads=threads).throughput[0]
+        other = tmo.evaluate_batch(k[None], problem, n_sims=n, seed=98, n_threads=threads).throughput[0]
+        print(
+            f"mutant with {int((k != base).sum())} chutes changed: correlation with the mapping on the same "
+            f"streams {np.corrcoef(b, same)[0, 1]:.2f}; s.d. of the difference: same streams "
+            f"{np.std(b - same, ddof=1):.3f}, other streams {np.std(b - other, ddof=1):.3f}"
+        )
+
+
+def features(x: Any, v: Any, m: int, n: int) -> Any:
+    per_chute = 10 * v[x]
+    counts = np.stack([np.bincount(r, minlength=n) for r in x])
+    per_dest = np.log((counts + 0.5) / (v * m + 0.5))
+    return np.hstack([per_chute, per_dest])
+
+
+def surrogate_check(problem: tmo.Problem, runs: list[Path], threads: int) -> None:
+    ops = Operators(problem)
+    inc = []
+    for run in runs:
+        for line in (run / "incumbents.csv").read_text().splitlines()[1:]:
+            inc.append(np.array([int(x) for x in line.split(",")[2].split()], dtype=np.int64))
+    rng = np.random.default_rng(11)
+    test_parents = [inc[i] for i in rng.choice(np.arange(len(inc) // 2, len(inc)), 8, replace=False)]
+    train_parents = [inc[i] for i in rng.choice(len(inc), 100, replace=True)]
+
+    def kids(parent: Any, count: int) -> list[Any]:
+        out: list[Any] = []
+        while len(out) < count:
+            op = OPERATORS[rng.integers(4)]
+            c = tmo.mapping.repair_array(ops.mutate(parent, op, rng), problem)
+            if (c != parent).any():
+                out.append(c)
+        return out
+
+    xt = np.stack([c for par in train_parents for c in kids(par, 10)] + train_parents)
+    yt = tmo.evaluate_batch(xt, problem, n_sims=1, seed=501, n_threads=threads).throughput[:, 0]
+    test = [(g, c) for g, par in enumerate(test_parents) for c in kids(par, 20)]
+    xs = np.stack([c for _, c in test])
+    ys = tmo.evaluate_batch(xs, problem, n_sims=4, seed=502, n_threads=threads).throughput
+    groups = np.array([g for g, _ in test])
+    w = np.asarray(problem.weights, dtype=np.float64)
+    v = w / w.sum()
+    ft = features(xt, v, problem.n_chutes, problem.n_destinations)
+    fs = features(xs, v, problem.n_chutes, problem.n_destinations)
+    mu, sd = ft.mean(0), ft.std(0) + 1e-9
+    a, b = (ft - mu) / sd, (fs - mu) / sd
+    truth, one = ys[:, 1:].mean(1), ys[:, 0]
+    for ridge in (1, 10, 100, 1000):
+        coef = np.linalg.solve(a.T @ a + ridge * np.eye(a.shape[1]), a.T @ (yt - yt.mean()))
+        pred = b @ coef + yt.mean()
+        r = np.mean(
+            [
+                (
+                    spearman(pred[groups == k], truth[groups == k]),
+                    spearman(one[groups == k], truth[groups == k]),
+                )
+                for k in np.unique(groups)
+            ],
+            axis=0,
+        )
+        print(
+            f"ridge {ridge}: Spearman with the 3-simulation mean within an incumbent's children: surrogate "
+            f"{r[0]:.3f}, one simulation {r[1]:.3f}"
+        )
+    spread = np.mean([truth[groups == k].std() for k in np.unique(groups)])
+    print(
+        f"s.d. of the children's 3-simulation means within an incumbent {spread:.3f}; one simulation's s.d. "
+        f"{ys.std(1, ddof=1).mean():.3f}"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--runs", type=Path, nargs="+", required=True, help="finished screened-EA run folders")
+    ap.add_argument("--setup", type=int, default=1)
+    ap.add_argument("--preset", default="paper")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    problem = tmo.Problem.setup(args.setup, args.preset)
+    crn_check(problem, args.threads)
+    surrogate_check(problem, args.runs, args.threads)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
