@@ -11,7 +11,8 @@
 
 Example::
 
-    python benches/noise_checks.py --runs runs/cmp/paper/setup1/seed0/default runs/cmp/paper/setup1/seed1/default
+    python benches/noise_checks.py --runs runs/cmp/paper/setup1/seed0/default \
+        runs/cmp/paper/setup1/seed1/default
 """
 
 from __future__ import annotations
