@@ -53,6 +53,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "adaptive": {"adaptive": True},
     "reuse-screen": {"reuse_screen": True},
     "lam100": {"lam": 100, "n_promote": 5},
+    "lean": {"n_sims": 3, "incumbent_sims": 1, "max_incumbent_sims": 20},
 }
 
 
