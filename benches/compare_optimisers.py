@@ -54,6 +54,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "reuse-screen": {"reuse_screen": True},
     "lam100": {"lam": 100, "n_promote": 5},
     "lean": {"n_sims": 3, "incumbent_sims": 1, "max_incumbent_sims": 20},
+    "lam40": {"lam": 40},
 }
 
 
