@@ -316,7 +316,8 @@ def merge_from(sources: list[Path], out: Path) -> None:
     tmp.replace(cache_path)
 
 
-def _spearman(a: Any, b: Any) -> float:
+def spearman(a: Any, b: Any) -> float:
+    """Spearman rank correlation of two samples without ties."""
     ra = np.argsort(np.argsort(np.asarray(a)))
     rb = np.argsort(np.argsort(np.asarray(b)))
     return float(np.corrcoef(ra, rb)[0, 1])
@@ -341,7 +342,7 @@ def screening_check(setup: int, preset: str, threads: int) -> None:
     full = tmo.evaluate_batch(x, p, n_sims=4, seed=777, n_threads=threads).throughput
     fm = full.mean(axis=1)
     print(f"full horizon {p.horizon}: means {np.round(fm, 3).tolist()}")
-    one = _spearman(full[8:, 0], full[8:, 1:].mean(1))
+    one = spearman(full[8:, 0], full[8:, 1:].mean(1))
     print(f"  one full simulation vs the mean of the other 3, mutants: {one:.3f}")
     for h, n in ((1000, 3), (2000, 2)):
         short = tmo.evaluate_batch(
@@ -350,7 +351,7 @@ def screening_check(setup: int, preset: str, threads: int) -> None:
         sm = short.mean(axis=1)
         print(
             f"T = {h} x {n}: mean of mutants {sm[8:].mean():.3f} (full {fm[8:].mean():.3f}); Spearman with "
-            f"the full mean: all {_spearman(sm, fm):.3f}, mutants {_spearman(sm[8:], fm[8:]):.3f}"
+            f"the full mean: all {spearman(sm, fm):.3f}, mutants {spearman(sm[8:], fm[8:]):.3f}"
         )
 
 

@@ -23,16 +23,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from compare_optimisers import spearman  # benches/ is on sys.path when run as a script
 
 import tmo
 import tmo.mutation
 from tmo.screened_ops import OPERATORS, Operators
-
-
-def spearman(a: Any, b: Any) -> float:
-    ra = np.argsort(np.argsort(np.asarray(a)))
-    rb = np.argsort(np.argsort(np.asarray(b)))
-    return float(np.corrcoef(ra, rb)[0, 1])
 
 
 def crn_check(problem: tmo.Problem, threads: int) -> None:
