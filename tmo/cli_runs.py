@@ -199,7 +199,8 @@ def _tuples(value: Any) -> Any:
 
 
 def _report(result: Any, n_sims: int, elapsed: float, *, resumed: bool) -> None:
-    if hasattr(result, "timesteps"):
+    screened = hasattr(result, "timesteps")  # a ScreenedResult: its budget is in timesteps
+    if screened:
         click.echo(
             f"best throughput {result.best_throughput:.4f} (the incumbent's mean over all its fresh "
             f"simulations; {result.timesteps:,} simulated timesteps spent)"
@@ -211,12 +212,12 @@ def _report(result: Any, n_sims: int, elapsed: float, *, resumed: bool) -> None:
         )
     if hasattr(result, "archive_size"):
         click.echo(f"archive: {result.archive_size} elites, coverage {100 * result.coverage:.1f}%")
-    what = "mappings screened" if hasattr(result, "timesteps") else "evaluations"
+    what = "mappings screened" if screened else "evaluations"
     if resumed:
         click.echo(f"the run holds {result.n_evals} {what}; resumed in {elapsed:.1f} s")
     else:
         rate = result.n_evals / elapsed if elapsed > 0 else float("nan")
-        unit = "mappings" if hasattr(result, "timesteps") else "evaluations"
+        unit = "mappings" if screened else "evaluations"
         click.echo(f"{result.n_evals} {what} in {elapsed:.1f} s ({rate:.1f} {unit}/s)")
     click.echo(f"run folder: {result.run_dir}")
 
