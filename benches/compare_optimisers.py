@@ -55,6 +55,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "lam100": {"lam": 100, "n_promote": 5},
     "lean": {"n_sims": 3, "incumbent_sims": 1, "max_incumbent_sims": 20},
     "lam40": {"lam": 40},
+    "merge3": {"merge_top": 3},
+    "lam40-merge5": {"lam": 40, "merge_top": 5},
 }
 
 

@@ -17,7 +17,7 @@ import tmo.runs
 import tmo.screened_ea
 from tests.strategies import problems
 from tmo.screened_ea import ScreenedEAConfig, ScreenedResult, run_screened_ea
-from tmo.screened_ops import OPERATORS, Operators
+from tmo.screened_ops import MERGED, OPERATORS, Operators, merge_changes
 
 T = 200
 SMALL = ScreenedEAConfig(budget=60 * T * 5, lam=6, n_promote=2, max_incumbent_sims=8, seed=3)
@@ -55,6 +55,8 @@ def _same(a: ScreenedResult, b: ScreenedResult) -> None:
         ({"screen_horizon": 0}, r"screen_horizon = 0"),
         ({"n_promote": 0}, r"n_promote = 0"),
         ({"n_promote": 30, "lam": 20}, r"n_promote = 30: at most lam = 20"),
+        ({"merge_top": 1}, r"merge_top = 1: use 0 \(off\) or merge at least 2"),
+        ({"merge_top": 30, "lam": 20}, r"merge_top = 30: at most lam = 20"),
         ({"incumbent_sims": -1}, r"incumbent_sims = -1"),
         ({"max_incumbent_sims": 0}, r"max_incumbent_sims = 0"),
         ({"close_sims": -1}, r"close_sims = -1"),
@@ -142,6 +144,7 @@ class _Recorder:
         {"adaptive": True, "operator_weights": (1.0, 2.0, 0.0, 1.0)},
         {"reuse_screen": True, "screen_sims": 2},
         {"n_start": 15},
+        {"merge_top": 3},
     ],
 )
 def test_budget_and_streams(
@@ -234,11 +237,11 @@ class CrashError(Exception):
     pass
 
 
-@pytest.mark.parametrize("adaptive", [False, True])
+@pytest.mark.parametrize("changes", [{}, {"adaptive": True}, {"merge_top": 3}])
 def test_resume_after_an_exception_equals_an_uninterrupted_run(
-    problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, adaptive: bool
+    problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, changes: dict[str, Any]
 ) -> None:
-    config = dataclasses.replace(SMALL, adaptive=adaptive)
+    config = dataclasses.replace(SMALL, **changes)
     full = run_screened_ea(problem, config, out=tmp_path / "full", progress=False)
     real = tmo.screened_ea.evaluate_batch
     for crash_at in (1, 7, 12):
@@ -346,3 +349,33 @@ def test_unknown_operator_and_bad_arguments(problem: tmo.Problem) -> None:
         Operators(problem, neighbours=0)
     with pytest.raises(tmo.ConfigError, match="p = 0"):
         Operators(problem, p=0.0)
+
+
+def test_merge_changes_applies_compatible_changes_best_first() -> None:
+    parent = np.array([0, 1, 2, 3, 4, 5], dtype=np.int64)
+    kids = np.array(
+        [
+            [9, 1, 2, 3, 4, 5],  # chute 0
+            [0, 1, 2, 3, 4, 5],  # the parent: skipped
+            [8, 1, 2, 3, 4, 7],  # chutes 0 and 5: clashes with the first, skipped
+            [0, 1, 6, 6, 4, 5],  # chutes 2 and 3
+            [0, 7, 2, 3, 4, 5],  # chute 1: beyond k = 2
+        ],
+        dtype=np.int64,
+    )
+    np.testing.assert_array_equal(merge_changes(parent, kids, 2), [9, 1, 6, 6, 4, 5])
+    np.testing.assert_array_equal(merge_changes(parent, kids, 5), [9, 7, 6, 6, 4, 5])
+    assert merge_changes(parent, kids[:3], 3) is None  # only one child could be merged
+    with pytest.raises(tmo.ConfigError, match="k >= 2"):
+        merge_changes(parent, kids, 1)
+    with pytest.raises(tmo.ConfigError, match="do not match"):
+        merge_changes(parent, kids[:, :4], 2)
+
+
+def test_a_merged_child_can_win_and_is_logged(problem: tmo.Problem, tmp_path: Path) -> None:
+    config = dataclasses.replace(SMALL, budget=120 * T * 5, merge_top=3)
+    res = run_screened_ea(problem, config, out=tmp_path / "run", progress=False)
+    ops = [int(r["operator"]) for r in res.history]
+    assert MERGED in ops  # on this small floor a merge of three children is accepted at least once
+    assert set(ops) <= {-1, MERGED, *range(len(OPERATORS))}
+    assert tmo.mapping.violations(res.best.theta, problem, delta=config.delta) == []

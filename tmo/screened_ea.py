@@ -19,7 +19,10 @@ policy search", ICML 2009).
    upwards), unless ``reuse_screen`` and the screening ran at the full horizon.
 5. **Incumbent**: gets ``incumbent_sims`` fresh full-horizon simulations each iteration while it has fewer
    than ``max_incumbent_sims``; its estimate is the mean of all of them.
-6. **Replacement**: the best promoted child replaces the incumbent if its mean is higher; when the lead is
+   With ``merge_top``, one more candidate gets ``n_sims`` fresh simulations: the incumbent with the changes
+   of the ``merge_top`` best-screened children applied together (:func:`tmo.screened_ops.merge_changes`),
+   repaired.
+6. **Replacement**: the best promoted child (or the merged one) replaces the incumbent if its mean is higher; when the lead is
    below ``close_z`` standard errors, the child first gets ``close_sims`` more simulations and must still
    lead.
 7. **Budget**: every simulation the method runs costs its horizon in *simulated timesteps*; an iteration
@@ -54,7 +57,7 @@ from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import initial_population
 from tmo.runs import RunFolder, resume_config
-from tmo.screened_ops import OPERATORS, Operators
+from tmo.screened_ops import MERGED, OPERATORS, Operators, merge_changes
 
 __all__ = ["KIND", "ScreenedEAConfig", "ScreenedResult", "run_screened_ea"]
 
@@ -108,6 +111,8 @@ class ScreenedEAConfig:
         screen_sims: Simulations of every child in the screening.
         screen_horizon: Horizon of the screening simulations (None: the problem's T).
         n_promote: Children promoted from the screening to ``n_sims`` full simulations.
+        merge_top: Also give ``n_sims`` full simulations to the incumbent with the changes of the
+            ``merge_top`` best-screened children merged (0: off, else at least 2 and at most ``lam``).
         reuse_screen: Count a promoted child's full-horizon screening simulations in its estimate.
         incumbent_sims: Fresh full simulations of the incumbent per iteration.
         max_incumbent_sims: No more re-evaluation once the incumbent has this many simulations.
@@ -134,6 +139,7 @@ class ScreenedEAConfig:
     screen_sims: int = 1
     screen_horizon: int | None = None
     n_promote: int = 3
+    merge_top: int = 0
     reuse_screen: bool = False
     incumbent_sims: int = 2
     max_incumbent_sims: int = 40
@@ -165,6 +171,13 @@ class ScreenedEAConfig:
                 f"invalid screened-EA parameter n_promote = {self.n_promote}: at most lam = {self.lam} "
                 "children can be promoted; use n_promote <= lam"
             )
+        if self.merge_top != 0:
+            _int("merge_top", self.merge_top, 2, "use 0 (off) or merge at least 2 children")
+            if self.merge_top > self.lam:
+                raise ConfigError(
+                    f"invalid screened-EA parameter merge_top = {self.merge_top}: at most lam = {self.lam} "
+                    "children can be merged; use merge_top <= lam"
+                )
         _int("incumbent_sims", self.incumbent_sims, 0, "use 0 or more re-evaluations per iteration")
         _int("max_incumbent_sims", self.max_incumbent_sims, 1, "use a positive cap")
         _int("close_sims", self.close_sims, 0, "use 0 or more extra simulations")
@@ -297,7 +310,7 @@ def _worst_cost(problem: Problem, config: ScreenedEAConfig, first: bool) -> int:
     rows = config.start_size if first else config.lam
     cost = rows * config.screen_sims * ts + config.n_promote * max(extra, 0) * t
     if not first:
-        cost += (config.incumbent_sims + config.close_sims) * t
+        cost += (config.incumbent_sims + config.close_sims + (config.n_sims if config.merge_top else 0)) * t
     return cost
 
 
@@ -362,6 +375,25 @@ def _promote(
         for r, row in zip(runs, more, strict=True):
             r.extend(float(x) for x in row)
     return order, runs
+
+
+def _merged(
+    inc: IntArray,
+    thetas: IntArray,
+    screen: npt.NDArray[np.float64],
+    promoted: IntArray,
+    problem: Problem,
+    config: ScreenedEAConfig,
+) -> IntArray | None:
+    """The repaired merge of the ``merge_top`` best-screened children; None if none or not new."""
+    ranked = thetas[np.argsort(-screen.mean(axis=1), kind="stable")]
+    merged = merge_changes(inc, ranked, config.merge_top)
+    if merged is None:
+        return None
+    merged = repair_array(merged, problem, delta=config.delta, n_threads=config.n_threads)
+    if np.array_equal(merged, inc) or any(np.array_equal(merged, row) for row in promoted):
+        return None
+    return merged.astype(np.int64)
 
 
 def _se(values: list[float], pooled_var: float) -> float:
@@ -485,13 +517,19 @@ def run_screened_ea(
             screen = sims.run(thetas, config.screen_sims, screen=True)
             done += len(thetas)
             order, runs = _promote(thetas, screen, sims, config)
+            cands, cand_ops = thetas[order], [ops_used[int(i)] for i in order]
+            if not first and config.merge_top:
+                merged = _merged(inc, thetas, screen, cands, problem, config)
+                if merged is not None:
+                    runs.append([float(x) for x in sims.run(merged[None, :], config.n_sims)[0]])
+                    cands, cand_ops = np.vstack([cands, merged[None, :]]), [*cand_ops, MERGED]
             if not first and config.incumbent_sims > 0 and len(inc_sims) < config.max_incumbent_sims:
                 inc_sims.extend(float(x) for x in sims.run(inc[None, :], config.incumbent_sims)[0])
             credit = _update_credit(credit, ops_used, order)
             means = [float(np.mean(r)) for r in runs]
             c = int(np.argmax(means))
             if first:
-                inc, inc_sims, accepted = thetas[order[c]].copy(), runs[c], 1
+                inc, inc_sims, accepted = cands[c].copy(), runs[c], 1
             else:
                 inc_mean = float(np.mean(inc_sims))
                 lead = means[c] - inc_mean
@@ -500,13 +538,11 @@ def run_screened_ea(
                     var = float(np.var(pooled, ddof=1)) if len(pooled) > 1 else 0.0
                     se = math.hypot(_se(runs[c], var), _se(inc_sims, var))
                     if lead < config.close_z * se:
-                        runs[c].extend(
-                            float(x) for x in sims.run(thetas[order[c]][None, :], config.close_sims)[0]
-                        )
+                        runs[c].extend(float(x) for x in sims.run(cands[c][None, :], config.close_sims)[0])
                         lead = float(np.mean(runs[c])) - inc_mean
                 if lead > 0:
-                    inc, inc_sims, accepted = thetas[order[c]].copy(), runs[c], 1
-                    op_won = ops_used[int(order[c])]
+                    inc, inc_sims, accepted = cands[c].copy(), runs[c], 1
+                    op_won = cand_ops[c]
             if accepted:
                 incumbents.append((sims.timesteps, done, inc.copy()))
             now = time.monotonic()
