@@ -22,9 +22,9 @@ policy search", ICML 2009).
    With ``merge_top``, one more candidate gets ``n_sims`` fresh simulations: the incumbent with the changes
    of the ``merge_top`` best-screened children applied together (:func:`tmo.screened_ops.merge_changes`),
    repaired.
-6. **Replacement**: the best promoted child (or the merged one) replaces the incumbent if its mean is higher; when the lead is
-   below ``close_z`` standard errors, the child first gets ``close_sims`` more simulations and must still
-   lead.
+6. **Replacement**: the best promoted child (or the merged one) replaces the incumbent if its mean is
+   higher; when the lead is below ``close_z`` standard errors, the child first gets ``close_sims`` more
+   simulations and must still lead.
 7. **Budget**: every simulation the method runs costs its horizon in *simulated timesteps*; an iteration
    starts only if its worst-case cost fits into what is left of ``budget``.
 
