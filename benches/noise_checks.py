@@ -1,4 +1,4 @@
-"""Two checks of ideas against simulation noise for the screened EA (docs/optimisers.md, issue 7).
+"""Checks of ideas against simulation noise for the screened EA (docs/optimisers.md, issue 7).
 
 1. **Common random numbers**: is a mapping's throughput correlated with its mutants' when both are simulated
    with the same random streams (master seed and row index)? If it were, paired comparisons would need fewer
@@ -8,11 +8,15 @@
    incumbents of finished screened-EA runs (``incumbents.csv`` of ``benches/compare_optimisers.py``'s run
    folders) are the parents: 100 of them with 10 children each (1 simulation) for fitting, 8 late ones with 20
    children each (4 simulations) for testing; each predictor is compared with the mean of simulations 2-4.
+3. **The children of a final incumbent** (``--check children``): 10 children per operator of the final
+   incumbent of each run given, each child and the incumbent simulated 8 times; prints the mean and spread of
+   child minus incumbent, overall and per operator (which operators still find gains late in a run).
 
 Example::
 
     python benches/noise_checks.py --runs runs/cmp/paper/setup1/seed0/default \
         runs/cmp/paper/setup1/seed1/default
+    python benches/noise_checks.py --check children --setup 2 --runs runs/cmp/paper/setup2/seed1/default
 """
 
 from __future__ import annotations
@@ -114,14 +118,41 @@ def surrogate_check(problem: tmo.Problem, runs: list[Path], threads: int) -> Non
     )
 
 
+def children_check(problem: tmo.Problem, run: Path, threads: int, n_kids: int = 40, n_sims: int = 8) -> None:
+    inc = np.load(run / "best.npy").astype(np.int64)
+    ops = Operators(problem)
+    rng = np.random.default_rng(5)
+    used = [OPERATORS[i % len(OPERATORS)] for i in range(n_kids)]
+    kids = [tmo.mapping.repair_array(ops.mutate(inc, op, rng), problem) for op in used]
+    tp = tmo.evaluate_batch(np.stack([inc, *kids]), problem, n_sims=n_sims, seed=4242, n_threads=threads)
+    y = tp.throughput
+    parent, d = y[0].mean(), y[1:].mean(axis=1) - y[0].mean()
+    noise = y[1:].std(axis=1, ddof=1).mean()
+    true_sd = np.sqrt(max(d.var(ddof=1) - noise**2 / n_sims, 0.0))
+    print(
+        f"{run}: incumbent {parent:.3f} (s.e. {y[0].std(ddof=1) / np.sqrt(n_sims):.3f}); one simulation's "
+        f"s.d. {noise:.3f}; child - incumbent: mean {d.mean():+.3f}, s.d. {d.std(ddof=1):.3f} "
+        f"({true_sd:.3f} without the children's noise)"
+    )
+    for op in OPERATORS:
+        mine = d[np.array([u == op for u in used])]
+        best = ", ".join(f"{x:+.2f}" for x in np.sort(mine)[::-1][:4])
+        print(f"  {op}: mean {mine.mean():+.3f}; best four {best}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=Path, nargs="+", required=True, help="finished screened-EA run folders")
     ap.add_argument("--setup", type=int, default=1)
     ap.add_argument("--preset", default="paper")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--check", choices=["crn-surrogate", "children"], default="crn-surrogate")
     args = ap.parse_args(argv)
     problem = tmo.Problem.setup(args.setup, args.preset)
+    if args.check == "children":
+        for run in args.runs:
+            children_check(problem, run, args.threads)
+        return 0
     crn_check(problem, args.threads)
     surrogate_check(problem, args.runs, args.threads)
     return 0
