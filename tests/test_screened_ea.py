@@ -65,6 +65,8 @@ def _same(a: ScreenedResult, b: ScreenedResult) -> None:
         ({"operator_weights": (1.0, 1.0)}, r"operator_weights = \(1\.0, 1\.0\): give a tuple of 4"),
         ({"operator_weights": (0.0, 0.0, 0.0, 0.0)}, r"not all 0"),
         ({"operator_weights": (1.0, -1.0, 0.0, 0.0)}, r"operator_weights"),
+        ({"late_weights": (1.0, 1.0)}, r"late_weights = \(1\.0, 1\.0\): give a tuple of 4"),
+        ({"late_weights": (0.0, 0.0, 0.0, 0.0)}, r"late_weights = .*not all 0"),
         ({"p_mutation": 0.0}, r"p_mutation = 0\.0"),
         ({"p_mutation": 1.5}, r"p_mutation = 1\.5"),
         ({"neighbours": 0}, r"neighbours = 0"),
@@ -145,6 +147,7 @@ class _Recorder:
         {"reuse_screen": True, "screen_sims": 2},
         {"n_start": 15},
         {"merge_top": 3},
+        {"late_weights": (0.0, 0.0, 1.0, 0.0), "adaptive": True},
     ],
 )
 def test_budget_and_streams(
@@ -237,7 +240,9 @@ class CrashError(Exception):
     pass
 
 
-@pytest.mark.parametrize("changes", [{}, {"adaptive": True}, {"merge_top": 3}])
+@pytest.mark.parametrize(
+    "changes", [{}, {"adaptive": True}, {"merge_top": 3}, {"late_weights": (0.0, 1.0, 3.0, 0.0)}]
+)
 def test_resume_after_an_exception_equals_an_uninterrupted_run(
     problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, changes: dict[str, Any]
 ) -> None:
@@ -379,3 +384,42 @@ def test_a_merged_child_can_win_and_is_logged(problem: tmo.Problem, tmp_path: Pa
     assert MERGED in ops  # on this small floor a merge of three children is accepted at least once
     assert set(ops) <= {-1, MERGED, *range(len(OPERATORS))}
     assert tmo.mapping.violations(res.best.theta, problem, delta=config.delta) == []
+
+
+def test_late_weights_shift_the_operators_with_the_budget_spent(
+    problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    config = dataclasses.replace(
+        SMALL, operator_weights=(1.0, 0.0, 0.0, 0.0), late_weights=(0.0, 0.0, 1.0, 0.0)
+    )
+    assert tmo.screened_ea._op_weights(config, [], 0.0) == [1.0, 0.0, 0.0, 0.0]
+    assert tmo.screened_ea._op_weights(config, [], 0.25) == [0.75, 0.0, 0.25, 0.0]
+    assert tmo.screened_ea._op_weights(config, [], 1.0) == [0.0, 0.0, 1.0, 0.0]
+    drawn: list[tuple[float, str]] = []  # (share of the budget spent, operator) of every child
+    real = Operators.mutate
+
+    def spy(self: Operators, parent: Any, op: str, rng: np.random.Generator) -> Any:
+        drawn.append((seen["spent"], op))
+        return real(self, parent, op, rng)
+
+    seen = {"spent": 0.0}
+    real_weights = tmo.screened_ea._op_weights
+
+    def weights(cfg: ScreenedEAConfig, credit: Any, spent: float) -> list[float]:
+        seen["spent"] = spent
+        return real_weights(cfg, credit, spent)
+
+    monkeypatch.setattr(Operators, "mutate", spy)
+    monkeypatch.setattr(tmo.screened_ea, "_op_weights", weights)
+    run_screened_ea(problem, config, out=tmp_path / "run", progress=False)
+    early = [op for f, op in drawn if f < 0.3]
+    late = [op for f, op in drawn if f > 0.7]
+    assert early.count("uniform") > early.count("swap")
+    assert late.count("swap") > late.count("uniform")
+    assert set(early + late) <= {"uniform", "swap"}
+
+
+def test_late_weights_round_trip_through_the_config_dict() -> None:
+    config = dataclasses.replace(SMALL, late_weights=(1.0, 0.0, 2.0, 1.0))
+    data = json.loads(json.dumps(config.to_dict()))
+    assert ScreenedEAConfig.from_dict(data) == config

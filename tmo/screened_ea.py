@@ -36,15 +36,12 @@ iteration and a resumed run ends with exactly the result of an uninterrupted one
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 import time
-from collections.abc import Mapping as MappingABC
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -57,6 +54,7 @@ from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import initial_population
 from tmo.runs import RunFolder, resume_config
+from tmo.screened_config import ScreenedEAConfig
 from tmo.screened_ops import MERGED, OPERATORS, Operators, merge_changes
 
 __all__ = ["KIND", "ScreenedEAConfig", "ScreenedResult", "run_screened_ea"]
@@ -82,172 +80,6 @@ ADAPT_DECAY = 0.95
 _REDRAWS = 20
 
 IntArray = npt.NDArray[np.int64]
-
-
-def _int(name: str, value: object, low: int, fix: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ConfigError(f"invalid screened-EA parameter {name} = {value!r}: {fix}")
-
-
-def _real(name: str, value: object, low: float, fix: str, *, strict: bool = False) -> None:
-    ok = isinstance(value, (int, float, np.floating)) and not isinstance(value, bool)
-    if ok:
-        x = float(value)  # type: ignore[arg-type]
-        ok = math.isfinite(x) and (x > low if strict else x >= low)
-    if not ok:
-        raise ConfigError(f"invalid screened-EA parameter {name} = {value!r}: {fix}")
-
-
-@dataclass(frozen=True, kw_only=True)
-class ScreenedEAConfig:
-    """Parameters of the screened EA (see the module docstring for the algorithm).
-
-    Attributes:
-        budget: Simulated timesteps the optimiser may spend (sum of the horizons of all its simulations);
-            the default is that of the study's EA at 2,000 mappings x 5 simulations x T = 5,000.
-        lam: Children per iteration.
-        n_start: Size of the start population (None: ``lam``).
-        n_sims: Full-horizon simulations of a promoted child (its estimate's sample size).
-        screen_sims: Simulations of every child in the screening.
-        screen_horizon: Horizon of the screening simulations (None: the problem's T).
-        n_promote: Children promoted from the screening to ``n_sims`` full simulations.
-        merge_top: Also give ``n_sims`` full simulations to the incumbent with the changes of the
-            ``merge_top`` best-screened children merged (0: off, else at least 2 and at most ``lam``).
-        reuse_screen: Count a promoted child's full-horizon screening simulations in its estimate.
-        incumbent_sims: Fresh full simulations of the incumbent per iteration.
-        max_incumbent_sims: No more re-evaluation once the incumbent has this many simulations.
-        close_sims: Extra simulations of a challenger whose lead is within ``close_z`` standard errors.
-        close_z: See ``close_sims`` (0: never).
-        operator_weights: Probabilities (any scale) of the operators ``uniform, move, swap, closer``.
-        adaptive: Multiply each operator's weight by ``(promoted + 1) / (tried + 2)``, its children's
-            promotion rate, counts decaying by ``ADAPT_DECAY`` per iteration.
-        p_mutation: p of the geometric number of elementary changes of every operator (mean ``1 / p``).
-        neighbours: Nearest chutes a ``swap`` partner is drawn from.
-        greedy_init: Put the min-dist and cluster greedy mappings into the start population.
-        seed: Master seed.
-        delta: Slack factor of the repair's volume bounds ``U_j``.
-        n_threads: Threads for simulation and repair (None = all cores); results do not depend on it.
-
-    Raises:
-        ConfigError: If a value is out of range (the message names it and the fix).
-    """
-
-    budget: int = 50_000_000
-    lam: int = 20
-    n_start: int | None = None
-    n_sims: int = 5
-    screen_sims: int = 1
-    screen_horizon: int | None = None
-    n_promote: int = 3
-    merge_top: int = 0
-    reuse_screen: bool = False
-    incumbent_sims: int = 2
-    max_incumbent_sims: int = 40
-    close_sims: int = 5
-    close_z: float = 1.0
-    operator_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
-    adaptive: bool = False
-    p_mutation: float = 0.5
-    neighbours: int = 8
-    greedy_init: bool = True
-    seed: int = 0
-    delta: float = 1.5
-    n_threads: int | None = None
-
-    def __post_init__(self) -> None:
-        _int("budget", self.budget, 1, "give a positive number of simulated timesteps")
-        _int("lam", self.lam, 2 if self.greedy_init else 1, "use lam >= 2 (>= 1 without greedy_init)")
-        if self.n_start is not None:
-            _int(
-                "n_start", self.n_start, max(2 if self.greedy_init else 1, self.n_promote), self._start_fix()
-            )
-        _int("n_sims", self.n_sims, 1, "use at least 1 full simulation per promoted child")
-        _int("screen_sims", self.screen_sims, 1, "use at least 1 screening simulation per child")
-        if self.screen_horizon is not None:
-            _int("screen_horizon", self.screen_horizon, 1, "use a positive horizon, or None for T")
-        _int("n_promote", self.n_promote, 1, "promote at least 1 child")
-        if self.n_promote > self.lam:
-            raise ConfigError(
-                f"invalid screened-EA parameter n_promote = {self.n_promote}: at most lam = {self.lam} "
-                "children can be promoted; use n_promote <= lam"
-            )
-        if self.merge_top != 0:
-            _int("merge_top", self.merge_top, 2, "use 0 (off) or merge at least 2 children")
-            if self.merge_top > self.lam:
-                raise ConfigError(
-                    f"invalid screened-EA parameter merge_top = {self.merge_top}: at most lam = {self.lam} "
-                    "children can be merged; use merge_top <= lam"
-                )
-        _int("incumbent_sims", self.incumbent_sims, 0, "use 0 or more re-evaluations per iteration")
-        _int("max_incumbent_sims", self.max_incumbent_sims, 1, "use a positive cap")
-        _int("close_sims", self.close_sims, 0, "use 0 or more extra simulations")
-        _real("close_z", self.close_z, 0.0, "use a finite close_z >= 0 (0: no extra simulations)")
-        ws = self.operator_weights
-        if (
-            not isinstance(ws, tuple)
-            or len(ws) != len(OPERATORS)
-            or not all(isinstance(w, (int, float)) and math.isfinite(w) and w >= 0 for w in ws)
-            or sum(ws) <= 0
-        ):
-            raise ConfigError(
-                f"invalid screened-EA parameter operator_weights = {ws!r}: give a tuple of {len(OPERATORS)} "
-                f"finite weights >= 0 ({', '.join(OPERATORS)}), not all 0"
-            )
-        _real("p_mutation", self.p_mutation, 0.0, "use 0 < p_mutation <= 1", strict=True)
-        if self.p_mutation > 1:
-            raise ConfigError(f"invalid screened-EA parameter p_mutation = {self.p_mutation}: use <= 1")
-        _int("neighbours", self.neighbours, 1, "use at least 1 nearest chute")
-        if not isinstance(self.reuse_screen, bool):
-            raise ConfigError(
-                f"invalid screened-EA parameter reuse_screen = {self.reuse_screen!r}: use a bool"
-            )
-        if not isinstance(self.adaptive, bool):
-            raise ConfigError(f"invalid screened-EA parameter adaptive = {self.adaptive!r}: use a bool")
-        if not isinstance(self.greedy_init, bool):
-            raise ConfigError(f"invalid screened-EA parameter greedy_init = {self.greedy_init!r}: use a bool")
-        _int("seed", self.seed, 0, "use an integer in 0 <= seed < 2**64")
-        if self.seed >= 2**64:
-            raise ConfigError(f"invalid screened-EA parameter seed = {self.seed}: use 0 <= seed < 2**64")
-        _real("delta", self.delta, 0.0, "use a finite delta > 0 (default 1.5)", strict=True)
-        if self.n_threads is not None:
-            _int("n_threads", self.n_threads, 1, "use at least 1 thread, or None for all cores")
-
-    def _start_fix(self) -> str:
-        return f"use n_start >= n_promote = {self.n_promote} (and >= 2 with greedy_init), or None for lam"
-
-    @property
-    def start_size(self) -> int:
-        """The size of the start population: ``n_start``, or ``lam`` when that is None."""
-        return self.lam if self.n_start is None else self.n_start
-
-    @staticmethod
-    def budget_of(n_evals: int, n_sims: int, horizon: int) -> int:
-        """The timesteps of ``n_evals`` mappings x ``n_sims`` simulations x ``horizon`` (the EA's budget)."""
-        return int(n_evals) * int(n_sims) * int(horizon)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The configuration as a plain dict (as stored in the run folder's ``config.json``)."""
-        d = dataclasses.asdict(self)
-        d["operator_weights"] = list(self.operator_weights)
-        return d
-
-    @classmethod
-    def from_dict(cls, data: MappingABC[str, Any]) -> ScreenedEAConfig:
-        """Rebuilds a configuration from :meth:`to_dict` output (lists become tuples).
-
-        Raises:
-            ConfigError: If ``data`` has unknown keys or a value is out of range.
-        """
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(
-                f"unknown ScreenedEAConfig field(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}"
-            )
-        values = dict(data)
-        if isinstance(values.get("operator_weights"), list):
-            values["operator_weights"] = tuple(values["operator_weights"])
-        return cls(**values)
 
 
 @dataclass(frozen=True)
@@ -341,11 +173,18 @@ def _children(
     return np.stack(kids).astype(np.int64), used
 
 
-def _op_weights(config: ScreenedEAConfig, credit: list[list[float]]) -> list[float]:
-    """The operators' weights: as configured, times their promotion rates with ``adaptive``."""
+def _op_weights(config: ScreenedEAConfig, credit: list[list[float]], spent: float) -> list[float]:
+    """The operators' weights once a share ``spent`` of the budget is used.
+
+    As configured (moving towards ``late_weights`` if given), times their promotion rates with ``adaptive``.
+    """
+    base = list(config.operator_weights)
+    if config.late_weights is not None:
+        f = min(max(spent, 0.0), 1.0)
+        base = [(1.0 - f) * a + f * b for a, b in zip(base, config.late_weights, strict=True)]
     if not config.adaptive:
-        return list(config.operator_weights)
-    return [w * (p + 1.0) / (t + 2.0) for w, (t, p) in zip(config.operator_weights, credit, strict=True)]
+        return base
+    return [w * (p + 1.0) / (t + 2.0) for w, (t, p) in zip(base, credit, strict=True)]
 
 
 def _update_credit(
@@ -513,7 +352,14 @@ def run_screened_ea(
                 )
                 ops_used = [-1] * len(thetas)
             else:
-                thetas, ops_used = _children(inc, problem, config, ops, _op_weights(config, credit), rng)
+                thetas, ops_used = _children(
+                    inc,
+                    problem,
+                    config,
+                    ops,
+                    _op_weights(config, credit, sims.timesteps / config.budget),
+                    rng,
+                )
             screen = sims.run(thetas, config.screen_sims, screen=True)
             done += len(thetas)
             order, runs = _promote(thetas, screen, sims, config)
