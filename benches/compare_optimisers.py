@@ -56,7 +56,6 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "lean": {"n_sims": 3, "incumbent_sims": 1, "max_incumbent_sims": 20},
     "lam40": {"lam": 40},
     "merge3": {"merge_top": 3},
-    "lam40-merge5": {"lam": 40, "merge_top": 5},
     "late-swap": {"late_weights": (1.0, 0.0, 2.0, 1.0)},
 }
 

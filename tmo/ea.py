@@ -34,7 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from tmo._core import Problem
-from tmo.errors import ConfigError, TmoIOError
+from tmo.errors import ConfigError, TmoIOError, check_int
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import geometric_mutation, initial_population
 from tmo.runs import RunFolder, evaluate_for_run, resume_config
@@ -50,8 +50,7 @@ _STATE_KEYS = ("best_theta", "best_throughput", "rng_state", "n_evals", "elapsed
 
 
 def _int_param(name: str, value: object, low: int, fix: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ConfigError(f"invalid EA parameter {name} = {value!r}: {fix}")
+    check_int("EA", name, value, low, fix)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -10,15 +10,14 @@ from typing import Any
 
 import numpy as np
 
-from tmo.errors import ConfigError
+from tmo.errors import ConfigError, check_int
 from tmo.screened_ops import OPERATORS
 
 __all__ = ["ScreenedEAConfig"]
 
 
 def _int(name: str, value: object, low: int, fix: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ConfigError(f"invalid screened-EA parameter {name} = {value!r}: {fix}")
+    check_int("screened-EA", name, value, low, fix)
 
 
 def _real(name: str, value: object, low: float, fix: str, *, strict: bool = False) -> None:

@@ -201,11 +201,16 @@ def _update_credit(
     return out
 
 
+def _ranked(screen: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    """Row indices by screening mean, best first (ties in row order)."""
+    return np.argsort(-screen.mean(axis=1), kind="stable")
+
+
 def _promote(
     thetas: IntArray, screen: npt.NDArray[np.float64], sims: _Sims, config: ScreenedEAConfig
 ) -> tuple[npt.NDArray[np.int64], list[list[float]]]:
     """The promoted rows (best screening means first) and their full-horizon simulation throughputs."""
-    order = np.argsort(-screen.mean(axis=1), kind="stable")[: config.n_promote]
+    order = _ranked(screen)[: config.n_promote]
     reuse = config.reuse_screen and sims.screen is sims.full
     extra = config.n_sims - (config.screen_sims if reuse else 0)
     runs: list[list[float]] = [list(screen[i]) if reuse else [] for i in order]
@@ -225,7 +230,7 @@ def _merged(
     config: ScreenedEAConfig,
 ) -> IntArray | None:
     """The repaired merge of the ``merge_top`` best-screened children; None if none or not new."""
-    ranked = thetas[np.argsort(-screen.mean(axis=1), kind="stable")]
+    ranked = thetas[_ranked(screen)]
     merged = merge_changes(inc, ranked, config.merge_top)
     if merged is None:
         return None
