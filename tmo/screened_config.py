@@ -62,6 +62,9 @@ class ScreenedEAConfig:
         max_incumbent_sims: No more re-evaluation once the incumbent has this many simulations.
         close_sims: Extra simulations of a challenger whose lead is within ``close_z`` standard errors.
         close_z: See ``close_sims`` (0: never).
+        elite_pool: Keep the last incumbents, up to this many with the current one, each with its
+            simulations; whenever another member's mean is higher than the incumbent's, that member becomes
+            the incumbent again (0 or 1: off, the replaced incumbent is dropped).
         operator_weights: Probabilities (any scale) of the operators ``uniform, move, swap, closer``.
         late_weights: The operators' weights at the end of the budget (None: ``operator_weights``
             throughout); an iteration that starts with a share ``f`` of the budget spent uses
@@ -94,6 +97,7 @@ class ScreenedEAConfig:
     max_incumbent_sims: int = 40
     close_sims: int = 5
     close_z: float = 1.0
+    elite_pool: int = 0
     operator_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
     late_weights: tuple[float, ...] | None = None
     adaptive: bool = False
@@ -133,6 +137,7 @@ class ScreenedEAConfig:
         _int("max_incumbent_sims", self.max_incumbent_sims, 1, "use a positive cap")
         _int("close_sims", self.close_sims, 0, "use 0 or more extra simulations")
         _real("close_z", self.close_z, 0.0, "use a finite close_z >= 0 (0: no extra simulations)")
+        _int("elite_pool", self.elite_pool, 0, "use 0 (off) or the number of incumbents to keep")
         _weights("operator_weights", self.operator_weights)
         if self.late_weights is not None:
             _weights("late_weights", self.late_weights)

@@ -25,7 +25,10 @@ policy search", ICML 2009).
    repaired.
 6. **Replacement**: the best promoted child (or the merged one) replaces the incumbent if its mean is
    higher; when the lead is below ``close_z`` standard errors, the child first gets ``close_sims`` more
-   simulations and must still lead.
+   simulations and must still lead. With ``elite_pool``, the replaced incumbent is kept with its
+   simulations (the ``elite_pool - 1`` best-estimated ones are), and whenever a kept one's mean is above
+   the incumbent's (a challenger that won by a lucky draw falls back as its re-evaluations come in), the
+   two trade places: the search returns to the better-supported mapping.
 7. **Budget**: every simulation the method runs costs its horizon in *simulated timesteps*; an iteration
    starts only if its worst-case cost fits into what is left of ``budget``.
 
@@ -241,6 +244,27 @@ def _merged(
     return merged.astype(np.int64)
 
 
+Pool = list[tuple[IntArray, list[float]]]
+
+
+def _keep(pool: Pool, theta: IntArray, runs: list[float], size: int) -> None:
+    """Adds a replaced incumbent to ``pool``, keeping its ``size - 1`` best means (ties: the newer)."""
+    pool.insert(0, (theta, runs))
+    pool.sort(key=lambda m: -float(np.mean(m[1])))
+    del pool[max(size - 1, 0) :]
+
+
+def _fall_back(
+    inc: IntArray, inc_sims: list[float], pool: Pool, size: int
+) -> tuple[IntArray, list[float], bool]:
+    """The incumbent after comparing it with the pool: the pool's best if its mean is higher."""
+    if not pool or float(np.mean(pool[0][1])) <= float(np.mean(inc_sims)):
+        return inc, inc_sims, False
+    theta, runs = pool.pop(0)
+    _keep(pool, inc, inc_sims, size)
+    return theta, runs, True
+
+
 def _se(values: list[float], pooled_var: float) -> float:
     return math.sqrt(pooled_var / max(len(values), 1))
 
@@ -314,6 +338,7 @@ def run_screened_ea(
     history: list[dict[str, float | int]] = []
     inc = np.zeros(problem.n_chutes, dtype=np.int64)
     inc_sims: list[float] = []
+    pool: Pool = []
     incumbents: list[tuple[int, int, IntArray]] = []
     done, prior_s, next_index, timesteps = 0, 0.0, 0, 0
     credit = [[0.0, 0.0] for _ in OPERATORS]  # (tried, promoted) per operator, decaying
@@ -329,6 +354,7 @@ def run_screened_ea(
         next_index, timesteps = int(state["next_index"]), int(state["timesteps"])
         incumbents = [(int(t), int(e), np.asarray(th, dtype=np.int64)) for t, e, th in state["incumbents"]]
         credit = [[float(a), float(b)] for a, b in state["credit"]]
+        pool = [(np.asarray(th, dtype=np.int64), [float(x) for x in r]) for th, r in state.get("pool", [])]
         folder.write_history(history)
     sims = _Sims(problem, config, next_index, timesteps, executor)
     bar = tqdm(
@@ -347,7 +373,7 @@ def run_screened_ea(
             if sims.timesteps + _worst_cost(problem, config, first) > config.budget:
                 break
             t0, sim_s0, ts0 = time.monotonic(), sims.sim_s, sims.timesteps
-            accepted, op_won = 0, -1
+            accepted, op_won, reverted = 0, -1, False
             if first:
                 thetas = initial_population(
                     problem,
@@ -379,6 +405,8 @@ def run_screened_ea(
                     cands, cand_ops = np.vstack([cands, merged[None, :]]), [*cand_ops, MERGED]
             if not first and config.incumbent_sims > 0 and len(inc_sims) < config.max_incumbent_sims:
                 inc_sims.extend(float(x) for x in sims.run(inc[None, :], config.incumbent_sims)[0])
+            if not first and config.elite_pool > 1:
+                inc, inc_sims, reverted = _fall_back(inc, inc_sims, pool, config.elite_pool)
             credit = _update_credit(credit, ops_used, order)
             means = [float(np.mean(r)) for r in runs]
             c = int(np.argmax(means))
@@ -395,9 +423,11 @@ def run_screened_ea(
                         runs[c].extend(float(x) for x in sims.run(cands[c][None, :], config.close_sims)[0])
                         lead = float(np.mean(runs[c])) - inc_mean
                 if lead > 0:
+                    if config.elite_pool > 1:
+                        _keep(pool, inc, inc_sims, config.elite_pool)
                     inc, inc_sims, accepted = cands[c].copy(), runs[c], 1
                     op_won = cand_ops[c]
-            if accepted:
+            if accepted or reverted:
                 incumbents.append((sims.timesteps, done, inc.copy()))
             now = time.monotonic()
             elapsed = prior_s + (now - start)
@@ -414,6 +444,7 @@ def run_screened_ea(
                     "incumbent_sims": len(inc_sims),
                     "accepted": accepted,
                     "operator": op_won,
+                    "reverted": int(reverted),
                     "sim_s": sims.sim_s - sim_s0,
                     "iteration_s": now - t0,
                 }
@@ -428,9 +459,10 @@ def run_screened_ea(
                 "elapsed_s": elapsed,
                 "incumbents": [(t, e, [int(x) for x in th]) for t, e, th in incumbents],
                 "credit": credit,
+                "pool": [([int(x) for x in th], list(r)) for th, r in pool],
             }
             folder.save_checkpoint(state, history)
-            if accepted:
+            if accepted or reverted:
                 folder.write_text("incumbents.csv", _incumbents_csv(incumbents))
             folder.write_best(Mapping(inc, problem), best)
             bar.update(sims.timesteps - ts0)
