@@ -108,6 +108,33 @@ def test_evaluate_is_a_batch_of_one(small_problem: tmo.Problem, small_mappings: 
     assert rec.visits.shape == (1, 1, small_problem.floor.rows * small_problem.floor.cols)
 
 
+def test_usage_says_where_the_packages_went(
+    small_problem: tmo.Problem, small_mappings: list[tmo.Mapping]
+) -> None:
+    plain = sim(small_mappings[:3], n_sims=2, seed=6)
+    res = sim(small_mappings[:3], n_sims=2, seed=6, record_usage=True)
+    for name in COUNTS + METRICS:
+        assert np.array_equal(getattr(res, name), getattr(plain, name)), name
+    assert plain.dest_recirculated is None
+    assert plain.chute_drops is None
+    assert plain.chute_closed_steps is None
+    n, m = small_problem.n_destinations, small_problem.n_chutes
+    assert res.dest_recirculated is not None
+    assert res.dest_recirculated.shape == (3, 2, n)
+    assert res.chute_drops is not None
+    assert res.chute_drops.shape == (3, 2, m)
+    assert res.chute_closed_steps is not None
+    assert res.chute_closed_steps.shape == (3, 2, m)
+    for b, mapping in enumerate(small_mappings[:3]):
+        recirc = mapping.theta == n - 1
+        drops = res.chute_drops[b].astype(np.int64)
+        np.testing.assert_array_equal(drops[:, ~recirc].sum(axis=1), res.sorted[b])
+        np.testing.assert_array_equal(drops[:, recirc].sum(axis=1), res.recirculated[b])
+        np.testing.assert_array_equal(res.chute_closed_steps[b].sum(axis=1), res.closed_chute_steps[b])
+        assert (res.dest_recirculated[b].sum(axis=1) >= res.recirculated[b]).all()
+        assert (res.dest_recirculated[b, :, n - 1] == 0).all()
+
+
 def test_problem_given_with_mappings_overrides_theirs(
     small_problem: tmo.Problem, small_mappings: list[tmo.Mapping]
 ) -> None:

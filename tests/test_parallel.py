@@ -41,14 +41,18 @@ def assert_same(a: tmo.BatchResult, b: tmo.BatchResult) -> None:
 def test_process_pool_gives_the_local_result_for_any_chunking(
     problem: tmo.Problem, thetas: np.ndarray, pool: ProcessPoolExecutor, chunk_size: int | None
 ) -> None:
-    local = tmo.evaluate_batch(thetas, problem, n_sims=3, seed=9, index_offset=40, record_visits=True)
+    kw: dict[str, Any] = {
+        "n_sims": 3,
+        "seed": 9,
+        "index_offset": 40,
+        "record_visits": True,
+        "record_usage": True,
+    }
+    local = tmo.evaluate_batch(thetas, problem, **kw)
     res = tmo.evaluate_batch(
         thetas,
         problem,
-        n_sims=3,
-        seed=9,
-        index_offset=40,
-        record_visits=True,
+        **kw,
         executor=pool,
         chunk_size=chunk_size,
     )
@@ -57,6 +61,9 @@ def test_process_pool_gives_the_local_result_for_any_chunking(
     assert local.visits is not None
     np.testing.assert_array_equal(res.visits, local.visits)
     assert res.positions is None
+    for name in ("dest_recirculated", "chute_drops", "chute_closed_steps"):
+        np.testing.assert_array_equal(getattr(res, name), getattr(local, name), err_msg=name)
+        assert getattr(res, name) is not None
 
 
 def test_chunks_use_the_batch_offset(

@@ -490,6 +490,7 @@ def evaluate_batch(
     record_visits: bool = False,
     record_positions: bool = False,
     check_plan: bool = False,
+    record_usage: bool = False,
 ) -> dict[str, NDArray[Any]]:
     """Runs ``B x n_sims`` simulations with the GIL released and returns their results as numpy arrays.
 
@@ -508,6 +509,10 @@ def evaluate_batch(
         record_positions: Also return ``"positions"``, ``[B, n_sims, T+1, N_a]`` uint32 robot cells at
             ``t = 0`` and after every step.
         check_plan: Check every step with the plan validator.
+        record_usage: Also return uint32 ``"dest_recirculated"`` ``[B, n_sims, N]`` (drops of each
+            destination sent to recirculation because all its chutes were closed), ``"chute_drops"``
+            ``[B, n_sims, M]`` (packages dropped into each chute) and ``"chute_closed_steps"``
+            ``[B, n_sims, M]`` (closed steps of each chute, cut at T).
 
     Returns:
         ``[B, n_sims]`` arrays: int64 ``"pickups"``, ``"sorted"``, ``"recirculated"``, ``"closures"``,

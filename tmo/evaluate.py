@@ -45,6 +45,10 @@ class BatchResult:
         seed: Master seed used.
         visits: ``[B, n_sims, rows * cols]`` robot-steps per cell, if recorded.
         positions: ``[B, n_sims, T + 1, N_a]`` robot cells at every step, if recorded.
+        dest_recirculated: ``[B, n_sims, N]`` drops of each destination sent to recirculation because all of
+            its chutes were closed (counted when assigned), if usage was recorded.
+        chute_drops: ``[B, n_sims, M]`` packages dropped into each chute, if usage was recorded.
+        chute_closed_steps: ``[B, n_sims, M]`` closed steps of each chute (cut at T), if usage was recorded.
     """
 
     pickups: IntArray
@@ -60,6 +64,9 @@ class BatchResult:
     seed: int
     visits: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
     positions: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
+    dest_recirculated: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
+    chute_drops: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
+    chute_closed_steps: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
 
     @property
     def n_mappings(self) -> int:
@@ -135,6 +142,7 @@ def evaluate_batch(
     record_visits: bool = False,
     record_positions: bool = False,
     check_plan: bool = False,
+    record_usage: bool = False,
     executor: Executor | None = None,
     chunk_size: int | None = None,
 ) -> BatchResult:
@@ -158,6 +166,8 @@ def evaluate_batch(
         record_positions: Also return every robot's cell at every step (``positions``; large).
         check_plan: Check every step with the plan validator (raises :class:`tmo.errors.InternalError` on a
             violation, which would be a bug).
+        record_usage: Also return where the packages went: ``dest_recirculated`` per destination,
+            ``chute_drops`` and ``chute_closed_steps`` per chute.
         executor: A :class:`concurrent.futures.Executor` (a ``ProcessPoolExecutor``, a Dask
             ``Client.get_executor()``) to run the batch on, in chunks; None runs it here. ``n_threads`` is
             then the threads per chunk (None: each worker decides, see :func:`tmo.parallel.worker_threads`).
@@ -178,7 +188,12 @@ def evaluate_batch(
     for name, value in (("seed", seed), ("index_offset", index_offset)):
         if not 0 <= value < 2**64:
             raise ConfigError(f"invalid parameter {name} = {value}: use an integer in 0 <= {name} < 2**64")
-    flags = {"record_visits": record_visits, "record_positions": record_positions, "check_plan": check_plan}
+    flags = {
+        "record_visits": record_visits,
+        "record_positions": record_positions,
+        "check_plan": check_plan,
+        "record_usage": record_usage,
+    }
     if executor is not None:
         raw = run_chunks(
             executor,

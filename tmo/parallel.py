@@ -114,7 +114,7 @@ def evaluate_chunk(
         seed: Master seed.
         index_offset: Index of the chunk's first mapping in the seed derivation.
         n_threads: Threads, or None to let the worker decide (:func:`worker_threads`).
-        flags: ``record_visits``, ``record_positions`` and ``check_plan``.
+        flags: ``record_visits``, ``record_positions``, ``check_plan`` and ``record_usage``.
 
     Returns:
         The raw arrays of ``tmo._core.evaluate_batch``.
@@ -203,7 +203,7 @@ def run_chunks(
         seed: Master seed.
         index_offset: Index of the first mapping in the seed derivation.
         n_threads: Threads per chunk (None: each worker decides, see :func:`worker_threads`).
-        flags: ``record_visits``, ``record_positions`` and ``check_plan``.
+        flags: ``record_visits``, ``record_positions``, ``check_plan`` and ``record_usage``.
         chunk_size: Mappings per chunk (None: about :data:`CHUNKS_PER_SLOT` chunks per executor slot).
         retries: Extra submissions of a chunk that failed for a reason other than a tmo error.
 

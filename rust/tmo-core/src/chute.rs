@@ -18,6 +18,7 @@ pub struct Chutes {
     /// Base closed time s(x_d) of each chute (from its destination's spread).
     base_time: Vec<f64>,
     closed: Vec<u32>,
+    closed_steps_by: Vec<u32>,
     touched: Vec<u32>,
     is_touched: Vec<bool>,
     capacity: u32,
@@ -40,6 +41,7 @@ impl Chutes {
             closed_len: vec![0; m],
             base_time,
             closed: Vec::new(),
+            closed_steps_by: vec![0; m],
             touched: Vec::new(),
             is_touched: vec![false; m],
             capacity,
@@ -59,6 +61,11 @@ impl Chutes {
     /// Packages counted in chute `c` since it last opened.
     pub fn count(&self, c: u32) -> u32 {
         self.count[c as usize]
+    }
+
+    /// Closed steps of each chute so far (each closure counts its closed time, cut at the horizon).
+    pub fn closed_steps_by_chute(&self) -> &[u32] {
+        &self.closed_steps_by
     }
 
     /// Counts one package into chute `c`.
@@ -101,6 +108,7 @@ impl Chutes {
                     .min(u32::MAX as f64) as u32;
                 self.closures += 1;
                 self.closed_steps += s.min(horizon - t) as u64;
+                self.closed_steps_by[c] += s.min(horizon - t);
                 if s == 0 {
                     self.count[c] = 0;
                 } else {
@@ -141,6 +149,7 @@ mod tests {
             "recirculation chutes never close"
         );
         assert_eq!((ch.closures, ch.closed_steps), (1, 3));
+        assert_eq!(ch.closed_steps_by_chute(), &[3, 0]);
         ch.add_package(0); // a drop while closed is discarded at reopening
         ch.update(2, 100, &mut rng);
         ch.update(3, 100, &mut rng);

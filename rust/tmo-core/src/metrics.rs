@@ -20,6 +20,20 @@ pub struct SimOutcome {
     pub visits: Option<Vec<u32>>,
     /// Robot cells at t = 0 and after every step (`(T + 1) * N_a` entries), if recorded.
     pub positions: Option<Vec<u32>>,
+    /// Per-destination and per-chute counts, if recorded.
+    pub usage: Option<Usage>,
+}
+
+/// Where the packages of one simulation went: per destination and per chute.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Usage {
+    /// Drop tasks of each destination that went to a recirculation chute because all of the destination's
+    /// chutes were closed (`N` entries; the recirculation destination's own entry stays 0).
+    pub dest_recirculated: Vec<u32>,
+    /// Packages dropped into each chute (`M` entries; recirculation chutes included).
+    pub chute_drops: Vec<u32>,
+    /// Closed steps of each chute: the drawn closed time of each of its closures, cut at T (`M` entries).
+    pub chute_closed_steps: Vec<u32>,
 }
 
 fn ratio(a: u64, b: u64) -> f64 {

@@ -22,7 +22,7 @@ use crate::chute::Chutes;
 use crate::error::Result;
 use crate::grid::CellKind;
 use crate::mapping::MappingPlan;
-use crate::metrics::SimOutcome;
+use crate::metrics::{SimOutcome, Usage};
 use crate::pibt::{cand_index, Pibt};
 use crate::problem::Problem;
 use crate::rng::SimRng;
@@ -42,6 +42,8 @@ pub struct SimOptions {
     pub record_positions: bool,
     /// Check every step with the plan validator (always on in debug builds).
     pub check_plan: bool,
+    /// Count recirculations per destination and drops and closed steps per chute ([`Usage`]).
+    pub record_usage: bool,
 }
 
 /// What a robot is doing.
@@ -171,6 +173,10 @@ pub fn simulate(
         p.extend_from_slice(&pos);
         p
     });
+    let mut dest_recirculated = opts.record_usage.then(|| vec![0u32; n_dest]);
+    let mut chute_drops = opts
+        .record_usage
+        .then(|| vec![0u32; plan.dest_of_chute.len()]);
     let mut validator = check.then(|| PlanValidator::new(grid.len()));
     let mut prev = if check { pos.clone() } else { Vec::new() };
 
@@ -202,6 +208,9 @@ pub fn simulate(
                 let c = match assigner.drop_sorted(tables, v, cands, by_dist, is_open) {
                     Some(c) => c,
                     None => {
+                        if let Some(r) = dest_recirculated.as_mut() {
+                            r[d as usize] += 1;
+                        }
                         let (cands, by_dist) = plan.candidates_from_workstation(n_dest - 1, ws);
                         assigner
                             .drop_sorted(tables, v, cands, by_dist, |_| true)
@@ -268,6 +277,9 @@ pub fn simulate(
             match task[i] {
                 Task::Pickup => out.pickups += 1,
                 Task::Drop { dest, chute } => {
+                    if let Some(c) = chute_drops.as_mut() {
+                        c[chute as usize] += 1;
+                    }
                     if !cfg.reserve_on_assignment {
                         chutes.add_package(chute);
                     }
@@ -306,6 +318,13 @@ pub fn simulate(
         }
     }
     PLANNER.with(|p| *p.borrow_mut() = Some(pibt));
+    if let (Some(dest_recirculated), Some(chute_drops)) = (dest_recirculated, chute_drops) {
+        out.usage = Some(Usage {
+            dest_recirculated,
+            chute_drops,
+            chute_closed_steps: chutes.closed_steps_by_chute().to_vec(),
+        });
+    }
     out.closures = chutes.closures;
     out.closed_chute_steps = chutes.closed_steps;
     out.visits = visits;

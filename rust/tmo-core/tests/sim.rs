@@ -79,7 +79,14 @@ fn agrees(pr: &Problem, theta: &[i64], seed: u64, sim: u32) -> SimOutcome {
             .unwrap();
         panic!("positions differ from the reference simulator first at t = {t}");
     }
-    assert_eq!(out, reference);
+    // the reference records no usage (tests/usage.rs checks it)
+    assert_eq!(
+        SimOutcome {
+            usage: None,
+            ..out.clone()
+        },
+        reference
+    );
     out
 }
 

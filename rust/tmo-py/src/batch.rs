@@ -16,7 +16,8 @@ use crate::problem::PyProblem;
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
 #[pyo3(signature = (problem, thetas, *, n_sims = 5, seed = 0, n_threads = None, index_offset = 0,
-                    record_visits = false, record_positions = false, check_plan = false))]
+                    record_visits = false, record_positions = false, check_plan = false,
+                    record_usage = false))]
 pub fn evaluate_batch<'py>(
     py: Python<'py>,
     problem: &PyProblem,
@@ -28,6 +29,7 @@ pub fn evaluate_batch<'py>(
     record_visits: bool,
     record_positions: bool,
     check_plan: bool,
+    record_usage: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let flat: Vec<i64> = thetas.as_array().iter().copied().collect();
     let (b, m) = thetas.as_array().dim();
@@ -49,6 +51,7 @@ pub fn evaluate_batch<'py>(
             record_visits,
             record_positions,
             check_plan,
+            record_usage,
         },
     };
     let res = py_result(py.detach(move || core_batch(&p, &flat, &opts)))?;
@@ -77,6 +80,27 @@ pub fn evaluate_batch<'py>(
                 .expect("visits")
                 .into_pyarray(py),
         )?;
+    }
+    if record_usage {
+        let n_dest = problem.inner.n_destinations();
+        let usage = |pick: fn(&tmo_core::metrics::Usage) -> &Vec<u32>, len: usize| {
+            let v: Vec<u32> = res
+                .outcomes
+                .iter()
+                .flat_map(|o| {
+                    o.usage
+                        .as_ref()
+                        .map(|u| pick(u).clone())
+                        .unwrap_or_default()
+                })
+                .collect();
+            Array3::from_shape_vec((b, s, len), v).expect("usage")
+        };
+        let recirc = usage(|u| &u.dest_recirculated, n_dest);
+        out.set_item("dest_recirculated", recirc.into_pyarray(py))?;
+        out.set_item("chute_drops", usage(|u| &u.chute_drops, m).into_pyarray(py))?;
+        let closed = usage(|u| &u.chute_closed_steps, m);
+        out.set_item("chute_closed_steps", closed.into_pyarray(py))?;
     }
     if record_positions {
         let (t, a) = (

@@ -37,6 +37,7 @@ fuzz_target!(|data: &[u8]| {
             check_plan: true,
             record_positions: true,
             record_visits: false,
+            record_usage: false,
         },
         ..Default::default()
     };

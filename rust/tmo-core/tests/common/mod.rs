@@ -26,6 +26,7 @@ pub fn checked() -> SimOptions {
         check_plan: true,
         record_positions: true,
         record_visits: true,
+        record_usage: true,
     }
 }
 
