@@ -368,6 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--variants", nargs="+", default=["default"], choices=sorted(VARIANTS))
     ap.add_argument("--no-ea", action="store_true", help="skip the EA runs")
+    ap.add_argument("--ea-only", action="store_true", help="run (and re-score) only the EA runs")
     ap.add_argument("--out", type=Path, default=Path("runs/compare-optimisers"))
     ap.add_argument("--screening-check", action="store_true", help="only the short-horizon ranking check")
     ap.add_argument(
@@ -399,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
                 ea = None if args.no_ea else run_ea_cell(problem, d, seed, args.evals, args.threads)
                 ea_final = rescore(problem, ea["final"]) if ea else None
                 ea_curve = curve_points(problem, ea, budget, rescore) if ea else []
-                for variant in args.variants:
+                for variant in [] if args.ea_only else args.variants:
                     new = run_new_cell(problem, d, seed, args.evals, args.threads, variant)
                     new_final = rescore(problem, new["final"])
                     new_curve = curve_points(problem, new, budget, rescore)
