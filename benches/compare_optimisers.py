@@ -59,6 +59,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "late-swap": {"late_weights": (1.0, 0.0, 2.0, 1.0)},
     "striped": {"striped_start": True, "n_start": 100},
     "pool4": {"elite_pool": 4},
+    "surr60": {"surrogate_pool": 60},
 }
 
 

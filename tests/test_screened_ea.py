@@ -155,6 +155,7 @@ class _Recorder:
         {"late_weights": (0.0, 0.0, 1.0, 0.0), "adaptive": True},
         {"striped_start": True, "n_start": 12},
         {"elite_pool": 3, "close_z": 3.0},
+        {"surrogate_pool": 15, "lam": 5},
     ],
 )
 def test_budget_and_streams(
@@ -265,7 +266,14 @@ class CrashError(Exception):
 
 @pytest.mark.parametrize(
     "changes",
-    [{}, {"adaptive": True}, {"merge_top": 3}, {"late_weights": (0.0, 1.0, 3.0, 0.0)}, {"elite_pool": 3}],
+    [
+        {},
+        {"adaptive": True},
+        {"merge_top": 3},
+        {"late_weights": (0.0, 1.0, 3.0, 0.0)},
+        {"elite_pool": 3},
+        {"surrogate_pool": 9},
+    ],
 )
 def test_resume_after_an_exception_equals_an_uninterrupted_run(
     problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, changes: dict[str, Any]

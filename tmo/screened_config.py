@@ -73,6 +73,9 @@ class ScreenedEAConfig:
             promotion rate, counts decaying by :data:`tmo.screened_ea.ADAPT_DECAY` per iteration.
         p_mutation: p of the geometric number of elementary changes of every operator (mean ``1 / p``).
         neighbours: Nearest chutes a ``swap`` partner is drawn from.
+        surrogate_pool: Make this many children per iteration and screen the ``lam`` that the surrogate
+            (:mod:`tmo.surrogate`, fitted online to the screened children) ranks best (0: off, else
+            more than ``lam``).
         greedy_init: Put the min-dist and cluster greedy mappings into the start population.
         striped_start: Build the start population's other mappings as striped mappings
             (:mod:`tmo.mapping.striped`, parameters drawn at random) instead of sampling them.
@@ -103,6 +106,7 @@ class ScreenedEAConfig:
     adaptive: bool = False
     p_mutation: float = 0.5
     neighbours: int = 8
+    surrogate_pool: int = 0
     greedy_init: bool = True
     striped_start: bool = False
     seed: int = 0
@@ -145,6 +149,13 @@ class ScreenedEAConfig:
         if self.p_mutation > 1:
             raise ConfigError(f"invalid screened-EA parameter p_mutation = {self.p_mutation}: use <= 1")
         _int("neighbours", self.neighbours, 1, "use at least 1 nearest chute")
+        if self.surrogate_pool != 0:
+            _int(
+                "surrogate_pool",
+                self.surrogate_pool,
+                self.lam + 1,
+                f"use 0 (off) or more than lam = {self.lam}",
+            )
         if not isinstance(self.reuse_screen, bool):
             raise ConfigError(
                 f"invalid screened-EA parameter reuse_screen = {self.reuse_screen!r}: use a bool"

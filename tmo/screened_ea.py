@@ -60,6 +60,7 @@ from tmo.mutation import initial_population
 from tmo.runs import RunFolder, resume_config
 from tmo.screened_config import ScreenedEAConfig
 from tmo.screened_ops import MERGED, OPERATORS, Operators, merge_changes
+from tmo.surrogate import GeoFeatures, RidgeSurrogate
 
 __all__ = ["KIND", "ScreenedEAConfig", "ScreenedResult", "run_screened_ea"]
 
@@ -138,6 +139,39 @@ class _Sims:
         return np.asarray(tp, dtype=np.float64)
 
 
+class _Ranker:
+    """The surrogate of ``surrogate_pool``: picks the children to screen and learns from their screening."""
+
+    def __init__(self, problem: Problem, config: ScreenedEAConfig) -> None:
+        self.feats, self.lam = GeoFeatures(problem), config.lam
+        self.model = RidgeSurrogate(min_rows=4 * config.lam)
+        self._key: bytes | None = None
+        self._rows = np.zeros(0)
+
+    def select(
+        self, parent: IntArray, thetas: IntArray, ops_used: list[int]
+    ) -> tuple[IntArray, list[int], npt.NDArray[np.float64]]:
+        """The ``lam`` children ranked best (the first ``lam`` until the model is fitted), in row order.
+
+        Returns them with their operators and feature differences to ``parent``.
+        """
+        if parent.tobytes() != self._key:
+            self._key, self._rows = parent.tobytes(), self.feats.per_destination(parent)
+        deltas = np.array([self.feats.child_delta(parent, self._rows, t) for t in thetas])
+        if self.model.ready() and len(thetas) > self.lam:
+            keep = np.sort(np.argsort(-self.model.predict(deltas), kind="stable")[: self.lam])
+        else:
+            keep = np.arange(min(self.lam, len(thetas)))
+        return thetas[keep], [ops_used[int(i)] for i in keep], deltas[keep]
+
+    def learn(
+        self, deltas: npt.NDArray[np.float64], screened: npt.NDArray[np.float64], parent: float
+    ) -> None:
+        """Adds the screened children: feature differences against throughput differences to the parent."""
+        for d, y in zip(deltas, screened, strict=True):
+            self.model.add(d, float(y) - parent)
+
+
 def _worst_cost(problem: Problem, config: ScreenedEAConfig, first: bool) -> int:
     """The most timesteps one iteration (``first``: the start) can spend."""
     t = problem.horizon
@@ -157,12 +191,16 @@ def _children(
     ops: Operators,
     weights: list[float],
     rng: np.random.Generator,
+    count: int | None = None,
 ) -> tuple[IntArray, list[int]]:
-    """``lam`` distinct repaired children of ``parent`` (fewer if redrawing fails) and their operators."""
+    """``count`` (None: ``lam``) distinct repaired children of ``parent`` and their operators.
+
+    Fewer if redrawing fails.
+    """
     seen = {parent.tobytes()}
     kids: list[IntArray] = []
     used: list[int] = []
-    for _ in range(config.lam):
+    for _ in range(config.lam if count is None else count):
         for _try in range(_REDRAWS):
             op = ops.choose(weights, rng)
             child = ops.mutate(parent, OPERATORS[op], rng)
@@ -342,6 +380,8 @@ def run_screened_ea(
     incumbents: list[tuple[int, int, IntArray]] = []
     done, prior_s, next_index, timesteps = 0, 0.0, 0, 0
     credit = [[0.0, 0.0] for _ in OPERATORS]  # (tried, promoted) per operator, decaying
+    ranker = _Ranker(problem, config) if config.surrogate_pool else None
+    deltas = np.zeros((0, 0))
     if loaded is not None:
         state, history = loaded
         missing = [k for k in _STATE_KEYS if k not in state]
@@ -355,6 +395,8 @@ def run_screened_ea(
         incumbents = [(int(t), int(e), np.asarray(th, dtype=np.int64)) for t, e, th in state["incumbents"]]
         credit = [[float(a), float(b)] for a, b in state["credit"]]
         pool = [(np.asarray(th, dtype=np.int64), [float(x) for x in r]) for th, r in state.get("pool", [])]
+        if ranker is not None and state.get("surrogate") is not None:
+            ranker.model.load(state["surrogate"])
         folder.write_history(history)
     sims = _Sims(problem, config, next_index, timesteps, executor)
     bar = tqdm(
@@ -393,8 +435,13 @@ def run_screened_ea(
                     ops,
                     _op_weights(config, credit, sims.timesteps / config.budget),
                     rng,
+                    count=config.surrogate_pool or None,
                 )
+                if ranker is not None:
+                    thetas, ops_used, deltas = ranker.select(inc, thetas, ops_used)
             screen = sims.run(thetas, config.screen_sims, screen=True)
+            if ranker is not None and not first:
+                ranker.learn(deltas, screen.mean(axis=1), float(np.mean(inc_sims)))
             done += len(thetas)
             order, runs = _promote(thetas, screen, sims, config)
             cands, cand_ops = thetas[order], [ops_used[int(i)] for i in order]
@@ -460,6 +507,7 @@ def run_screened_ea(
                 "incumbents": [(t, e, [int(x) for x in th]) for t, e, th in incumbents],
                 "credit": credit,
                 "pool": [([int(x) for x in th], list(r)) for th, r in pool],
+                "surrogate": None if ranker is None else ranker.model.state(),
             }
             folder.save_checkpoint(state, history)
             if accepted or reverted:
