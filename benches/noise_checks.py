@@ -1,4 +1,4 @@
-"""Checks of ideas against simulation noise for the screened EA (docs/optimisers.md, issue 7).
+"""Checks of ideas against simulation noise for the screened EA (docs/screened_ea_measurements.md, issue 7).
 
 1. **Common random numbers**: is a mapping's throughput correlated with its mutants' when both are simulated
    with the same random streams (master seed and row index)? If it were, paired comparisons would need fewer
