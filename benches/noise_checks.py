@@ -15,6 +15,14 @@
    (:mod:`tmo.mapping.striped`, parameters drawn as the screened EA's ``striped_start`` draws them), 10
    sampled ones and the two greedy ones, 2 simulations each; the 6 best striped ones get 10 fresh
    simulations. How good a constructed start is, and which stripe parameters the floor favours.
+5. **The geometric surrogate** (``--check geo``): 12 children per operator of the final incumbent of each run
+   given, 4 simulations each (the incumbent 16); a linear fit of child minus incumbent on the differences of
+   :class:`tmo.surrogate.GeoFeatures`, fitted on the other runs' children, ranks each run's children
+   (Spearman correlation, overall and per operator).
+6. **A directed move** (``--check directed``): the final incumbent of each run given is simulated 8 times
+   with ``record_usage``; 12 children each give one chute to a destination drawn in proportion to its
+   recirculations, taken from a destination with at least two chutes and a lower recirculation share (the
+   chute drawn in proportion to ``1 / (1 + drops)``); each child is simulated 8 times, the incumbent 16.
 
 Example::
 
@@ -22,6 +30,8 @@ Example::
         runs/cmp/paper/setup1/seed1/default
     python benches/noise_checks.py --check children --setup 2 --runs runs/cmp/paper/setup2/seed1/default
     python benches/noise_checks.py --check striped --setup 2
+    python benches/noise_checks.py --check geo --runs runs/cmp/paper/setup1/seed{0,1,2}/default
+    python benches/noise_checks.py --check directed --runs runs/cmp/paper/setup1/seed1/default
 """
 
 from __future__ import annotations
@@ -38,6 +48,7 @@ import tmo
 import tmo.mutation
 from tmo.mapping.striped import striped_draws
 from tmo.screened_ops import OPERATORS, Operators
+from tmo.surrogate import FEATURES, GeoFeatures
 
 
 def crn_check(problem: tmo.Problem, threads: int) -> None:
@@ -146,6 +157,71 @@ def children_check(problem: tmo.Problem, run: Path, threads: int, n_kids: int = 
         print(f"  {op}: mean {mine.mean():+.3f}; best four {best}")
 
 
+def geo_check(
+    problem: tmo.Problem, runs: list[Path], threads: int, per_op: int = 12, n_sims: int = 4
+) -> None:
+    feats, ops, rng = GeoFeatures(problem), Operators(problem), np.random.default_rng(5)
+    xs, ys, ops_of, group = [], [], [], []
+    for g, run in enumerate(runs):
+        inc = np.load(run / "best.npy").astype(np.int64)
+        used = [op for op in OPERATORS for _ in range(per_op)]
+        kids = np.stack([tmo.mapping.repair_array(ops.mutate(inc, op, rng), problem) for op in used])
+        base = tmo.evaluate_batch(inc[None], problem, n_sims=16, seed=31, n_threads=threads).throughput.mean()
+        tp = tmo.evaluate_batch(kids, problem, n_sims=n_sims, seed=31, index_offset=1, n_threads=threads)
+        rows = feats.per_destination(inc)
+        xs += [feats.child_delta(inc, rows, k) for k in kids]
+        ys += list(tp.throughput.mean(axis=1) - base)
+        ops_of += used
+        group += [g] * len(kids)
+    x, y, grp, op_arr = np.array(xs), np.array(ys), np.array(group), np.array(ops_of)
+    pred = np.zeros_like(y)
+    for g in range(len(runs)):
+        train, test = grp != g, grp == g
+        coef = np.linalg.lstsq(np.c_[x[train], np.ones(train.sum())], y[train], rcond=None)[0]
+        pred[test] = np.c_[x[test], np.ones(test.sum())] @ coef
+        print(f"{runs[g]}: held-out Spearman {spearman(pred[test], y[test]):.2f}")
+    for op in OPERATORS:
+        m = op_arr == op
+        rho = spearman(pred[m], y[m])
+        print(f"  {op}: child - incumbent {y[m].mean():+.3f}, Spearman within the operator {rho:.2f}")
+    for j, name in enumerate(FEATURES):
+        print(f"  feature {name}: Spearman with child - incumbent {spearman(x[:, j], y):+.2f}")
+
+
+def directed_check(problem: tmo.Problem, run: Path, threads: int, n_kids: int = 12) -> None:
+    inc = np.load(run / "best.npy").astype(np.int64)
+    n, m = problem.n_destinations, problem.n_chutes
+    r = tmo.evaluate_batch(inc[None], problem, n_sims=8, seed=4242, n_threads=threads, record_usage=True)
+    assert r.dest_recirculated is not None
+    assert r.chute_drops is not None
+    recirc = r.dest_recirculated[0].mean(axis=0).astype(float)
+    drops = r.chute_drops[0].mean(axis=0).astype(float)
+    counts = np.bincount(inc, minlength=n)
+    share = recirc / np.maximum(recirc + np.bincount(inc, weights=drops, minlength=n), 1.0)
+    recirc[n - 1] = 0.0
+    rng = np.random.default_rng(1)
+    kids = []
+    for _ in range(n_kids):
+        d = int(rng.choice(n, p=recirc / recirc.sum()))
+        donors = (counts[inc] >= 2) & (share[inc] < share[d]) & (inc != n - 1)
+        w = np.where(donors, 1.0 / (1.0 + drops), 0.0)
+        child = inc.copy()
+        child[int(rng.choice(m, p=w / w.sum()))] = d
+        kids.append(tmo.mapping.repair_array(child, problem))
+    base = tmo.evaluate_batch(inc[None], problem, n_sims=16, seed=999, n_threads=threads).throughput[0]
+    tp = tmo.evaluate_batch(np.stack(kids), problem, n_sims=8, seed=999, index_offset=1, n_threads=threads)
+    diff = tp.throughput.mean(axis=1) - base.mean()
+    top = ", ".join(
+        f"{d} ({100 * s:.0f}%)" for d, s in sorted(enumerate(share[:-1]), key=lambda t: -t[1])[:4]
+    )
+    print(
+        f"{run}: incumbent {base.mean():.3f} +- {base.std(ddof=1) / 4:.3f}; recirculation rate "
+        f"{100 * r.recirculation_rate.mean():.2f}%; most recirculating destinations (share of their "
+        f"packages): {top}; directed children - incumbent: mean {diff.mean():+.3f}, "
+        f"{', '.join(f'{x:+.2f}' for x in diff)}"
+    )
+
+
 def striped_check(problem: tmo.Problem, threads: int, n_striped: int = 100, n_top: int = 6) -> None:
     drawn = striped_draws(problem, n_striped, np.random.default_rng(0))  # striped_population's draws
     params = [p for p, _ in drawn]
@@ -179,7 +255,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--setup", type=int, default=1)
     ap.add_argument("--preset", default="paper")
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--check", choices=["crn-surrogate", "children", "striped"], default="crn-surrogate")
+    ap.add_argument(
+        "--check",
+        choices=["crn-surrogate", "children", "striped", "geo", "directed"],
+        default="crn-surrogate",
+    )
     args = ap.parse_args(argv)
     problem = tmo.Problem.setup(args.setup, args.preset)
     if args.check == "striped":
@@ -190,6 +270,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.check == "children":
         for run in args.runs:
             children_check(problem, run, args.threads)
+        return 0
+    if args.check == "geo":
+        geo_check(problem, args.runs, args.threads)
+        return 0
+    if args.check == "directed":
+        for run in args.runs:
+            directed_check(problem, run, args.threads)
         return 0
     crn_check(problem, args.threads)
     surrogate_check(problem, args.runs, args.threads)
