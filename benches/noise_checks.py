@@ -23,6 +23,10 @@
    with ``record_usage``; 12 children each give one chute to a destination drawn in proportion to its
    recirculations, taken from a destination with at least two chutes and a lower recirculation share (the
    chute drawn in proportion to ``1 / (1 + drops)``); each child is simulated 8 times, the incumbent 16.
+7. **The surrogate online** (``--check online``): for each run of the ``surrogate_pool`` option given, its
+   surrogate's observations (from the checkpoint) are replayed: every 10 iterations the model is refitted on
+   the rows so far and predicts the next 10 iterations' screened children; prints the mean Spearman
+   correlation of prediction and screening result within an iteration, per third of the run.
 
 Example::
 
@@ -46,9 +50,10 @@ from compare_optimisers import spearman  # benches/ is on sys.path when run as a
 
 import tmo
 import tmo.mutation
+import tmo.runs
 from tmo.mapping.striped import striped_draws
 from tmo.screened_ops import OPERATORS, Operators
-from tmo.surrogate import FEATURES, GeoFeatures
+from tmo.surrogate import FEATURES, GeoFeatures, RidgeSurrogate
 
 
 def crn_check(problem: tmo.Problem, threads: int) -> None:
@@ -222,6 +227,22 @@ def directed_check(problem: tmo.Problem, run: Path, threads: int, n_kids: int = 
     )
 
 
+def online_check(run: Path, lam: int = 20) -> None:
+    loaded = tmo.runs.RunFolder.open(run).load_checkpoint()
+    if loaded is None or not loaded[0].get("surrogate"):
+        raise SystemExit(f"{run} has no surrogate observations (run with surrogate_pool)")
+    x, y = np.array(loaded[0]["surrogate"]["x"]), np.array(loaded[0]["surrogate"]["y"])
+    rhos = []
+    for start in range(4 * lam, len(y) - lam, 10 * lam):
+        model = RidgeSurrogate(min_rows=4 * lam)
+        for xi, yi in zip(x[:start], y[:start], strict=True):
+            model.add(xi, yi)
+        for k in range(start, min(start + 10 * lam, len(y) - lam + 1), lam):
+            rhos.append(spearman(model.predict(x[k : k + lam]), y[k : k + lam]))
+    thirds = np.array_split(np.array(rhos), 3)
+    print(f"{run}: {len(y)} screened children; " + ", ".join(f"{np.nanmean(t):+.2f}" for t in thirds))
+
+
 def striped_check(problem: tmo.Problem, threads: int, n_striped: int = 100, n_top: int = 6) -> None:
     drawn = striped_draws(problem, n_striped, np.random.default_rng(0))  # striped_population's draws
     params = [p for p, _ in drawn]
@@ -257,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument(
         "--check",
-        choices=["crn-surrogate", "children", "striped", "geo", "directed"],
+        choices=["crn-surrogate", "children", "striped", "geo", "directed", "online"],
         default="crn-surrogate",
     )
     args = ap.parse_args(argv)
@@ -270,6 +291,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.check == "children":
         for run in args.runs:
             children_check(problem, run, args.threads)
+        return 0
+    if args.check == "online":
+        for run in args.runs:
+            online_check(run)
         return 0
     if args.check == "geo":
         geo_check(problem, args.runs, args.threads)
