@@ -220,7 +220,13 @@ def summarise(rows: list[dict[str, Any]], out: Path, figure: Path | None = None)
     for ax, (preset, setup) in zip(axes[0], panels, strict=True):
         cell = [r for r in rows if (r["preset"], r["setup"]) == (preset, setup)]
         series: list[tuple[str, str, str, list[list[tuple[float, float]]]]] = [
-            ("EA w/ greedy init", "tab:gray", "--", [r["ea_curve"] for r in cell if r.get("ea_curve")]),
+            # one EA run per seed, whatever the number of variants compared with it
+            (
+                "EA w/ greedy init",
+                "tab:gray",
+                "--",
+                list({r["seed"]: r["ea_curve"] for r in cell if r.get("ea_curve")}.values()),
+            ),
         ]
         for variant in sorted({r["variant"] for r in cell}):
             name = "screened EA" + ("" if variant == "default" else f" ({variant})")
