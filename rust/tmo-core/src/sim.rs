@@ -173,10 +173,11 @@ pub fn simulate(
         p.extend_from_slice(&pos);
         p
     });
-    let mut dest_recirculated = opts.record_usage.then(|| vec![0u32; n_dest]);
-    let mut chute_drops = opts
-        .record_usage
-        .then(|| vec![0u32; plan.dest_of_chute.len()]);
+    let mut usage = opts.record_usage.then(|| Usage {
+        dest_recirculated: vec![0; n_dest],
+        chute_drops: vec![0; plan.dest_of_chute.len()],
+        chute_closed_steps: Vec::new(), // taken from the chutes at the end
+    });
     let mut validator = check.then(|| PlanValidator::new(grid.len()));
     let mut prev = if check { pos.clone() } else { Vec::new() };
 
@@ -208,8 +209,8 @@ pub fn simulate(
                 let c = match assigner.drop_sorted(tables, v, cands, by_dist, is_open) {
                     Some(c) => c,
                     None => {
-                        if let Some(r) = dest_recirculated.as_mut() {
-                            r[d as usize] += 1;
+                        if let Some(u) = usage.as_mut() {
+                            u.dest_recirculated[d as usize] += 1;
                         }
                         let (cands, by_dist) = plan.candidates_from_workstation(n_dest - 1, ws);
                         assigner
@@ -277,8 +278,8 @@ pub fn simulate(
             match task[i] {
                 Task::Pickup => out.pickups += 1,
                 Task::Drop { dest, chute } => {
-                    if let Some(c) = chute_drops.as_mut() {
-                        c[chute as usize] += 1;
+                    if let Some(u) = usage.as_mut() {
+                        u.chute_drops[chute as usize] += 1;
                     }
                     if !cfg.reserve_on_assignment {
                         chutes.add_package(chute);
@@ -318,13 +319,10 @@ pub fn simulate(
         }
     }
     PLANNER.with(|p| *p.borrow_mut() = Some(pibt));
-    if let (Some(dest_recirculated), Some(chute_drops)) = (dest_recirculated, chute_drops) {
-        out.usage = Some(Usage {
-            dest_recirculated,
-            chute_drops,
-            chute_closed_steps: chutes.closed_steps_by_chute().to_vec(),
-        });
+    if let Some(u) = usage.as_mut() {
+        u.chute_closed_steps = chutes.closed_steps_by_chute().to_vec();
     }
+    out.usage = usage;
     out.closures = chutes.closures;
     out.closed_chute_steps = chutes.closed_steps;
     out.visits = visits;
