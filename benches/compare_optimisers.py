@@ -374,8 +374,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--evals", type=int, default=2000, help="the EA's evaluated mappings (x 5 simulations)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--variants", nargs="+", default=["default"], choices=sorted(VARIANTS))
-    ap.add_argument("--no-ea", action="store_true", help="skip the EA runs")
-    ap.add_argument("--ea-only", action="store_true", help="run (and re-score) only the EA runs")
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument("--no-ea", action="store_true", help="skip the EA runs")
+    which.add_argument("--ea-only", action="store_true", help="run (and re-score) only the EA runs")
     ap.add_argument("--out", type=Path, default=Path("runs/compare-optimisers"))
     ap.add_argument("--screening-check", action="store_true", help="only the short-horizon ranking check")
     ap.add_argument(
