@@ -60,6 +60,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "striped": {"striped_start": True, "n_start": 100},
     "pool4": {"elite_pool": 4},
     "surr60": {"surrogate_pool": 60},
+    "cv": {"control_variates": True},
 }
 
 

@@ -512,7 +512,9 @@ def evaluate_batch(
         record_usage: Also return uint32 ``"dest_recirculated"`` ``[B, n_sims, N]`` (drops of each
             destination sent to recirculation because all its chutes were closed), ``"chute_drops"``
             ``[B, n_sims, M]`` (packages dropped into each chute) and ``"chute_closed_steps"``
-            ``[B, n_sims, M]`` (closed steps of each chute, cut at T).
+            ``[B, n_sims, M]`` (closed steps of each chute, cut at T), and float64 ``"chute_noise_excess"``
+            and ``"chute_noise_excess_late"`` ``[B, n_sims, M]`` (per chute, the sum over its closures of the
+            drawn closed-time noise minus its mean, and the same weighted by ``(T - t) / T``).
 
     Returns:
         ``[B, n_sims]`` arrays: int64 ``"pickups"``, ``"sorted"``, ``"recirculated"``, ``"closures"``,

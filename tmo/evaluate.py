@@ -49,6 +49,11 @@ class BatchResult:
             its chutes were closed (counted when assigned), if usage was recorded.
         chute_drops: ``[B, n_sims, M]`` packages dropped into each chute, if usage was recorded.
         chute_closed_steps: ``[B, n_sims, M]`` closed steps of each chute (cut at T), if usage was recorded.
+        chute_noise_excess: ``[B, n_sims, M]`` float64, per chute the sum over its closures of the drawn
+            closed-time noise minus the noise's mean (mean 0 for every mapping; :mod:`tmo.controls`), if usage
+            was recorded.
+        chute_noise_excess_late: ``[B, n_sims, M]`` float64, the same with each closure weighted by the
+            share of the horizon left when it closed, ``(T - t) / T``, if usage was recorded.
     """
 
     pickups: IntArray
@@ -67,6 +72,8 @@ class BatchResult:
     dest_recirculated: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
     chute_drops: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
     chute_closed_steps: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
+    chute_noise_excess: FloatArray | None = field(default=None, repr=False)
+    chute_noise_excess_late: FloatArray | None = field(default=None, repr=False)
 
     @property
     def n_mappings(self) -> int:
@@ -167,7 +174,8 @@ def evaluate_batch(
         check_plan: Check every step with the plan validator (raises :class:`tmo.errors.InternalError` on a
             violation, which would be a bug).
         record_usage: Also return where the packages went: ``dest_recirculated`` per destination,
-            ``chute_drops`` and ``chute_closed_steps`` per chute.
+            ``chute_drops``, ``chute_closed_steps``, ``chute_noise_excess`` and ``chute_noise_excess_late``
+            per chute.
         executor: A :class:`concurrent.futures.Executor` (a ``ProcessPoolExecutor``, a Dask
             ``Client.get_executor()``) to run the batch on, in chunks; None runs it here. ``n_threads`` is
             then the threads per chunk (None: each worker decides, see :func:`tmo.parallel.worker_threads`).

@@ -76,6 +76,9 @@ class ScreenedEAConfig:
         surrogate_pool: Make this many children per iteration and screen the ``lam`` that the surrogate
             (:mod:`tmo.surrogate`, fitted online to the screened children) ranks best (0: off, else
             more than ``lam``).
+        control_variates: Subtract from every simulated throughput the part explained by the closed-time
+            noise that simulation drew (:mod:`tmo.controls`; the coefficients fitted online). The estimates
+            stay unbiased and their variance drops. Nothing changes when ``closed_noise_mean`` is 0.
         greedy_init: Put the min-dist and cluster greedy mappings into the start population.
         striped_start: Build the start population's other mappings as striped mappings
             (:mod:`tmo.mapping.striped`, parameters drawn at random) instead of sampling them.
@@ -107,6 +110,7 @@ class ScreenedEAConfig:
     p_mutation: float = 0.5
     neighbours: int = 8
     surrogate_pool: int = 0
+    control_variates: bool = False
     greedy_init: bool = True
     striped_start: bool = False
     seed: int = 0
@@ -162,6 +166,10 @@ class ScreenedEAConfig:
             )
         if not isinstance(self.adaptive, bool):
             raise ConfigError(f"invalid screened-EA parameter adaptive = {self.adaptive!r}: use a bool")
+        if not isinstance(self.control_variates, bool):
+            raise ConfigError(
+                f"invalid screened-EA parameter control_variates = {self.control_variates!r}: use a bool"
+            )
         if not isinstance(self.striped_start, bool):
             raise ConfigError(
                 f"invalid screened-EA parameter striped_start = {self.striped_start!r}: use a bool"

@@ -54,6 +54,7 @@ from tqdm import tqdm
 from tmo._core import Problem
 from tmo.ea import OptimResult
 from tmo.errors import ClusterError, ConfigError, TmoIOError
+from tmo.controls import ControlVariate, noise_controls
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import initial_population
@@ -120,11 +121,12 @@ class _Sims:
         self.screen = problem if h is None or h == problem.horizon else problem.replace(horizon=h)
         self.config = config
         self.next_index, self.timesteps, self.sim_s = next_index, timesteps, 0.0
+        self.cv = ControlVariate() if config.control_variates else None
 
     def run(self, thetas: IntArray, n_sims: int, *, screen: bool = False) -> npt.NDArray[np.float64]:
         prob = self.screen if screen else self.full
         t0 = time.monotonic()
-        tp = evaluate_batch(
+        res = evaluate_batch(
             thetas,
             prob,
             n_sims=n_sims,
@@ -132,11 +134,19 @@ class _Sims:
             index_offset=self.next_index,
             n_threads=self.config.n_threads,
             executor=self.executor,
-        ).throughput
+            record_usage=self.cv is not None,
+        )
         self.sim_s += time.monotonic() - t0
         self.next_index += len(thetas)
         self.timesteps += len(thetas) * n_sims * prob.horizon
-        return np.asarray(tp, dtype=np.float64)
+        tp = np.asarray(res.throughput, dtype=np.float64)
+        if self.cv is None or (screen and prob is not self.full):
+            return tp
+        assert res.chute_noise_excess is not None and res.chute_noise_excess_late is not None
+        x = noise_controls(prob, thetas, res.chute_noise_excess, res.chute_noise_excess_late)
+        adjusted = self.cv.adjust(tp, x)  # with the coefficients fitted before this batch
+        self.cv.update(tp, x)
+        return adjusted
 
 
 class _Ranker:
@@ -399,6 +409,8 @@ def run_screened_ea(
             ranker.model.load(state["surrogate"])
         folder.write_history(history)
     sims = _Sims(problem, config, next_index, timesteps, executor)
+    if loaded is not None and sims.cv is not None and loaded[0].get("controls") is not None:
+        sims.cv.load(loaded[0]["controls"])
     bar = tqdm(
         total=config.budget,
         initial=timesteps,
@@ -508,6 +520,7 @@ def run_screened_ea(
                 "credit": credit,
                 "pool": [([int(x) for x in th], list(r)) for th, r in pool],
                 "surrogate": None if ranker is None else ranker.model.state(),
+                "controls": None if sims.cv is None else sims.cv.state(),
             }
             folder.save_checkpoint(state, history)
             if accepted or reverted:

@@ -19,6 +19,9 @@ pub struct Chutes {
     base_time: Vec<f64>,
     closed: Vec<u32>,
     closed_steps_by: Vec<u32>,
+    noise_excess: Vec<f64>,
+    noise_excess_late: Vec<f64>,
+    noise_mean: f64,
     touched: Vec<u32>,
     is_touched: Vec<bool>,
     capacity: u32,
@@ -42,6 +45,9 @@ impl Chutes {
             base_time,
             closed: Vec::new(),
             closed_steps_by: vec![0; m],
+            noise_excess: vec![0.0; m],
+            noise_excess_late: vec![0.0; m],
+            noise_mean,
             touched: Vec::new(),
             is_touched: vec![false; m],
             capacity,
@@ -66,6 +72,12 @@ impl Chutes {
     /// Closed steps of each chute so far (each closure counts its closed time, cut at the horizon).
     pub fn closed_steps_by_chute(&self) -> &[u32] {
         &self.closed_steps_by
+    }
+
+    /// Per chute: the sum of (drawn noise - noise mean) over its closures, and the same weighted by the share of
+    /// the horizon left at each closure.
+    pub fn noise_excess_by_chute(&self) -> (&[f64], &[f64]) {
+        (&self.noise_excess, &self.noise_excess_late)
     }
 
     /// Counts one package into chute `c`.
@@ -102,6 +114,9 @@ impl Chutes {
             self.is_touched[c] = false;
             if self.open[c] && !self.recirc[c] && self.count[c] >= self.capacity {
                 let eps = self.noise.map_or(0.0, |e| e.sample(rng));
+                let ex = eps - self.noise_mean;
+                self.noise_excess[c] += ex;
+                self.noise_excess_late[c] += ex * (horizon - t) as f64 / horizon as f64;
                 let s = (self.base_time[c] + eps)
                     .floor()
                     .max(0.0)

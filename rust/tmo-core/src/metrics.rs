@@ -2,7 +2,7 @@
 //! section 4.
 
 /// Result of one simulation.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimOutcome {
     /// Timesteps simulated (T).
     pub horizon: u32,
@@ -25,7 +25,7 @@ pub struct SimOutcome {
 }
 
 /// Where the packages of one simulation went: per destination and per chute.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Usage {
     /// Drop tasks of each destination that went to a recirculation chute because all of the destination's
     /// chutes were closed (`N` entries; the recirculation destination's own entry stays 0).
@@ -34,6 +34,12 @@ pub struct Usage {
     pub chute_drops: Vec<u32>,
     /// Closed steps of each chute: the drawn closed time of each of its closures, cut at T (`M` entries).
     pub chute_closed_steps: Vec<u32>,
+    /// Sum over each chute's closures of its drawn closed-time noise minus the noise's mean (`M` entries). Each
+    /// term has mean 0 whatever happened before it, so the sum has mean 0 for every mapping: a control variate.
+    pub chute_noise_excess: Vec<f64>,
+    /// The same, each closure's term weighted by the share of the horizon left when it closed, `(T - t) / T`
+    /// (`M` entries; mean 0 too).
+    pub chute_noise_excess_late: Vec<f64>,
 }
 
 fn ratio(a: u64, b: u64) -> f64 {

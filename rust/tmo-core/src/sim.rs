@@ -177,6 +177,8 @@ pub fn simulate(
         dest_recirculated: vec![0; n_dest],
         chute_drops: vec![0; plan.dest_of_chute.len()],
         chute_closed_steps: Vec::new(), // taken from the chutes at the end
+        chute_noise_excess: Vec::new(),
+        chute_noise_excess_late: Vec::new(),
     });
     let mut validator = check.then(|| PlanValidator::new(grid.len()));
     let mut prev = if check { pos.clone() } else { Vec::new() };
@@ -321,6 +323,9 @@ pub fn simulate(
     PLANNER.with(|p| *p.borrow_mut() = Some(pibt));
     if let Some(u) = usage.as_mut() {
         u.chute_closed_steps = chutes.closed_steps_by_chute().to_vec();
+        let (ex, late) = chutes.noise_excess_by_chute();
+        u.chute_noise_excess = ex.to_vec();
+        u.chute_noise_excess_late = late.to_vec();
     }
     out.usage = usage;
     out.closures = chutes.closures;

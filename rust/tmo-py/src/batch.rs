@@ -101,6 +101,25 @@ pub fn evaluate_batch<'py>(
         out.set_item("chute_drops", usage(|u| &u.chute_drops, m).into_pyarray(py))?;
         let closed = usage(|u| &u.chute_closed_steps, m);
         out.set_item("chute_closed_steps", closed.into_pyarray(py))?;
+        let usage_f = |pick: fn(&tmo_core::metrics::Usage) -> &Vec<f64>| {
+            let v: Vec<f64> = res
+                .outcomes
+                .iter()
+                .flat_map(|o| {
+                    o.usage
+                        .as_ref()
+                        .map(|u| pick(u).clone())
+                        .unwrap_or_default()
+                })
+                .collect();
+            Array3::from_shape_vec((b, s, m), v).expect("usage")
+        };
+        out.set_item(
+            "chute_noise_excess",
+            usage_f(|u| &u.chute_noise_excess).into_pyarray(py),
+        )?;
+        let late = usage_f(|u| &u.chute_noise_excess_late);
+        out.set_item("chute_noise_excess_late", late.into_pyarray(py))?;
     }
     if record_positions {
         let (t, a) = (
