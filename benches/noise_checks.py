@@ -27,6 +27,11 @@
    surrogate's observations (from the checkpoint) are replayed: every 10 iterations the model is refitted on
    the rows so far and predicts the next 10 iterations' screened children; prints the mean Spearman
    correlation of prediction and screening result within an iteration, per third of the run.
+8. **Control variates** (``--check controls``): for each run given, four of its incumbents (the 6th, the 31st,
+   the middle one and the last, from ``incumbents.csv``) are simulated 300 times with ``record_usage``; the
+   coefficients of throughput on the five :mod:`tmo.controls` controls are fitted on each incumbent's
+   simulations and applied to every incumbent's; prints the share of the throughput's variance each fit takes
+   out of each incumbent (the diagonal is in-sample, the rest is what an online fit gets).
 
 Example::
 
@@ -36,6 +41,7 @@ Example::
     python benches/noise_checks.py --check striped --setup 2
     python benches/noise_checks.py --check geo --runs runs/cmp/paper/setup1/seed{0,1,2}/default
     python benches/noise_checks.py --check directed --runs runs/cmp/paper/setup1/seed1/default
+    python benches/noise_checks.py --check controls --setup 2 --runs runs/cmp/paper/setup2/seed1/default
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ from compare_optimisers import spearman  # benches/ is on sys.path when run as a
 import tmo
 import tmo.mutation
 import tmo.runs
+from tmo.controls import noise_controls
 from tmo.mapping.striped import striped_draws
 from tmo.screened_ops import OPERATORS, Operators
 from tmo.surrogate import FEATURES, GeoFeatures, RidgeSurrogate
@@ -227,6 +234,26 @@ def directed_check(problem: tmo.Problem, run: Path, threads: int, n_kids: int = 
     )
 
 
+def controls_check(problem: tmo.Problem, run: Path, threads: int, n_sims: int = 300) -> None:
+    rows = (run / "incumbents.csv").read_text().splitlines()[1:]
+    picks = sorted({min(i, len(rows) - 1) for i in (5, 30, len(rows) // 2, len(rows) - 1)})
+    thetas = np.stack([np.array(rows[i].split(",")[2].split(), dtype=np.int64) for i in picks])
+    r = tmo.evaluate_batch(thetas, problem, n_sims=n_sims, seed=999, n_threads=threads, record_usage=True)
+    assert r.chute_noise_excess is not None
+    assert r.chute_noise_excess_late is not None
+    x = noise_controls(problem, thetas, r.chute_noise_excess, r.chute_noise_excess_late)
+    y = np.asarray(r.throughput, dtype=np.float64)
+    xc, yc = x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True)
+    betas = [np.linalg.lstsq(xc[b], yc[b], rcond=None)[0] for b in range(len(picks))]
+    print(f"{run}: share of the variance taken out, fitted on incumbent j (columns) and applied to i (rows)")
+    for b, i in enumerate(picks):
+        cut = [1.0 - float(np.var(yc[b] - xc[b] @ beta)) / float(np.var(yc[b])) for beta in betas]
+        print(
+            f"  incumbent {i + 1:3d}: mean {y[b].mean():.3f}, sd {y[b].std(ddof=1):.3f}; "
+            + " ".join(f"{c:.2f}" for c in cut)
+        )
+
+
 def online_check(run: Path, lam: int = 20) -> None:
     loaded = tmo.runs.RunFolder.open(run).load_checkpoint()
     if loaded is None or not loaded[0].get("surrogate"):
@@ -278,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument(
         "--check",
-        choices=["crn-surrogate", "children", "striped", "geo", "directed", "online"],
+        choices=["crn-surrogate", "children", "striped", "geo", "directed", "online", "controls"],
         default="crn-surrogate",
     )
     args = ap.parse_args(argv)
@@ -295,6 +322,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.check == "online":
         for run in args.runs:
             online_check(run)
+        return 0
+    if args.check == "controls":
+        for run in args.runs:
+            controls_check(problem, run, args.threads)
         return 0
     if args.check == "geo":
         geo_check(problem, args.runs, args.threads)

@@ -1,17 +1,18 @@
 """Control variates: taking the closed-time noise a simulation happened to draw out of its throughput.
 
-With preset ``paper`` every chute closure draws an exponential noise ``eps`` (mean ``closed_noise_mean``) on top
-of its closed time (SPEC section 4). A simulation whose closures drew long noises loses throughput to closed
-chutes; one that drew short ones gains. That part of a throughput's noise is visible: the simulator records,
-per chute, ``sum(eps - mean)`` over its closures and the same sum with each term weighted by the share of the
-horizon left, ``(T - t) / T`` (``record_usage=True``: ``chute_noise_excess`` and ``chute_noise_excess_late``).
-Each term has mean 0 whatever happened before it, so any sum of them with weights fixed before the draw has
-mean 0 for every mapping, and ``y - beta . x`` is an unbiased estimate of the mapping's mean throughput with a
-smaller variance when ``beta`` is near the regression coefficient of ``y`` on ``x`` (a control variate).
+With preset ``paper`` every chute closure draws an exponential noise ``eps`` (mean ``closed_noise_mean``) on
+top of its closed time (SPEC section 4). A simulation whose closures drew long noises loses throughput to
+closed chutes; one that drew short ones gains. That part of a throughput's noise is visible: the simulator
+records, per chute, ``sum(eps - mean)`` over its closures and the same sum with each term weighted by the
+share of the horizon left, ``(T - t) / T`` (``record_usage=True``: ``chute_noise_excess`` and
+``chute_noise_excess_late``). Each term has mean 0 whatever happened before it, so any sum of them with
+weights fixed before the draw has mean 0 for every mapping, and ``y - beta . x`` is an unbiased estimate of
+the mapping's mean throughput with a smaller variance when ``beta`` is near the regression coefficient of
+``y`` on ``x`` (a control variate).
 
 :func:`noise_controls` builds five such sums per simulation (``v_d`` the weights over all N entries, ``c_d``
-the destination's chutes, ``e_d`` / ``l_d`` the destination's chutes' plain / late-weighted sums, recirculation
-left out; all divided by 10^4):
+the destination's chutes, ``e_d`` / ``l_d`` the destination's chutes' plain / late-weighted sums,
+recirculation left out; all divided by 10^4):
 
 0. ``sum_d e_d`` (all noise);
 1. ``sum_d l_d`` (late-weighted);

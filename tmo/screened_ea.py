@@ -52,9 +52,9 @@ import numpy.typing as npt
 from tqdm import tqdm
 
 from tmo._core import Problem
+from tmo.controls import ControlVariate, noise_controls
 from tmo.ea import OptimResult
 from tmo.errors import ClusterError, ConfigError, TmoIOError
-from tmo.controls import ControlVariate, noise_controls
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping, check_feasible, repair_array
 from tmo.mutation import initial_population
@@ -142,7 +142,8 @@ class _Sims:
         tp = np.asarray(res.throughput, dtype=np.float64)
         if self.cv is None or (screen and prob is not self.full):
             return tp
-        assert res.chute_noise_excess is not None and res.chute_noise_excess_late is not None
+        assert res.chute_noise_excess is not None
+        assert res.chute_noise_excess_late is not None
         x = noise_controls(prob, thetas, res.chute_noise_excess, res.chute_noise_excess_late)
         adjusted = self.cv.adjust(tp, x)  # with the coefficients fitted before this batch
         self.cv.update(tp, x)

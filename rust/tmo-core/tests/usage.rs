@@ -105,3 +105,46 @@ fn usage_adds_up_to_the_totals_and_changes_nothing_else() {
         }
     }
 }
+
+#[test]
+fn noise_excess_bounds_the_closed_steps_and_is_zero_without_noise() {
+    let f: Arc<Floor> = Arc::new(small_spec().floor().unwrap());
+    let (m, n) = (f.n_chutes(), 6);
+    for noise in [0.0, 25.0] {
+        let cfg = SimConfig {
+            chute_capacity: 3,
+            closed_base: 30.0,
+            closed_coef: 0.0,
+            closed_noise_mean: noise,
+            ..SimConfig::default()
+        };
+        let pr = problem(&f, n, 20, 300, None, cfg);
+        let th = check(&mapping(m, n), &pr, None).unwrap();
+        let plan = MappingPlan::new(&f, &th, n);
+        let (mut total, mut sq) = (0.0f64, 0.0f64);
+        let sims = 100;
+        for sim in 0..sims {
+            let out = simulate(&pr, &plan, sim_rng(9, 0, sim), checked()).unwrap();
+            let u = out.usage.expect("usage recorded");
+            assert_eq!(u.chute_noise_excess.len(), m);
+            assert_eq!(u.chute_noise_excess_late.len(), m);
+            let ex: f64 = u.chute_noise_excess.iter().sum();
+            if noise == 0.0 {
+                assert!(u.chute_noise_excess.iter().all(|&x| x == 0.0));
+                assert!(u.chute_noise_excess_late.iter().all(|&x| x == 0.0));
+            }
+            assert_eq!(u.chute_noise_excess[m - 1], 0.0, "recirculation chutes never close");
+            // every closure lasts floor(30 + eps) <= 30 + eps steps, fewer when cut at T
+            let upper = out.closures as f64 * (30.0 + noise) + ex;
+            assert!(out.closed_chute_steps as f64 <= upper + 1e-9);
+            total += ex;
+            sq += ex * ex;
+        }
+        if noise > 0.0 {
+            let mean = total / sims as f64;
+            let sd = (sq / sims as f64 - mean * mean).sqrt();
+            assert!(sd > 0.0);
+            assert!(mean.abs() < 4.0 * sd / (sims as f64).sqrt(), "mean {mean}, sd {sd}");
+        }
+    }
+}
