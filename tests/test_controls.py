@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -122,7 +123,9 @@ def test_screened_ea_with_control_variates_resumes_exactly(
 ) -> None:
     config = dataclasses.replace(SMALL, control_variates=True)
     full = run_screened_ea(closing, config, out=tmp_path / "full", progress=False)
-    off = run_screened_ea(closing, SMALL, out=tmp_path / "off", progress=False)
+    off = run_screened_ea(
+        closing, dataclasses.replace(SMALL, control_variates=False), out=tmp_path / "off", progress=False
+    )
     assert [r["best"] for r in full.history] != [r["best"] for r in off.history]
     state = tmo.runs.RunFolder.open(tmp_path / "full").load_checkpoint()
     assert state is not None
@@ -153,3 +156,25 @@ def test_screened_ea_with_control_variates_resumes_exactly(
 def test_control_variates_is_a_bool() -> None:
     with pytest.raises(tmo.ConfigError, match="control_variates"):
         ScreenedEAConfig(control_variates=1)  # type: ignore[arg-type]
+
+
+def test_a_folder_from_before_control_variates_resumes_without_them(
+    closing: tmo.Problem, tmp_path: Path
+) -> None:
+    assert ScreenedEAConfig().control_variates  # on by default
+    old = dataclasses.replace(SMALL, control_variates=False)
+    a = run_screened_ea(closing, old, out=tmp_path / "run", progress=False)
+    path = tmp_path / "run" / "config.json"
+    stored = json.loads(path.read_text())
+    del stored["config"]["control_variates"]  # as written by a tmo from before the field existed
+    path.write_text(json.dumps(stored))
+    assert ScreenedEAConfig.from_dict(stored["config"]).control_variates is False
+    again = run_screened_ea(closing, old, resume=tmp_path / "run", progress=False)
+    assert again.best == a.best
+    assert again.best_throughput == a.best_throughput
+    own = run_screened_ea(closing, ScreenedEAConfig(n_threads=1), resume=tmp_path / "run", progress=False)
+    assert own.best_throughput == a.best_throughput
+    with pytest.raises(
+        tmo.ConfigError, match=r"config\.control_variates \(folder '<missing>', requested True\)"
+    ):
+        run_screened_ea(closing, SMALL, resume=tmp_path / "run", progress=False)

@@ -15,7 +15,10 @@ import tmo.screened_ea
 from tmo.screened_ea import ScreenedEAConfig, run_screened_ea
 
 T = 200
-SMALL = ScreenedEAConfig(budget=60 * T * 5, lam=6, n_promote=2, max_incumbent_sims=8, seed=3)
+# without control variates: the fake simulator below returns throughputs only, no closure noise to adjust by
+SMALL = ScreenedEAConfig(
+    budget=60 * T * 5, lam=6, n_promote=2, max_incumbent_sims=8, seed=3, control_variates=False
+)
 
 
 @pytest.fixture(scope="module")

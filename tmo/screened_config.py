@@ -13,7 +13,11 @@ import numpy as np
 from tmo.errors import ConfigError, check_int
 from tmo.screened_ops import OPERATORS
 
-__all__ = ["ScreenedEAConfig"]
+__all__ = ["EARLIER_VALUES", "ScreenedEAConfig"]
+
+#: Fields whose default is not the behaviour of the tmo that came before them, with that earlier value: a
+#: run folder written before such a field existed ran with this value, not with today's default.
+EARLIER_VALUES: dict[str, Any] = {"control_variates": False}
 
 
 def _int(name: str, value: object, low: int, fix: str) -> None:
@@ -78,7 +82,8 @@ class ScreenedEAConfig:
             more than ``lam``).
         control_variates: Subtract from every simulated throughput the part explained by the closed-time
             noise that simulation drew (:mod:`tmo.controls`; the coefficients fitted online). The estimates
-            stay unbiased and their variance drops. Nothing changes when ``closed_noise_mean`` is 0.
+            stay unbiased and their variance drops. Nothing changes when ``closed_noise_mean`` is 0. Run
+            folders from before this field existed ran without it (:data:`EARLIER_VALUES`).
         greedy_init: Put the min-dist and cluster greedy mappings into the start population.
         striped_start: Build the start population's other mappings as striped mappings
             (:mod:`tmo.mapping.striped`, parameters drawn at random) instead of sampling them.
@@ -110,7 +115,7 @@ class ScreenedEAConfig:
     p_mutation: float = 0.5
     neighbours: int = 8
     surrogate_pool: int = 0
-    control_variates: bool = False
+    control_variates: bool = True
     greedy_init: bool = True
     striped_start: bool = False
     seed: int = 0
@@ -205,8 +210,20 @@ class ScreenedEAConfig:
         return d
 
     @classmethod
+    def folder_defaults(cls) -> dict[str, Any]:
+        """What a run folder's configuration means by a missing field, as :meth:`to_dict` writes values.
+
+        The class defaults, except for the fields of :data:`EARLIER_VALUES`: a folder written before one of
+        them existed ran with the earlier behaviour.
+        """
+        return {**cls().to_dict(), **EARLIER_VALUES}
+
+    @classmethod
     def from_dict(cls, data: MappingABC[str, Any]) -> ScreenedEAConfig:
         """Rebuilds a configuration from :meth:`to_dict` output (lists become tuples).
+
+        A field of :data:`EARLIER_VALUES` that ``data`` lacks gets its earlier value (``data`` comes from a
+        run folder older than the field); other missing fields get their defaults.
 
         Raises:
             ConfigError: If ``data`` has unknown keys or a value is out of range.
@@ -217,7 +234,7 @@ class ScreenedEAConfig:
             raise ConfigError(
                 f"unknown ScreenedEAConfig field(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}"
             )
-        values = dict(data)
+        values = {**{k: v for k, v in EARLIER_VALUES.items() if k not in data}, **data}
         for key in ("operator_weights", "late_weights"):
             if isinstance(values.get(key), list):
                 values[key] = tuple(values[key])

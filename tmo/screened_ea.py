@@ -5,7 +5,10 @@ ideas for noisy evolutionary search: re-evaluating the incumbent so that its est
 noisy draws (Arnold and Beyer, "A general noise model and its effects on evolution strategy performance",
 IEEE TEC 2006), and racing, i.e. spending few simulations on every child and more only on promising ones
 (Heidrich-Meisner and Igel, "Hoeffding and Bernstein races for selecting policies in evolutionary direct
-policy search", ICML 2009).
+policy search", ICML 2009), and control variates: with ``control_variates`` every throughput has the part
+explained by the closed-time noise its simulation drew taken out (:mod:`tmo.controls`; Glasserman, "Monte
+Carlo Methods in Financial Engineering", Springer 2004, ch. 4.1), so every step below works on estimates
+with less variance and no bias.
 
 1. **Start**: the min-dist and cluster greedy mappings (``greedy_init``) plus sampled ones (striped ones,
    :mod:`tmo.mapping.striped`, with ``striped_start``), ``n_start`` in all, go through steps 3-4 below; the
@@ -378,7 +381,7 @@ def run_screened_ea(
         seed=config.seed,
         problem=problem,
         ignore=RESULT_NEUTRAL,
-        defaults=ScreenedEAConfig().to_dict(),
+        defaults=ScreenedEAConfig.folder_defaults(),
     )
     ops = Operators(problem, neighbours=config.neighbours, p=config.p_mutation)
     rng = np.random.default_rng(config.seed)

@@ -133,7 +133,11 @@ fn noise_excess_bounds_the_closed_steps_and_is_zero_without_noise() {
                 assert!(u.chute_noise_excess.iter().all(|&x| x == 0.0));
                 assert!(u.chute_noise_excess_late.iter().all(|&x| x == 0.0));
             }
-            assert_eq!(u.chute_noise_excess[m - 1], 0.0, "recirculation chutes never close");
+            assert_eq!(
+                u.chute_noise_excess[m - 1],
+                0.0,
+                "recirculation chutes never close"
+            );
             // every closure lasts floor(30 + eps) <= 30 + eps steps, fewer when cut at T
             let upper = out.closures as f64 * (30.0 + noise) + ex;
             assert!(out.closed_chute_steps as f64 <= upper + 1e-9);
@@ -144,7 +148,10 @@ fn noise_excess_bounds_the_closed_steps_and_is_zero_without_noise() {
             let mean = total / sims as f64;
             let sd = (sq / sims as f64 - mean * mean).sqrt();
             assert!(sd > 0.0);
-            assert!(mean.abs() < 4.0 * sd / (sims as f64).sqrt(), "mean {mean}, sd {sd}");
+            assert!(
+                mean.abs() < 4.0 * sd / (sims as f64).sqrt(),
+                "mean {mean}, sd {sd}"
+            );
         }
     }
 }
