@@ -83,42 +83,16 @@ pub fn evaluate_batch<'py>(
     }
     if record_usage {
         let n_dest = problem.inner.n_destinations();
-        let usage = |pick: fn(&tmo_core::metrics::Usage) -> &Vec<u32>, len: usize| {
-            let v: Vec<u32> = res
-                .outcomes
-                .iter()
-                .flat_map(|o| {
-                    o.usage
-                        .as_ref()
-                        .map(|u| pick(u).clone())
-                        .unwrap_or_default()
-                })
-                .collect();
-            Array3::from_shape_vec((b, s, len), v).expect("usage")
-        };
-        let recirc = usage(|u| &u.dest_recirculated, n_dest);
+        let outs = &res.outcomes;
+        let recirc = usage_array(outs, |u| &u.dest_recirculated, (b, s, n_dest));
         out.set_item("dest_recirculated", recirc.into_pyarray(py))?;
-        out.set_item("chute_drops", usage(|u| &u.chute_drops, m).into_pyarray(py))?;
-        let closed = usage(|u| &u.chute_closed_steps, m);
+        let drops = usage_array(outs, |u| &u.chute_drops, (b, s, m));
+        out.set_item("chute_drops", drops.into_pyarray(py))?;
+        let closed = usage_array(outs, |u| &u.chute_closed_steps, (b, s, m));
         out.set_item("chute_closed_steps", closed.into_pyarray(py))?;
-        let usage_f = |pick: fn(&tmo_core::metrics::Usage) -> &Vec<f64>| {
-            let v: Vec<f64> = res
-                .outcomes
-                .iter()
-                .flat_map(|o| {
-                    o.usage
-                        .as_ref()
-                        .map(|u| pick(u).clone())
-                        .unwrap_or_default()
-                })
-                .collect();
-            Array3::from_shape_vec((b, s, m), v).expect("usage")
-        };
-        out.set_item(
-            "chute_noise_excess",
-            usage_f(|u| &u.chute_noise_excess).into_pyarray(py),
-        )?;
-        let late = usage_f(|u| &u.chute_noise_excess_late);
+        let excess = usage_array(outs, |u| &u.chute_noise_excess, (b, s, m));
+        out.set_item("chute_noise_excess", excess.into_pyarray(py))?;
+        let late = usage_array(outs, |u| &u.chute_noise_excess_late, (b, s, m));
         out.set_item("chute_noise_excess_late", late.into_pyarray(py))?;
     }
     if record_positions {
@@ -200,4 +174,22 @@ pub fn mapping_violations(
             tmo_core::mapping::Violation::NoChute { dest } => ("no_chute".into(), -1, dest as i64),
         })
         .collect()
+}
+
+/// One recorded usage array of every simulation, stacked into a `[B, S, len]` array.
+fn usage_array<T: Clone>(
+    outcomes: &[tmo_core::SimOutcome],
+    pick: fn(&tmo_core::metrics::Usage) -> &Vec<T>,
+    shape: (usize, usize, usize),
+) -> Array3<T> {
+    let v: Vec<T> = outcomes
+        .iter()
+        .flat_map(|o| {
+            o.usage
+                .as_ref()
+                .map(|u| pick(u).clone())
+                .unwrap_or_default()
+        })
+        .collect();
+    Array3::from_shape_vec(shape, v).expect("every simulation recorded its usage")
 }
