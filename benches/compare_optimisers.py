@@ -43,27 +43,31 @@ RESCORE_SEED = 2**40 + 7
 RESCORE_SIMS = 20
 FRACTIONS = tuple(round(0.05 * i, 2) for i in range(1, 21))
 
+#: Variants of the screened EA measured before control variates were on by default: changes to the default
+#: ScreenedEAConfig of that time (``plain``, today's default with ``control_variates=False``).
+_WITHOUT_CONTROLS: dict[str, dict[str, Any]] = {
+    "plain": {},
+    "uniform-only": {"operator_weights": (1.0, 0.0, 0.0, 0.0)},
+    "no-reeval": {"incumbent_sims": 0, "close_sims": 0},
+    "short-screen": {"screen_horizon": 1000, "screen_sims": 2, "lam": 40, "n_promote": 4},
+    "start100": {"n_start": 100},
+    "adaptive": {"adaptive": True},
+    "reuse-screen": {"reuse_screen": True},
+    "lam100": {"lam": 100, "n_promote": 5},
+    "lean": {"n_sims": 3, "incumbent_sims": 1, "max_incumbent_sims": 20},
+    "lam40": {"lam": 40},
+    "merge3": {"merge_top": 3},
+    "late-swap": {"late_weights": (1.0, 0.0, 2.0, 1.0)},
+    "striped": {"striped_start": True, "n_start": 100},
+    "pool4": {"elite_pool": 4},
+    "surr60": {"surrogate_pool": 60},
+}
+
 #: Variants of the screened EA for the ablation: changes to the default ScreenedEAConfig. Every variant but
-#: ``default`` was measured before control variates were on by default, so it keeps them off (``plain`` is the
-#: default of that time).
-_OFF = {"control_variates": False}
+#: ``default`` keeps control variates off, as it was measured.
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
-    "plain": _OFF,
-    "uniform-only": {"operator_weights": (1.0, 0.0, 0.0, 0.0)} | _OFF,
-    "no-reeval": {"incumbent_sims": 0, "close_sims": 0} | _OFF,
-    "short-screen": {"screen_horizon": 1000, "screen_sims": 2, "lam": 40, "n_promote": 4} | _OFF,
-    "start100": {"n_start": 100} | _OFF,
-    "adaptive": {"adaptive": True} | _OFF,
-    "reuse-screen": {"reuse_screen": True} | _OFF,
-    "lam100": {"lam": 100, "n_promote": 5} | _OFF,
-    "lean": {"n_sims": 3, "incumbent_sims": 1, "max_incumbent_sims": 20} | _OFF,
-    "lam40": {"lam": 40} | _OFF,
-    "merge3": {"merge_top": 3} | _OFF,
-    "late-swap": {"late_weights": (1.0, 0.0, 2.0, 1.0)} | _OFF,
-    "striped": {"striped_start": True, "n_start": 100} | _OFF,
-    "pool4": {"elite_pool": 4} | _OFF,
-    "surr60": {"surrogate_pool": 60} | _OFF,
+    **{name: changes | {"control_variates": False} for name, changes in _WITHOUT_CONTROLS.items()},
 }
 
 

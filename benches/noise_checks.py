@@ -57,7 +57,7 @@ from compare_optimisers import spearman  # benches/ is on sys.path when run as a
 import tmo
 import tmo.mutation
 import tmo.runs
-from tmo.controls import noise_controls
+from tmo.controls import ControlVariate, noise_controls
 from tmo.mapping.striped import striped_draws
 from tmo.screened_ops import OPERATORS, Operators
 from tmo.surrogate import FEATURES, GeoFeatures, RidgeSurrogate
@@ -244,7 +244,11 @@ def controls_check(problem: tmo.Problem, run: Path, threads: int, n_sims: int = 
     x = noise_controls(problem, thetas, r.chute_noise_excess, r.chute_noise_excess_late)
     y = np.asarray(r.throughput, dtype=np.float64)
     xc, yc = x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True)
-    betas = [np.linalg.lstsq(xc[b], yc[b], rcond=None)[0] for b in range(len(picks))]
+    betas = []
+    for b in range(len(picks)):  # the method's own fit, on one incumbent's simulations
+        fit = ControlVariate()
+        fit.update(y[b : b + 1], x[b : b + 1])
+        betas.append(fit.beta)
     print(f"{run}: share of the variance taken out, fitted on incumbent j (columns) and applied to i (rows)")
     for b, i in enumerate(picks):
         cut = [1.0 - float(np.var(yc[b] - xc[b] @ beta)) / float(np.var(yc[b])) for beta in betas]

@@ -178,3 +178,15 @@ def test_a_folder_from_before_control_variates_resumes_without_them(
         tmo.ConfigError, match=r"config\.control_variates \(folder '<missing>', requested True\)"
     ):
         run_screened_ea(closing, SMALL, resume=tmp_path / "run", progress=False)
+
+
+def test_without_closure_noise_nothing_is_recorded_or_adjusted(tmp_path: Path) -> None:
+    quiet = _problem(0.0)
+    on = run_screened_ea(quiet, SMALL, out=tmp_path / "on", progress=False)
+    off = run_screened_ea(
+        quiet, dataclasses.replace(SMALL, control_variates=False), out=tmp_path / "off", progress=False
+    )
+    assert [r["best"] for r in on.history] == [r["best"] for r in off.history]
+    state = tmo.runs.RunFolder.open(tmp_path / "on").load_checkpoint()
+    assert state is not None
+    assert state[0]["controls"] is None

@@ -105,9 +105,10 @@ class ControlVariate:
     def beta(self) -> FloatArray:
         """The current coefficients (0 until :data:`MIN_DOF` degrees of freedom)."""
         k = len(CONTROLS)
-        if self.dof < MIN_DOF:
+        trace = float(np.trace(self.xx))
+        if self.dof < MIN_DOF or trace == 0.0:  # too little data, or no closure noise at all
             return np.zeros(k, dtype=np.float64)
-        ridge = 1e-9 * max(float(np.trace(self.xx)), 1e-300) / k
+        ridge = 1e-9 * trace / k
         return np.asarray(np.linalg.solve(self.xx + ridge * np.eye(k), self.xy), dtype=np.float64)
 
     def adjust(self, throughput: npt.ArrayLike, controls: npt.ArrayLike) -> FloatArray:

@@ -124,7 +124,9 @@ class _Sims:
         self.screen = problem if h is None or h == problem.horizon else problem.replace(horizon=h)
         self.config = config
         self.next_index, self.timesteps, self.sim_s = next_index, timesteps, 0.0
-        self.cv = ControlVariate() if config.control_variates else None
+        # without closure noise the controls are all 0: nothing to record or adjust
+        noisy = problem.config.closed_noise_mean > 0
+        self.cv = ControlVariate() if config.control_variates and noisy else None
 
     def run(self, thetas: IntArray, n_sims: int, *, screen: bool = False) -> npt.NDArray[np.float64]:
         prob = self.screen if screen else self.full
