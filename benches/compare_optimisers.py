@@ -63,10 +63,12 @@ _WITHOUT_CONTROLS: dict[str, dict[str, Any]] = {
     "surr60": {"surrogate_pool": 60},
 }
 
-#: Variants of the screened EA for the ablation: changes to the default ScreenedEAConfig. Every variant but
-#: ``default`` keeps control variates off, as it was measured.
+#: Variants of the screened EA for the ablation: changes to the default ScreenedEAConfig. ``lam10`` (cheaper
+#: iterations, chosen with benches/iteration_designs.py) keeps control variates on; every other variant but
+#: ``default`` keeps them off, as it was measured.
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
+    "lam10": {"lam": 10, "n_promote": 2, "n_start": 20},
     **{name: changes | {"control_variates": False} for name, changes in _WITHOUT_CONTROLS.items()},
 }
 
