@@ -11,7 +11,7 @@ import tmo
 from tests import greedy_ref
 from tests.helpers import LINE
 from tests.strategies import needs_native, problems
-from tmo.measures import amdw_acd, top_destinations
+from tmo.measures import amdw_acd, destination_spreads, top_destinations
 
 native = needs_native("measures_batch")
 
@@ -105,3 +105,46 @@ def test_study_setups_match_the_reference(k: int) -> None:
     # the greedy mappings do what they are named for
     assert out[0, 0] < out[2, 0]  # min-dist: nearer the workstations than sampled
     assert out[1, 1] < out[2, 1]  # cluster: tighter than sampled
+
+
+def _spreads_ref(theta: np.ndarray, problem: tmo.Problem) -> np.ndarray:
+    xy = np.array([problem.floor.coords(int(c)) for c in problem.floor.chutes], dtype=np.float64)
+    out = np.zeros(problem.n_destinations)
+    for d in range(problem.n_destinations):
+        pts = xy[theta == d]
+        if len(pts) > 1:
+            out[d] = np.sqrt(((pts - pts.mean(axis=0)) ** 2).sum(axis=1)).mean()
+    return out
+
+
+@native
+@given(problem=problems(), seed=st.integers(0, 2**32))
+def test_destination_spreads_match_the_reference(problem: tmo.Problem, seed: int) -> None:
+    thetas = np.stack([tmo.mapping.random_valid(problem, seed=seed + i).theta for i in range(3)])
+    out = destination_spreads(problem, thetas)
+    assert out.shape == (3, problem.n_destinations)
+    for theta, row in zip(thetas, out, strict=True):
+        assert row == pytest.approx(_spreads_ref(theta, problem), rel=1e-12, abs=1e-12)
+    assert destination_spreads(problem, thetas[0]).tolist() == out[0].tolist()
+
+
+@native
+def test_destination_spreads_by_hand_and_bad_input(small_problem: tmo.Problem) -> None:
+    p = small_problem
+    xy = np.array([p.floor.coords(int(c)) for c in p.floor.chutes], dtype=np.float64)
+    theta = tmo.mapping.min_dist(p).theta.copy()
+    # one chute per destination except the last, which takes every other chute
+    theta[:] = p.n_destinations - 1
+    theta[: p.n_destinations - 1] = np.arange(p.n_destinations - 1)
+    s = destination_spreads(p, theta)
+    assert s[:-1].tolist() == [0.0] * (p.n_destinations - 1)
+    rest = xy[p.n_destinations - 1 :]
+    assert s[-1] == pytest.approx(np.linalg.norm(rest - rest.mean(axis=0), axis=1).mean())
+    with pytest.raises(tmo.MappingError, match="chute"):
+        destination_spreads(p, theta[:-1])
+    with pytest.raises(tmo.MappingError, match="shape"):
+        destination_spreads(p, theta.reshape(1, 1, -1))
+    bad = theta.copy()
+    bad[0] = p.n_destinations
+    with pytest.raises(tmo.MappingError):
+        destination_spreads(p, bad)

@@ -23,6 +23,7 @@ __all__ = [
     "__version__",
     "check_positions",
     "chute_workstation_distance",
+    "destination_spreads",
     "evaluate_batch",
     "greedy_cluster",
     "greedy_min_dist",
@@ -667,6 +668,25 @@ def greedy_cluster(problem: Problem) -> NDArray[np.int64]:
 
     Returns:
         ``[M]`` int64 destination per chute.
+    """
+
+def destination_spreads(problem: Problem, thetas: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Each destination's chute spread ``x_d`` for a batch of valid mappings (SPEC section 4).
+
+    ``x_d`` is the mean Euclidean distance, in ``(row, col)`` cells, of the destination's chutes from their
+    centroid (0 for a single chute): the value the simulator puts into the closed time
+    ``closed_coef * x_d**2 + closed_base`` of each of the destination's chutes.
+
+    Args:
+        problem: The problem.
+        thetas: ``[B, M]`` int64 valid mappings.
+
+    Returns:
+        ``[B, N]`` float64 spreads (the recirculation destination's included).
+
+    Raises:
+        MappingError: If ``thetas`` does not have ``M`` columns or a mapping is invalid (the message names the
+            first invalid one).
     """
 
 def measures_batch(

@@ -30,7 +30,13 @@ from tmo._core import Floor, Problem
 from tmo.errors import ConfigError, MappingError
 from tmo.mapping.core import Mapping
 
-__all__ = ["DEFAULT_TOP_SHARE", "amdw_acd", "chute_workstation_distance", "top_destinations"]
+__all__ = [
+    "DEFAULT_TOP_SHARE",
+    "amdw_acd",
+    "chute_workstation_distance",
+    "destination_spreads",
+    "top_destinations",
+]
 
 #: The study's share of high-volume destinations.
 DEFAULT_TOP_SHARE = 0.05
@@ -79,6 +85,30 @@ def chute_workstation_distance(floor: Floor) -> npt.NDArray[np.int64]:
         ``[M]`` int64 distances in chute-index order.
     """
     return _core.chute_workstation_distance(floor)
+
+
+def destination_spreads(problem: Problem, thetas: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Each destination's chute spread ``x_d``, as the simulator uses it for closed times (SPEC section 4).
+
+    Args:
+        problem: The problem.
+        thetas: One valid mapping ``[M]`` or a batch ``[B, M]`` (int64 destinations per chute).
+
+    Returns:
+        ``[N]`` or ``[B, N]`` float64: the mean Euclidean distance, in ``(row, col)`` cells, of each
+        destination's chutes from their centroid (0 for a single chute).
+
+    Raises:
+        MappingError: If a mapping does not have ``M`` entries or is invalid.
+    """
+    arr = np.asarray(thetas)
+    if arr.ndim not in (1, 2) or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise MappingError(
+            f"spreads take integer mappings [M] or [B, M], got shape {arr.shape} and dtype {arr.dtype}"
+        )
+    rows = np.ascontiguousarray(arr.reshape(1, -1) if arr.ndim == 1 else arr, dtype=np.int64)
+    out = _core.destination_spreads(problem, rows)
+    return out[0] if arr.ndim == 1 else out
 
 
 def amdw_acd(

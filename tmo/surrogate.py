@@ -7,7 +7,7 @@ weights normalised over all N entries, the recirculation destination left out):
 1. ``near3``: the same for the mean of its (up to) three nearest chutes, the ones robots use when the
    nearest is closed;
 2. ``closed``: the expected closed time of one of its chutes, ``closed_coef * x_d^2 + closed_base +
-   closed_noise_mean`` (``x_d`` its chutes' spread, as the simulator computes it; SPEC section 4);
+   closed_noise_mean`` (``x_d`` its chutes' spread, :func:`tmo.measures.destination_spreads`; SPEC section 4);
 3. ``per_chute``: ``1 / c_d`` for ``c_d`` chutes (how much each closure takes away);
 4. ``closed_share``: ``closed / c_d``.
 
@@ -29,6 +29,7 @@ import numpy.typing as npt
 
 from tmo._core import Problem
 from tmo.errors import ConfigError
+from tmo.measures import destination_spreads
 
 __all__ = ["FEATURES", "GeoFeatures", "RidgeSurrogate"]
 
@@ -60,7 +61,7 @@ class GeoFeatures:
                 reach = [d for d in ds if d is not None]
                 dist[i, c] = min(reach) if reach else big
         self.dist = dist
-        self.xy = np.array([floor.coords(int(c)) for c in floor.chutes], dtype=np.float64)
+        self.problem = problem
         cfg = problem.config
         self.coef, self.base = float(cfg.closed_coef), float(cfg.closed_base) + float(cfg.closed_noise_mean)
 
@@ -70,6 +71,7 @@ class GeoFeatures:
         The recirculation destination ``N - 1`` and destinations without a chute get a zero row.
         """
         theta = np.asarray(theta, dtype=np.int64)
+        spread = destination_spreads(self.problem, theta)
         out = np.zeros((self.n, len(FEATURES)), dtype=np.float64)
         for d in range(self.n - 1) if dests is None else dests:
             if d >= self.n - 1:
@@ -78,9 +80,7 @@ class GeoFeatures:
             if cs.size == 0:
                 continue
             near = np.sort(self.dist[:, cs], axis=1)
-            pts = self.xy[cs]
-            x = float(np.sqrt(((pts - pts.mean(axis=0)) ** 2).sum(axis=1)).mean()) if cs.size > 1 else 0.0
-            closed = self.coef * x * x + self.base
+            closed = self.coef * float(spread[d]) ** 2 + self.base
             out[d] = (
                 near[:, 0].mean(),
                 near[:, : min(3, cs.size)].mean(),

@@ -131,10 +131,7 @@ pub struct MappingPlan {
 impl MappingPlan {
     /// Builds the plan of a valid mapping (`theta` from [`check`]).
     pub fn new(floor: &Floor, theta: &[u32], n_destinations: usize) -> Self {
-        let mut chutes_of: Vec<Vec<u32>> = vec![Vec::new(); n_destinations];
-        for (i, &d) in theta.iter().enumerate() {
-            chutes_of[d as usize].push(i as u32);
-        }
+        let chutes_of = chutes_by_destination(theta, n_destinations);
         let mut candidates = Vec::new();
         let mut cand_start = Vec::with_capacity(n_destinations + 1);
         let mut spread = Vec::with_capacity(n_destinations);
@@ -184,6 +181,24 @@ impl MappingPlan {
         let base = w * self.candidates.len();
         (&self.candidates[a..b], &self.by_ws[base + a..base + b])
     }
+}
+
+/// The chutes of each destination, in ascending index (`theta` from [`check`]).
+fn chutes_by_destination(theta: &[u32], n_destinations: usize) -> Vec<Vec<u32>> {
+    let mut chutes_of: Vec<Vec<u32>> = vec![Vec::new(); n_destinations];
+    for (i, &d) in theta.iter().enumerate() {
+        chutes_of[d as usize].push(i as u32);
+    }
+    chutes_of
+}
+
+/// The spread x_d of every destination of a valid mapping (`theta` from [`check`]), as the simulator uses it
+/// for closed times: [`spread_of`] the destination's chutes.
+pub fn spreads(floor: &Floor, theta: &[u32], n_destinations: usize) -> Vec<f64> {
+    chutes_by_destination(theta, n_destinations)
+        .iter()
+        .map(|chutes| spread_of(floor, chutes))
+        .collect()
 }
 
 /// Mean Euclidean distance of the given chutes from their centroid, in (row, col) cells; 0 for fewer than two.
@@ -247,5 +262,7 @@ mod tests {
             }
         );
         assert!((plan.spread[1] - 1.0).abs() < 1e-12);
+        assert_eq!(spreads(&f, &[1, 1], 2), plan.spread);
+        assert_eq!(spreads(&f, &[0, 1], 2), vec![0.0, 0.0]);
     }
 }

@@ -30,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mapping_ops::greedy_min_dist, m)?)?;
     m.add_function(wrap_pyfunction!(mapping_ops::greedy_cluster, m)?)?;
     m.add_function(wrap_pyfunction!(mapping_ops::measures_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(mapping_ops::destination_spreads, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -4,7 +4,7 @@
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
-use tmo_core::{greedy, measures, repair, Problem};
+use tmo_core::{greedy, mapping, measures, repair, Problem};
 
 use crate::errors::{param, py_result, CoreError};
 use crate::floor::PyFloor;
@@ -115,5 +115,24 @@ pub fn measures_batch<'py>(
     let rows = py_result(py.detach(move || measures::measures_batch(&p, &flat, top_share)))?;
     let v: Vec<f64> = rows.into_iter().flatten().collect();
     let a = Array2::from_shape_vec((b, 2), v).map_err(internal)?;
+    Ok(a.into_pyarray(py))
+}
+
+/// Each destination's chute spread for a `[B, M]` batch of valid mappings (documented in `tmo/_core.pyi`).
+#[pyfunction]
+pub fn destination_spreads<'py>(
+    py: Python<'py>,
+    problem: &PyProblem,
+    thetas: PyReadonlyArray2<'py, i64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let p = &problem.inner;
+    let (b, flat) = flat_batch(p, &thetas)?;
+    let (m, n) = (p.floor().n_chutes(), p.n_destinations());
+    let mut v = Vec::with_capacity(b * n);
+    for (i, row) in flat.chunks(m.max(1)).enumerate() {
+        let theta = py_result(mapping::check(row, p, (b > 1).then_some(i)))?;
+        v.extend(mapping::spreads(p.floor(), &theta, n));
+    }
+    let a = Array2::from_shape_vec((b, n), v).map_err(internal)?;
     Ok(a.into_pyarray(py))
 }
