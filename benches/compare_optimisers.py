@@ -43,8 +43,11 @@ RESCORE_SEED = 2**40 + 7
 RESCORE_SIMS = 20
 FRACTIONS = tuple(round(0.05 * i, 2) for i in range(1, 21))
 
+#: The default iteration before ``lam10`` became it (20 children, 3 promoted, a start of 20).
+_LAM20: dict[str, Any] = {"lam": 20, "n_promote": 3, "n_start": None}
+
 #: Variants of the screened EA measured before control variates were on by default: changes to the default
-#: ScreenedEAConfig of that time (``plain``, today's default with ``control_variates=False``).
+#: ScreenedEAConfig of that time (``plain``, ``lam20`` with ``control_variates=False``).
 _WITHOUT_CONTROLS: dict[str, dict[str, Any]] = {
     "plain": {},
     "uniform-only": {"operator_weights": (1.0, 0.0, 0.0, 0.0)},
@@ -63,13 +66,13 @@ _WITHOUT_CONTROLS: dict[str, dict[str, Any]] = {
     "surr60": {"surrogate_pool": 60},
 }
 
-#: Variants of the screened EA for the ablation: changes to the default ScreenedEAConfig. ``lam10`` (cheaper
-#: iterations, chosen with benches/iteration_designs.py) keeps control variates on; every other variant but
-#: ``default`` keeps them off, as it was measured.
+#: Variants of the screened EA for the ablation: changes to the default ScreenedEAConfig. ``lam20`` is the
+#: default before this one (control variates on); every other variant is ``lam20`` with control variates off
+#: and its own changes, as it was measured.
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
-    "lam10": {"lam": 10, "n_promote": 2, "n_start": 20},
-    **{name: changes | {"control_variates": False} for name, changes in _WITHOUT_CONTROLS.items()},
+    "lam20": _LAM20,
+    **{name: _LAM20 | changes | {"control_variates": False} for name, changes in _WITHOUT_CONTROLS.items()},
 }
 
 

@@ -115,7 +115,9 @@ def test_the_adjustment_cuts_the_variance(closing: tmo.Problem) -> None:
     assert adj.var(axis=1).mean() < 0.95 * res.throughput[3:].var(axis=1).mean()
 
 
-SMALL = ScreenedEAConfig(budget=60 * T * 5, lam=6, n_promote=2, max_incumbent_sims=8, seed=3, n_threads=1)
+SMALL = ScreenedEAConfig(
+    budget=60 * T * 5, lam=6, n_start=None, n_promote=2, max_incumbent_sims=8, seed=3, n_threads=1
+)
 
 
 def test_screened_ea_with_control_variates_resumes_exactly(

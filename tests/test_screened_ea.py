@@ -22,7 +22,7 @@ from tmo.screened_ea import ScreenedEAConfig, ScreenedResult, run_screened_ea
 from tmo.screened_ops import MERGED, OPERATORS, Operators, merge_changes
 
 T = 200
-SMALL = ScreenedEAConfig(budget=60 * T * 5, lam=6, n_promote=2, max_incumbent_sims=8, seed=3)
+SMALL = ScreenedEAConfig(budget=60 * T * 5, lam=6, n_start=None, n_promote=2, max_incumbent_sims=8, seed=3)
 COMPARED = ("iteration", "evaluations", "best", "mean", "timesteps", "incumbent_sims", "accepted", "operator")
 
 

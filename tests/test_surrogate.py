@@ -115,7 +115,7 @@ def test_bad_surrogate_parameters(kwargs: dict[str, float], match: str) -> None:
 
 def test_surrogate_pool_must_exceed_lam() -> None:
     with pytest.raises(tmo.ConfigError, match=r"surrogate_pool = 20: use 0 \(off\) or more than lam = 20"):
-        ScreenedEAConfig(surrogate_pool=20)
+        ScreenedEAConfig(lam=20, surrogate_pool=20)
     assert ScreenedEAConfig.from_dict(ScreenedEAConfig(surrogate_pool=60).to_dict()).surrogate_pool == 60
 
 
@@ -154,7 +154,7 @@ def test_a_run_with_a_surrogate_screens_lam_children_per_iteration(
     problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     config = dataclasses.replace(
-        ScreenedEAConfig(budget=60 * T * 5, lam=6, n_promote=2, max_incumbent_sims=8, seed=3),
+        ScreenedEAConfig(budget=60 * T * 5, lam=6, n_start=None, n_promote=2, max_incumbent_sims=8, seed=3),
         surrogate_pool=18,
     )
     rows: list[int] = []

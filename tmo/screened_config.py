@@ -96,12 +96,12 @@ class ScreenedEAConfig:
     """
 
     budget: int = 50_000_000
-    lam: int = 20
-    n_start: int | None = None
+    lam: int = 10
+    n_start: int | None = 20
     n_sims: int = 5
     screen_sims: int = 1
     screen_horizon: int | None = None
-    n_promote: int = 3
+    n_promote: int = 2
     merge_top: int = 0
     reuse_screen: bool = False
     incumbent_sims: int = 2
@@ -125,10 +125,6 @@ class ScreenedEAConfig:
     def __post_init__(self) -> None:
         _int("budget", self.budget, 1, "give a positive number of simulated timesteps")
         _int("lam", self.lam, 2 if self.greedy_init else 1, "use lam >= 2 (>= 1 without greedy_init)")
-        if self.n_start is not None:
-            _int(
-                "n_start", self.n_start, max(2 if self.greedy_init else 1, self.n_promote), self._start_fix()
-            )
         _int("n_sims", self.n_sims, 1, "use at least 1 full simulation per promoted child")
         _int("screen_sims", self.screen_sims, 1, "use at least 1 screening simulation per child")
         if self.screen_horizon is not None:
@@ -138,6 +134,10 @@ class ScreenedEAConfig:
             raise ConfigError(
                 f"invalid screened-EA parameter n_promote = {self.n_promote}: at most lam = {self.lam} "
                 "children can be promoted; use n_promote <= lam"
+            )
+        if self.n_start is not None:
+            _int(
+                "n_start", self.n_start, max(2 if self.greedy_init else 1, self.n_promote), self._start_fix()
             )
         if self.merge_top != 0:
             _int("merge_top", self.merge_top, 2, "use 0 (off) or merge at least 2 children")
