@@ -33,6 +33,9 @@ STUDY = {
     "screened-ea": (20, 10_000, 5),
 }
 METHODS = ("ea", "ea-greedy", "map-elites", "screened-ea")
+#: ``tmo optimize``'s method when --method is not given (it beats ea-greedy at an equal budget;
+#: docs/optimisers.md).
+DEFAULT_METHOD = "screened-ea"
 GREEDY = ("min-dist", "cluster", "sampled")
 
 

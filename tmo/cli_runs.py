@@ -14,6 +14,7 @@ import click
 from tmo import maps
 from tmo._core import Problem, SimConfig, load_floor
 from tmo.cli_common import (
+    DEFAULT_METHOD,
     DEMO_EVALS,
     DEMO_LAM,
     DEMO_SIMS,
@@ -52,7 +53,7 @@ RUN_OPTIONS = (
     type=click.Choice(METHODS),
     help="ea: the (1+lambda) EA from sampled mappings; ea-greedy: with the greedy mappings in its initial "
     "population; map-elites: MAP-Elites over (AMDW, ACD); screened-ea: tmo's screened EA "
-    "(docs/optimisers.md) with the timestep budget of the EA at --evals.  [default: ea-greedy]",
+    "(docs/optimisers.md) with the timestep budget of the EA at --evals.  [default: screened-ea]",
 )
 @problem_options
 @click.option(
@@ -93,12 +94,12 @@ RUN_OPTIONS = (
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.pass_context
 def optimize(ctx: click.Context, /, **options: Any) -> None:
-    """Optimise a mapping with the EA or MAP-Elites; print the best throughput and the run folder.
+    """Optimise a mapping (screened EA, the study's EA or MAP-Elites); print the best and the run folder.
 
     With no options it runs a small, complete optimisation on the bundled small floor (N = 13, 55 robots,
-    T = 1000; ea-greedy, lambda 20, 5000 evaluations, 3 simulations each). A progress bar on stderr shows
-    evaluations/s and the ETA. --resume DIR continues a run (killed or finished) from its last checkpoint.
-    --scheduler ADDRESS evaluates the batches on a Dask cluster.
+    T = 1000; the screened EA with the budget of 5000 evaluations x 3 simulations, lambda 20). A progress bar
+    on stderr shows the rate and the ETA. --resume DIR continues a run (killed or finished) from its last
+    checkpoint. --scheduler ADDRESS evaluates the batches on a Dask cluster.
     """
     with ExitStack() as stack:
         _optimize(ctx, open_executor(stack, options["scheduler"], options["scheduler_timeout"]))
@@ -130,7 +131,7 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> None:
         result, sims = _resume(resume, given, floor, threads, progress=not no_progress, executor=executor)
     else:
         small = setup is None and floor is None
-        method = method if method is not None else "ea-greedy"
+        method = method if method is not None else DEFAULT_METHOD
         study_lam, study_evals, study_sims = STUDY[method]
         lam = lam if lam is not None else (DEMO_LAM if small else study_lam)
         evals = evals if evals is not None else (DEMO_EVALS if small else study_evals)
