@@ -15,6 +15,7 @@ import pytest
 import tmo
 from tests.helpers import REPO
 from tmo import maps
+from tmo.screened_config import ScreenedEAConfig
 
 
 def tmo_cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -257,20 +258,20 @@ def test_optimize_ea_then_plot_then_resume(tmp_path: Path) -> None:
 
 
 def test_optimize_defaults_on_the_small_floor(tmp_path: Path) -> None:
-    # plain `tmo optimize` runs the screened EA with lambda 20 and the budget of the EA at 3 simulations per
-    # mapping; only the budget is cut here
+    # plain `tmo optimize` runs the screened EA with its own lambda (10) and the budget of the EA at 3
+    # simulations per mapping; only the budget is cut here
     out = tmo_cli(
         "optimize", "--evals", "40", "--horizon", "100", "--no-progress", "--out", str(tmp_path / "r")
     )
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
-    assert lines[1] == "screened-ea: lambda 20, 40 evaluations, 3 simulations each, seed 0"
+    assert lines[1] == "screened-ea: lambda 10, 40 evaluations, 3 simulations each, seed 0"
     assert lines[2] == "screened-ea budget: 12,000 simulated timesteps (the EA's at 40)"
     assert out.stderr == ""
     config = json.loads((tmp_path / "r" / "config.json").read_text())
     assert config["kind"] == "screened-ea"
     run = config["config"]
-    assert (run["budget"], run["lam"], run["n_sims"]) == (12_000, 20, 3)
+    assert (run["budget"], run["lam"], run["n_sims"]) == (12_000, ScreenedEAConfig().lam, 3)
 
 
 def test_optimize_map_elites_then_plot(tmp_path: Path) -> None:

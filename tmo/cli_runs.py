@@ -65,7 +65,7 @@ RUN_OPTIONS = (
 @click.option(
     "--lam",
     type=click.IntRange(min=1),
-    help="lambda: mappings per iteration (default: 20 on the small floor, else 100).",
+    help="lambda: mappings per iteration (default: 20 on the small floor, else 100; screened-ea: 10).",
 )
 @click.option(
     "--sims",
@@ -97,7 +97,7 @@ def optimize(ctx: click.Context, /, **options: Any) -> None:
     """Optimise a mapping (screened EA, the study's EA or MAP-Elites); print the best and the run folder.
 
     With no options it runs a small, complete optimisation on the bundled small floor (N = 13, 55 robots,
-    T = 1000; the screened EA with the budget of 5000 evaluations x 3 simulations, lambda 20). A progress bar
+    T = 1000; the screened EA with the budget of 5000 evaluations x 3 simulations, lambda 10). A progress bar
     on stderr shows the rate and the ETA. --resume DIR continues a run (killed or finished) from its last
     checkpoint. --scheduler ADDRESS evaluates the batches on a Dask cluster.
     """
@@ -133,7 +133,8 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> None:
         small = setup is None and floor is None
         method = method if method is not None else DEFAULT_METHOD
         study_lam, study_evals, study_sims = STUDY[method]
-        lam = lam if lam is not None else (DEMO_LAM if small else study_lam)
+        if lam is None:  # the screened EA keeps its own lambda on the small floor too
+            lam = DEMO_LAM if small and method != "screened-ea" else study_lam
         evals = evals if evals is not None else (DEMO_EVALS if small else study_evals)
         sims = sims if sims is not None else (DEMO_SIMS if small else study_sims)
         problem = build_problem(setup, floor, preset, agents, horizon, destinations)
