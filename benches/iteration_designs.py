@@ -1,9 +1,12 @@
 """How much one iteration of the screened EA gains per simulation, for other designs of the iteration.
 
-A check for issue 7 (docs/screened_ea_measurements.md): is the screened EA's iteration (20 children screened
-with 1 simulation each, the best 3 promoted to 5 fresh ones, a close call of 5 more, the incumbent
-re-simulated twice) near the best use of its simulations, or would another design (fewer or more children,
-fewer promotion simulations, promoting children one at a time until one wins) make faster progress?
+A check for issue 7 (docs/screened_ea_measurements.md): was the screened EA's iteration of that time
+(``lam20``: 20 children screened with 1 simulation each, the best 3 promoted to 5 fresh ones, a close call
+of 5 more, the incumbent re-simulated twice) near the best use of its simulations, or would another design
+(fewer or more children, fewer promotion simulations, promoting children one at a time until one wins) make
+faster progress?
+It found cheaper iterations faster (10 children, 2 promoted), which full runs confirmed; that is the default
+now, and the designs below are changes of ``lam20``.
 
 1. **Data.** For each run folder given (``benches/compare_optimisers.py``'s screened-EA runs) and each share
    of the budget in ``--fractions``, the run's incumbent at that share is the parent. It gets 30
@@ -28,7 +31,7 @@ becomes an incumbent whose estimate is biased upwards for a while. Example (abou
 cores)::
 
     python benches/iteration_designs.py --setup 1 --threads 2 \
-        --runs runs/cmp/paper/setup1/seed0/default runs/cmp/paper/setup1/seed1/default
+        --runs runs/cmp/paper/setup1/seed0/lam20 runs/cmp/paper/setup1/seed1/lam20
 """
 
 from __future__ import annotations
@@ -62,7 +65,7 @@ class Parent:
 
 @dataclass(frozen=True)
 class Design:
-    """One iteration design (the method's defaults unless changed)."""
+    """One iteration design: ``lam20`` (the default before ``lam=10, n_promote=2``) unless changed."""
 
     lam: int = 20
     n_promote: int = 3
@@ -75,7 +78,7 @@ class Design:
     def label(self) -> str:
         base = Design()
         changed = [f"{k}={v}" for k, v in vars(self).items() if getattr(base, k) != v]
-        return ", ".join(changed) or "the method's iteration"
+        return ", ".join(changed) or "lam20 (20 children, 3 promoted)"
 
 
 DESIGNS = [
