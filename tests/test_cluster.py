@@ -153,7 +153,9 @@ def _tmo(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
 
 
 EVALS = 1000
-RUN = (
+RUN = (  # the study's EA w/ greedy init, which the reference below runs in process
+    "--method",
+    "ea-greedy",
     "--destinations",
     "8",
     "--agents",
