@@ -87,6 +87,21 @@ def chute_workstation_distance(floor: Floor) -> npt.NDArray[np.int64]:
     return _core.chute_workstation_distance(floor)
 
 
+def _integer_rows(values: object, what: str) -> npt.NDArray[np.int64]:
+    """``values`` as a contiguous int64 batch ``[B, M]`` (one mapping ``[M]`` becomes one row).
+
+    Raises:
+        MappingError: If ``values`` is not an integer array of one or two dimensions (``what`` names the
+            caller's quantity in the message).
+    """
+    arr = np.asarray(values)
+    if arr.ndim not in (1, 2) or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise MappingError(
+            f"{what} take integer mappings [M] or [B, M], got shape {arr.shape} and dtype {arr.dtype}"
+        )
+    return np.ascontiguousarray(arr.reshape(1, -1) if arr.ndim == 1 else arr, dtype=np.int64)
+
+
 def destination_spreads(problem: Problem, thetas: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """Each destination's chute spread ``x_d``, as the simulator uses it for closed times (SPEC section 4).
 
@@ -101,14 +116,8 @@ def destination_spreads(problem: Problem, thetas: npt.ArrayLike) -> npt.NDArray[
     Raises:
         MappingError: If a mapping does not have ``M`` entries or is invalid.
     """
-    arr = np.asarray(thetas)
-    if arr.ndim not in (1, 2) or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
-        raise MappingError(
-            f"spreads take integer mappings [M] or [B, M], got shape {arr.shape} and dtype {arr.dtype}"
-        )
-    rows = np.ascontiguousarray(arr.reshape(1, -1) if arr.ndim == 1 else arr, dtype=np.int64)
-    out = _core.destination_spreads(problem, rows)
-    return out[0] if arr.ndim == 1 else out
+    out = _core.destination_spreads(problem, _integer_rows(thetas, "spreads"))
+    return out[0] if np.ndim(thetas) == 1 else out
 
 
 def amdw_acd(
@@ -151,11 +160,5 @@ def amdw_acd(
     else:
         if problem is None:
             raise ConfigError("amdw_acd of arrays needs the problem: amdw_acd(thetas, problem)")
-        arr = np.asarray(mappings)
-        if arr.ndim not in (1, 2) or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
-            raise MappingError(
-                f"measures take integer mappings [M] or [B, M], got shape {arr.shape} and dtype {arr.dtype}"
-            )
-        thetas = arr.reshape(1, -1) if arr.ndim == 1 else arr
-    thetas = np.ascontiguousarray(thetas, dtype=np.int64)
-    return _core.measures_batch(problem, thetas, top_share=share)
+        thetas = _integer_rows(mappings, "measures")
+    return _core.measures_batch(problem, np.ascontiguousarray(thetas, dtype=np.int64), top_share=share)

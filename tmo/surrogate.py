@@ -68,7 +68,8 @@ class GeoFeatures:
     def per_destination(self, theta: IntArray, dests: Sequence[int] | None = None) -> FloatArray:
         """``[N, 5]`` unweighted features of each destination (rows of ``dests`` only, others 0).
 
-        The recirculation destination ``N - 1`` and destinations without a chute get a zero row.
+        ``theta`` is a valid mapping (every destination has a chute; :class:`tmo.MappingError` otherwise, from
+        :func:`tmo.measures.destination_spreads`). The recirculation destination ``N - 1`` gets a zero row.
         """
         theta = np.asarray(theta, dtype=np.int64)
         spread = destination_spreads(self.problem, theta)
@@ -77,8 +78,6 @@ class GeoFeatures:
             if d >= self.n - 1:
                 continue
             cs = np.flatnonzero(theta == d)
-            if cs.size == 0:
-                continue
             near = np.sort(self.dist[:, cs], axis=1)
             closed = self.coef * float(spread[d]) ** 2 + self.base
             out[d] = (
