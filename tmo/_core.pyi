@@ -397,10 +397,16 @@ class Problem:
         weights: ``[N]`` destination weights (any sequence of numbers), recirculation last (any scale;
             normalised over all N entries). Default: the 7:2:1 weights, legacy if ``config.legacy_weights``.
         config: Simulator parameters (default: ``SimConfig()``).
+        disabled: Chutes out of service (chute indices): their mapping entry is ``-1``, no robot is sent to them.
+        pinned: ``{chute: destination}``: chutes whose destination every valid mapping keeps.
+        scenarios: Volume scenarios ``(name, probability, weights[N])`` the problem is evaluated under (see
+            :func:`tmo.evaluate_batch`); probabilities of any positive scale, normalised to sum 1.
 
     Raises:
         ConfigError: For a bad N, too many or zero robots, a zero horizon, weights of the wrong length or with
-            negative, NaN or infinite entries, or all-zero package weights.
+            negative, NaN or infinite entries, all-zero package weights, chute rules that do not fit the floor
+            (an unknown chute, a chute listed twice or both pinned and disabled, fewer chutes in service than
+            destinations) or bad scenarios.
     """
 
     def __new__(
@@ -411,6 +417,9 @@ class Problem:
         horizon: int = 5000,
         weights: Sequence[float] | NDArray[np.floating[Any]] | NDArray[np.integer[Any]] | None = None,
         config: SimConfig | None = None,
+        disabled: Sequence[int] | None = None,
+        pinned: Mapping[int, int] | None = None,
+        scenarios: Sequence[tuple[str, float, Sequence[float] | NDArray[np.floating[Any]]]] | None = None,
     ) -> Problem: ...
     @staticmethod
     def setup(k: int, preset: str = "paper") -> Problem:
@@ -459,15 +468,51 @@ class Problem:
     def config(self) -> SimConfig:
         """The simulator configuration."""
 
+    @property
+    def disabled(self) -> list[int]:
+        """The chutes out of service, ascending (empty by default)."""
+
+    @property
+    def pinned(self) -> dict[int, int]:
+        """``{chute: destination}`` of the pinned chutes (empty by default)."""
+
+    @property
+    def n_enabled_chutes(self) -> int:
+        """The chutes in service: M less the disabled ones. The volume bounds ``U_j`` use this count."""
+
+    @property
+    def scenarios(self) -> list[tuple[str, float, NDArray[np.float64]]]:
+        """The volume scenarios ``(name, probability, weights[N])``, probabilities summing to 1 (empty by
+        default)."""
+
+    def scenario_problem(self, k: int) -> Problem:
+        """The problem of scenario ``k``: this one with the scenario's weights and no scenarios.
+
+        Raises:
+            ConfigError: If there is no scenario ``k``.
+        """
+
     def replace(
-        self, *, n_agents: int | None = None, horizon: int | None = None, config: SimConfig | None = None
+        self,
+        *,
+        n_agents: int | None = None,
+        horizon: int | None = None,
+        config: SimConfig | None = None,
+        weights: Sequence[float] | NDArray[np.floating[Any]] | None = None,
+        disabled: Sequence[int] | None = None,
+        pinned: Mapping[int, int] | None = None,
+        scenarios: Sequence[tuple[str, float, Sequence[float] | NDArray[np.floating[Any]]]] | None = None,
     ) -> Problem:
-        """A copy with other robots, horizon or configuration; floor, N and weights are kept.
+        """A copy with some parts replaced; the floor and N are kept, and so is every part not given.
 
         Args:
             n_agents: New N_a.
             horizon: New T.
             config: New configuration (its ``legacy_weights`` does not change the kept weights).
+            weights: New destination weights.
+            disabled: New disabled chutes (give ``[]`` to clear them; the pins are kept unless given too).
+            pinned: New pinned chutes (give ``{}`` to clear them; the disabled chutes are kept unless given).
+            scenarios: New volume scenarios (``[]`` removes them).
 
         Returns:
             The new problem.

@@ -119,6 +119,12 @@ pub enum Error {
     /// A bad weight vector.
     #[error("invalid destination weights: {0}")]
     BadWeights(String),
+    /// Chute rules (disabled or pinned chutes) that do not fit the floor or its destinations.
+    #[error("invalid chute rules: {0}")]
+    BadChuteRules(String),
+    /// Volume scenarios that cannot be used.
+    #[error("invalid volume scenarios: {0}")]
+    BadScenarios(String),
     /// A bad simulation parameter or problem size.
     #[error("invalid parameter {name} = {value}: {fix}")]
     BadParameter {
@@ -194,6 +200,16 @@ pub enum Error {
         /// The destinations (truncated).
         details: String,
     },
+    /// A mapping that breaks the problem's chute rules (a disabled chute given a destination, a pinned chute moved).
+    #[error(
+        "mapping{at} breaks the chute rules: {details}; repair it (tmo.repair keeps the rules)"
+    )]
+    RuleBroken {
+        /// Position in a batch, or empty.
+        at: String,
+        /// The broken rules (truncated).
+        details: String,
+    },
     /// Cell ids in a mapping file that are not chutes.
     #[error("mapping names cell id(s) {details} that are not chutes of floor {floor}")]
     NotAChute {
@@ -259,10 +275,13 @@ impl Error {
             | DestinationOutOfRange { .. }
             | DestinationWithoutChute { .. }
             | NotAChute { .. }
+            | RuleBroken { .. }
             | MappingFormat(_) => ErrorKind::Mapping,
             TooManyAgents { .. }
             | BadDestinationCount { .. }
             | BadWeights(_)
+            | BadChuteRules(_)
+            | BadScenarios(_)
             | BadParameter { .. }
             | TooMuchMemory { .. }
             | UnknownPreset(_)

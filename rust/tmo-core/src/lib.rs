@@ -6,7 +6,8 @@
 //! The modules, in the order of the model:
 //! - [`grid`], [`floor`], [`dist`], [`map_io`], [`generator`]: sortation floors, their shortest-path tables from
 //!   every target, their files and a generator of them;
-//! - [`weights`], [`config`], [`problem`], [`mapping`]: what is simulated;
+//! - [`weights`], [`config`], [`rules`], [`scenario`], [`problem`], [`mapping`]: what is simulated (the volumes,
+//!   the simulator's parameters, disabled and pinned chutes, volume scenarios, the problem, the mapping);
 //! - [`rng`], [`pibt`], [`fleet`], [`assign`], [`tasks`], [`chute`], [`validate`], [`metrics`], [`sim`]: one
 //!   simulation (seed derivation, the planner, the robots and their priority order, target assignment, the task
 //!   manager, the chutes, the plan validator, the outcome, and the loop over the steps of the model);
@@ -38,10 +39,15 @@ pub mod map_io;
 
 pub mod generator;
 
-// What is simulated: destination weights, simulator parameters, the problem, the mapping.
+// What is simulated: destination weights, simulator parameters, chute rules, volume scenarios, the problem, the
+// mapping.
 pub mod weights;
 
 pub mod config;
+
+pub mod rules;
+
+pub mod scenario;
 
 pub mod problem;
 

@@ -1,9 +1,17 @@
 //! Task mappings: `theta[i]` is the destination of chute i. This module checks them and turns a
 //! valid one into the per-destination tables the simulator needs.
+//!
+//! A disabled chute ([`crate::rules`]) has the entry [`NO_DESTINATION`] and serves no destination: it has no drop
+//! candidates, so no robot is ever sent to it.
 
 use crate::error::{short_list, Error, Result};
 use crate::floor::Floor;
 use crate::problem::Problem;
+use crate::rules::ChuteRules;
+pub use crate::rules::NO_DESTINATION;
+
+/// A checked mapping's entry for a disabled chute (see [`check`]).
+pub const UNASSIGNED: u32 = u32::MAX;
 
 /// One way in which a mapping is not valid for its problem.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -27,11 +35,38 @@ pub enum Violation {
         /// Destination index.
         dest: usize,
     },
+    /// Disabled chute `chute` has destination `dest` instead of [`NO_DESTINATION`].
+    DisabledAssigned {
+        /// Chute index.
+        chute: usize,
+        /// The value.
+        dest: i64,
+    },
+    /// Pinned chute `chute` has destination `dest` instead of its pin `pinned`.
+    PinMoved {
+        /// Chute index.
+        chute: usize,
+        /// The value.
+        dest: i64,
+        /// The destination it is pinned to.
+        pinned: u32,
+    },
 }
 
 /// Every violation of `theta` (destinations per chute) for `n_destinations` destinations on a floor of
-/// `n_chutes` chutes. Empty means valid. A wrong length is reported alone.
+/// `n_chutes` chutes without chute rules. Empty means valid. A wrong length is reported alone.
 pub fn violations(theta: &[i64], n_chutes: usize, n_destinations: usize) -> Vec<Violation> {
+    violations_with(theta, n_chutes, n_destinations, &ChuteRules::none())
+}
+
+/// [`violations`] under chute rules: a disabled chute must be [`NO_DESTINATION`] (and serves no destination), a
+/// pinned chute must keep its pin. Violations come by chute (out of range, disabled, pinned), then by destination.
+pub fn violations_with(
+    theta: &[i64],
+    n_chutes: usize,
+    n_destinations: usize,
+    rules: &ChuteRules,
+) -> Vec<Violation> {
     if theta.len() != n_chutes {
         return vec![Violation::Length {
             got: theta.len(),
@@ -41,9 +76,20 @@ pub fn violations(theta: &[i64], n_chutes: usize, n_destinations: usize) -> Vec<
     let mut out = Vec::new();
     let mut has = vec![false; n_destinations];
     for (chute, &d) in theta.iter().enumerate() {
-        if d < 0 || d as u64 >= n_destinations as u64 {
+        if rules.is_disabled(chute) {
+            if d != NO_DESTINATION {
+                out.push(Violation::DisabledAssigned { chute, dest: d });
+            }
+        } else if d < 0 || d as u64 >= n_destinations as u64 {
             out.push(Violation::OutOfRange { chute, dest: d });
         } else {
+            if let Some(p) = rules.pinned(chute).filter(|&p| i64::from(p) != d) {
+                out.push(Violation::PinMoved {
+                    chute,
+                    dest: d,
+                    pinned: p,
+                });
+            }
             has[d as usize] = true;
         }
     }
@@ -56,12 +102,13 @@ pub fn violations(theta: &[i64], n_chutes: usize, n_destinations: usize) -> Vec<
     out
 }
 
-/// Checks `theta` and converts it to `u32` destinations. `at` names the mapping's position in a batch.
+/// Checks `theta` and converts it to `u32` destinations ([`UNASSIGNED`] for disabled chutes). `at` names the
+/// mapping's position in a batch.
 pub fn check(theta: &[i64], problem: &Problem, at: Option<usize>) -> Result<Vec<u32>> {
     let n = problem.n_destinations();
     let m = problem.floor().n_chutes();
     let at = at.map(|i| format!(" {i}")).unwrap_or_default();
-    let v = violations(theta, m, n);
+    let v = violations_with(theta, m, n, problem.rules());
     if let Some(Violation::Length { got, expected }) = v.first() {
         return Err(Error::MappingLength {
             at,
@@ -83,6 +130,26 @@ pub fn check(theta: &[i64], problem: &Problem, at: Option<usize>) -> Result<Vec<
             details: short_list(&bad, 5),
         });
     }
+    let broken: Vec<String> = v
+        .iter()
+        .filter_map(|x| match x {
+            Violation::DisabledAssigned { chute, dest } => Some(format!(
+                "disabled chute {chute} -> {dest} (use {NO_DESTINATION})"
+            )),
+            Violation::PinMoved {
+                chute,
+                dest,
+                pinned,
+            } => Some(format!("chute {chute} pinned to {pinned} -> {dest}")),
+            _ => None,
+        })
+        .collect();
+    if !broken.is_empty() {
+        return Err(Error::RuleBroken {
+            at,
+            details: short_list(&broken, 5),
+        });
+    }
     let missing: Vec<usize> = v
         .iter()
         .filter_map(|x| match x {
@@ -97,7 +164,16 @@ pub fn check(theta: &[i64], problem: &Problem, at: Option<usize>) -> Result<Vec<
             details: short_list(&missing, 8),
         });
     }
-    Ok(theta.iter().map(|&d| d as u32).collect())
+    Ok(theta
+        .iter()
+        .map(|&d| {
+            if d == NO_DESTINATION {
+                UNASSIGNED
+            } else {
+                d as u32
+            }
+        })
+        .collect())
 }
 
 /// A drop candidate: an endpoint (as a target index) of a chute.
@@ -183,13 +259,28 @@ impl MappingPlan {
     }
 }
 
-/// The chutes of each destination, in ascending index (`theta` from [`check`]).
+/// The chutes of each destination, in ascending index (`theta` from [`check`]; disabled chutes serve none).
 fn chutes_by_destination(theta: &[u32], n_destinations: usize) -> Vec<Vec<u32>> {
     let mut chutes_of: Vec<Vec<u32>> = vec![Vec::new(); n_destinations];
     for (i, &d) in theta.iter().enumerate() {
-        chutes_of[d as usize].push(i as u32);
+        if let Some(list) = chutes_of.get_mut(d as usize) {
+            list.push(i as u32);
+        }
     }
     chutes_of
+}
+
+/// The base closed time `closed_coef * x_d^2 + closed_base` of each chute, from its destination's spread (0 for a
+/// disabled chute, which never fills).
+pub fn base_closed_times(plan: &MappingPlan, closed_coef: f64, closed_base: f64) -> Vec<f64> {
+    plan.dest_of_chute
+        .iter()
+        .map(|&d| {
+            plan.spread
+                .get(d as usize)
+                .map_or(0.0, |x| closed_coef * x.powi(2) + closed_base)
+        })
+        .collect()
 }
 
 /// The spread x_d of every destination of a valid mapping (`theta` from [`check`]), as the simulator uses it

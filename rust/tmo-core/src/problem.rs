@@ -7,6 +7,8 @@ use crate::config::SimConfig;
 use crate::error::{Error, Result};
 use crate::floor::Floor;
 use crate::generator;
+use crate::rules::ChuteRules;
+use crate::scenario::{self, Scenario};
 use crate::weights;
 
 /// Largest horizon T supported (priority keys pack the assignment step into 24 bits).
@@ -59,6 +61,8 @@ pub struct Problem {
     horizon: u32,
     weights: Vec<f64>,
     config: SimConfig,
+    rules: ChuteRules,
+    scenarios: Vec<Scenario>,
 }
 
 impl Problem {
@@ -114,6 +118,8 @@ impl Problem {
             horizon,
             weights,
             config,
+            rules: ChuteRules::none(),
+            scenarios: Vec::new(),
         })
     }
 
@@ -163,15 +169,78 @@ impl Problem {
         &self.config
     }
 
-    /// A copy with other robots, horizon or configuration (weights kept).
+    /// The chute rules (disabled and pinned chutes; none by default).
+    pub fn rules(&self) -> &ChuteRules {
+        &self.rules
+    }
+
+    /// The volume scenarios (none by default), probabilities summing to 1.
+    pub fn scenarios(&self) -> &[Scenario] {
+        &self.scenarios
+    }
+
+    /// The number of chutes in service (all of them without disabled chutes).
+    pub fn n_enabled_chutes(&self) -> usize {
+        self.rules.n_enabled(self.floor.n_chutes())
+    }
+
+    /// A copy with other robots, horizon or configuration (weights, rules and scenarios kept).
     pub fn with(&self, n_agents: usize, horizon: u32, config: SimConfig) -> Result<Self> {
-        Problem::new(
+        let p = Problem::new(
             self.floor.clone(),
             self.n_destinations,
             n_agents,
             horizon,
             Some(&self.weights),
             config,
-        )
+        )?;
+        Ok(Problem {
+            rules: self.rules.clone(),
+            scenarios: self.scenarios.clone(),
+            ..p
+        })
+    }
+
+    /// A copy with other destination weights (normalised as in [`Problem::new`]; rules and scenarios kept).
+    pub fn with_weights(&self, weights: &[f64]) -> Result<Self> {
+        Ok(Problem {
+            weights: weights::normalise(weights, self.n_destinations)?,
+            ..self.clone()
+        })
+    }
+
+    /// A copy with the given chute rules ([`ChuteRules::new`] checks them against this floor and N).
+    pub fn with_rules(&self, disabled: &[usize], pinned: &[(usize, usize)]) -> Result<Self> {
+        let rules = ChuteRules::new(self.floor.n_chutes(), self.n_destinations, disabled, pinned)?;
+        Ok(Problem {
+            rules,
+            ..self.clone()
+        })
+    }
+
+    /// A copy with the given volume scenarios ([`scenario::check`] normalises them; empty removes them).
+    pub fn with_scenarios(&self, scenarios: Vec<Scenario>) -> Result<Self> {
+        Ok(Problem {
+            scenarios: scenario::check(scenarios, self.n_destinations)?,
+            ..self.clone()
+        })
+    }
+
+    /// The problem of scenario `k`: this one with the scenario's weights and no scenarios.
+    pub fn scenario_problem(&self, k: usize) -> Result<Self> {
+        let s = self.scenarios.get(k).ok_or_else(|| Error::BadParameter {
+            name: "scenario",
+            value: k.to_string(),
+            fix: format!(
+                "use 0 to {} (the problem has {} scenarios)",
+                self.scenarios.len().saturating_sub(1),
+                self.scenarios.len()
+            ),
+        })?;
+        Ok(Problem {
+            weights: s.weights.clone(),
+            scenarios: Vec::new(),
+            ..self.clone()
+        })
     }
 }

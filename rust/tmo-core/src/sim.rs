@@ -228,11 +228,7 @@ fn chutes_of(problem: &Problem, plan: &MappingPlan) -> Chutes {
         .iter()
         .map(|&d| d == recirc_dest)
         .collect();
-    let base_time = plan
-        .dest_of_chute
-        .iter()
-        .map(|&d| cfg.closed_coef * plan.spread[d as usize].powi(2) + cfg.closed_base)
-        .collect();
+    let base_time = crate::mapping::base_closed_times(plan, cfg.closed_coef, cfg.closed_base);
     Chutes::new(recirc, base_time, cfg.chute_capacity, cfg.closed_noise_mean)
 }
 

@@ -200,7 +200,7 @@ pub fn mapping_violations(
     let th: Vec<i64> = theta.as_array().to_vec();
     let p = &problem.inner;
     let (m, n) = (p.floor().n_chutes(), p.n_destinations());
-    py.detach(move || tmo_core::mapping::violations(&th, m, n))
+    py.detach(move || tmo_core::mapping::violations_with(&th, m, n, p.rules()))
         .into_iter()
         .map(|v| match v {
             tmo_core::mapping::Violation::Length { got, expected } => {
@@ -210,6 +210,12 @@ pub fn mapping_violations(
                 ("out_of_range".into(), chute as i64, dest)
             }
             tmo_core::mapping::Violation::NoChute { dest } => ("no_chute".into(), -1, dest as i64),
+            tmo_core::mapping::Violation::DisabledAssigned { chute, dest } => {
+                ("disabled_assigned".into(), chute as i64, dest)
+            }
+            tmo_core::mapping::Violation::PinMoved { chute, dest, .. } => {
+                ("pin_moved".into(), chute as i64, dest)
+            }
         })
         .collect()
 }

@@ -83,6 +83,7 @@ pub fn py_result<T>(r: tmo_core::Result<T>) -> PyResult<T> {
 /// A Python integer argument (a count, a size, a seed), refused when it is a `bool` (`True` is an `int` in
 /// Python, never a count) or does not fit into 128 bits, as a `tmo.ConfigError` rather than a `TypeError` or
 /// `OverflowError`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Int(pub i128);
 
 impl<'a, 'py> FromPyObject<'a, 'py> for Int {

@@ -50,7 +50,7 @@ pub fn volume_bounds<'py>(
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     py_result(repair::check_delta(delta))?;
     let p = &problem.inner;
-    let u = py.detach(|| repair::volume_bounds(p.weights(), p.floor().n_chutes(), delta));
+    let u = py.detach(|| repair::volume_bounds(p.weights(), p.n_enabled_chutes(), delta));
     Ok(to_i64(py, &u))
 }
 
@@ -67,6 +67,14 @@ pub fn repair_batch<'py>(
     py_result(repair::check_delta(delta))?;
     let n_threads = n_threads.map(|n| param("n_threads", n)).transpose()?;
     let p = problem.inner.clone();
+    if !p.rules().is_empty() {
+        return py_result(Err(tmo_core::Error::BadParameter {
+            name: "problem",
+            value: "a problem with disabled or pinned chutes".into(),
+            fix: "the closed-form repair does not keep chute rules; use tmo.repair, which does"
+                .into(),
+        }));
+    }
     let (b, flat) = flat_batch(&p, &thetas)?;
     let m = p.floor().n_chutes();
     let out = py_result(py.detach(move || {

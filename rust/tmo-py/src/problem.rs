@@ -1,7 +1,10 @@
 //! `tmo._core.Problem`: floor, destinations, robots, horizon, weights and configuration.
 
+use std::collections::BTreeMap;
+
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
+use tmo_core::scenario::Scenario;
 use tmo_core::Problem;
 
 use crate::config::PySimConfig;
@@ -17,8 +20,11 @@ pub struct PyProblem {
 #[pymethods]
 impl PyProblem {
     #[new]
-    #[pyo3(signature = (floor, n_destinations, n_agents, horizon = Int(5000), weights = None, config = None),
-           text_signature = "(floor, n_destinations, n_agents, horizon=5000, weights=None, config=None)")]
+    #[pyo3(signature = (floor, n_destinations, n_agents, horizon = Int(5000), weights = None, config = None,
+                        disabled = None, pinned = None, scenarios = None),
+           text_signature = "(floor, n_destinations, n_agents, horizon=5000, weights=None, config=None, \
+                             disabled=None, pinned=None, scenarios=None)")]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         floor: &PyFloor,
@@ -27,13 +33,16 @@ impl PyProblem {
         horizon: Int,
         weights: Option<Vec<f64>>,
         config: Option<&PySimConfig>,
+        disabled: Option<Vec<Int>>,
+        pinned: Option<BTreeMap<Int, Int>>,
+        scenarios: Option<Vec<(String, f64, Vec<f64>)>>,
     ) -> PyResult<Self> {
         let n_destinations = param("n_destinations", n_destinations)?;
         let n_agents = param("n_agents", n_agents)?;
         let horizon = param("horizon", horizon)?;
         let cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
         let f = floor.inner.clone();
-        let inner = py.detach(move || {
+        let inner = py_result(py.detach(move || {
             Problem::new(
                 f,
                 n_destinations,
@@ -42,8 +51,8 @@ impl PyProblem {
                 weights.as_deref(),
                 cfg,
             )
-        });
-        py_result(inner).map(|inner| PyProblem { inner })
+        }))?;
+        with_extras(py, inner, disabled, pinned, scenarios).map(|inner| PyProblem { inner })
     }
 
     #[staticmethod]
@@ -92,13 +101,54 @@ impl PyProblem {
         }
     }
 
-    #[pyo3(signature = (*, n_agents = None, horizon = None, config = None))]
+    #[getter]
+    fn disabled(&self) -> Vec<usize> {
+        self.inner.rules().disabled_chutes()
+    }
+
+    #[getter]
+    fn pinned(&self) -> BTreeMap<usize, u32> {
+        self.inner.rules().pinned_chutes().into_iter().collect()
+    }
+
+    #[getter]
+    fn n_enabled_chutes(&self) -> usize {
+        self.inner.n_enabled_chutes()
+    }
+
+    #[getter]
+    fn scenarios<'py>(&self, py: Python<'py>) -> Vec<(String, f64, Bound<'py, PyArray1<f64>>)> {
+        self.inner
+            .scenarios()
+            .iter()
+            .map(|s| {
+                (
+                    s.name.clone(),
+                    s.probability,
+                    s.weights.clone().into_pyarray(py),
+                )
+            })
+            .collect()
+    }
+
+    fn scenario_problem(&self, py: Python<'_>, k: Int) -> PyResult<Self> {
+        let k: usize = param("scenario", k)?;
+        py_result(py.detach(|| self.inner.scenario_problem(k))).map(|inner| PyProblem { inner })
+    }
+
+    #[pyo3(signature = (*, n_agents = None, horizon = None, config = None, weights = None, disabled = None,
+                        pinned = None, scenarios = None))]
+    #[allow(clippy::too_many_arguments)]
     fn replace(
         &self,
         py: Python<'_>,
         n_agents: Option<Int>,
         horizon: Option<Int>,
         config: Option<&PySimConfig>,
+        weights: Option<Vec<f64>>,
+        disabled: Option<Vec<Int>>,
+        pinned: Option<BTreeMap<Int, Int>>,
+        scenarios: Option<Vec<(String, f64, Vec<f64>)>>,
     ) -> PyResult<Self> {
         let p = &self.inner;
         let n_agents: Option<usize> = n_agents.map(|n| param("n_agents", n)).transpose()?;
@@ -108,7 +158,24 @@ impl PyProblem {
             n_agents.unwrap_or(p.n_agents()),
             horizon.unwrap_or(p.horizon()),
         );
-        py_result(py.detach(|| p.with(n_agents, horizon, cfg))).map(|inner| PyProblem { inner })
+        let mut inner = py_result(py.detach(|| p.with(n_agents, horizon, cfg)))?;
+        if let Some(w) = weights {
+            inner = py_result(inner.with_weights(&w))?;
+        }
+        let (disabled, pinned) = match (disabled, pinned) {
+            (None, None) => (None, None),
+            (d, q) => (
+                Some(d.unwrap_or_else(|| ints(p.rules().disabled_chutes()))),
+                Some(q.unwrap_or_else(|| {
+                    p.rules()
+                        .pinned_chutes()
+                        .into_iter()
+                        .map(|(c, d)| (Int::from(c as i64), Int::from(i64::from(d))))
+                        .collect()
+                })),
+            ),
+        };
+        with_extras(py, inner, disabled, pinned, scenarios).map(|inner| PyProblem { inner })
     }
 
     /// The problem as self-contained JSON data (the file formats live in `tmo.problem_file`).
@@ -153,6 +220,15 @@ impl PyProblem {
             PySimConfig {
                 inner: p.config().clone(),
             },
+            p.rules().disabled_chutes(),
+            p.rules()
+                .pinned_chutes()
+                .into_iter()
+                .collect::<BTreeMap<usize, u32>>(),
+            p.scenarios()
+                .iter()
+                .map(|s| (s.name.clone(), s.probability, s.weights.clone()))
+                .collect::<Vec<_>>(),
         );
         (slf.get_type(), args)
             .into_pyobject(py)
@@ -161,14 +237,67 @@ impl PyProblem {
 
     fn __repr__(&self) -> String {
         let p = &self.inner;
+        let mut extra = String::new();
+        let (off, pins) = (
+            p.rules().disabled_chutes().len(),
+            p.rules().pinned_chutes().len(),
+        );
+        if off > 0 {
+            extra += &format!(", disabled={off} chutes");
+        }
+        if pins > 0 {
+            extra += &format!(", pinned={pins} chutes");
+        }
+        if !p.scenarios().is_empty() {
+            extra += &format!(", scenarios={}", p.scenarios().len());
+        }
         format!(
-            "Problem(floor={:?}, n_destinations={}, n_agents={}, horizon={})",
+            "Problem(floor={:?}, n_destinations={}, n_agents={}, horizon={}{extra})",
             p.floor().name(),
             p.n_destinations(),
             p.n_agents(),
             p.horizon()
         )
     }
+}
+
+fn ints(v: Vec<usize>) -> Vec<Int> {
+    v.into_iter().map(|c| Int::from(c as i64)).collect()
+}
+
+/// `inner` with the given chute rules and scenarios (None keeps the current ones).
+fn with_extras(
+    py: Python<'_>,
+    mut inner: Problem,
+    disabled: Option<Vec<Int>>,
+    pinned: Option<BTreeMap<Int, Int>>,
+    scenarios: Option<Vec<(String, f64, Vec<f64>)>>,
+) -> PyResult<Problem> {
+    if disabled.is_some() || pinned.is_some() {
+        let disabled: Vec<usize> = disabled
+            .unwrap_or_default()
+            .into_iter()
+            .map(|c| param("disabled chute", c))
+            .collect::<PyResult<_>>()?;
+        let pinned: Vec<(usize, usize)> = pinned
+            .unwrap_or_default()
+            .into_iter()
+            .map(|(c, d)| Ok((param("pinned chute", c)?, param("pinned destination", d)?)))
+            .collect::<PyResult<_>>()?;
+        inner = py_result(py.detach(|| inner.with_rules(&disabled, &pinned)))?;
+    }
+    if let Some(sc) = scenarios {
+        let sc = sc
+            .into_iter()
+            .map(|(name, probability, weights)| Scenario {
+                name,
+                probability,
+                weights,
+            })
+            .collect();
+        inner = py_result(inner.with_scenarios(sc))?;
+    }
+    Ok(inner)
 }
 
 /// A function of `tmo.problem_file`, where the problem file formats (paths, CSV volumes) are handled.
