@@ -397,7 +397,7 @@ class Problem:
         weights: ``[N]`` destination weights (any sequence of numbers), recirculation last (any scale;
             normalised over all N entries). Default: the 7:2:1 weights, legacy if ``config.legacy_weights``.
         config: Simulator parameters (default: ``SimConfig()``).
-        disabled: Chutes out of service (chute indices): their mapping entry is ``-1``, no robot is sent to them.
+        disabled: Chutes out of service (chute indices): their mapping entry is ``-1``; no robot goes there.
         pinned: ``{chute: destination}``: chutes whose destination every valid mapping keeps.
         scenarios: Volume scenarios ``(name, probability, weights[N])`` the problem is evaluated under (see
             :func:`tmo.evaluate_batch`); probabilities of any positive scale, normalised to sum 1.
@@ -482,8 +482,10 @@ class Problem:
 
     @property
     def scenarios(self) -> list[tuple[str, float, NDArray[np.float64]]]:
-        """The volume scenarios ``(name, probability, weights[N])``, probabilities summing to 1 (empty by
-        default)."""
+        """The volume scenarios ``(name, probability, weights[N])``, probabilities summing to 1.
+
+        Empty by default.
+        """
 
     def scenario_problem(self, k: int) -> Problem:
         """The problem of scenario ``k``: this one with the scenario's weights and no scenarios.

@@ -14,6 +14,7 @@ from tmo import _core
 from tmo._core import Floor, Problem
 from tmo.errors import ConfigError, InputError, MappingError
 from tmo.mapping import Mapping
+from tmo.operations.objective import Objective
 from tmo.parallel import run_chunks
 from tmo.viz.summary import SummaryMixin
 
@@ -26,11 +27,20 @@ METRICS = ("throughput", "recirculation_rate", "sorted_per_step", "recirculated_
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+#: Counts are integers, but for a problem with scenarios they are the objective's weighted means (floats).
+CountArray = npt.NDArray[np.int64] | npt.NDArray[np.float64]
+#: Usage arrays of a simulation: recorded counts, or weighted means over scenarios.
+UsageArray = npt.NDArray[np.uint32] | npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, repr=False)
 class BatchResult(SummaryMixin):
     """Results of :func:`evaluate_batch`: every count and metric as an array ``[B, n_sims]``.
+
+    For a problem with volume scenarios, :attr:`by_scenario` holds each scenario's own results, and every
+    top-level array is the objective's combination of them, simulation by simulation (weights from
+    :meth:`tmo.operations.objective.Objective.weights`): ``throughput`` is the objective; counts and the other
+    metrics are weighted with the same weights (so they are floats; for ``worst``, the worst scenario's).
 
     Attributes:
         pickups: Packages picked up at workstations.
@@ -56,13 +66,17 @@ class BatchResult(SummaryMixin):
             was recorded.
         chute_noise_excess_late: ``[B, n_sims, M]`` float64, the same with each closure weighted by the
             share of the horizon left when it closed, ``(T - t) / T``, if usage was recorded.
+        scenario_names: The problem's scenarios (empty without scenarios).
+        scenario_probabilities: ``[S]`` their probabilities (empty without scenarios).
+        by_scenario: One :class:`BatchResult` per scenario, on the same random streams (empty without).
+        objective: How the scenarios were combined (``"mean"``, ``"worst"``, ``"cvar:A"``), or None without.
     """
 
-    pickups: IntArray
-    sorted: IntArray
-    recirculated: IntArray
-    closures: IntArray
-    closed_chute_steps: IntArray
+    pickups: CountArray
+    sorted: CountArray
+    recirculated: CountArray
+    closures: CountArray
+    closed_chute_steps: CountArray
     throughput: FloatArray
     recirculation_rate: FloatArray
     sorted_per_step: FloatArray
@@ -71,11 +85,15 @@ class BatchResult(SummaryMixin):
     seed: int
     visits: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
     positions: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
-    dest_recirculated: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
-    chute_drops: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
-    chute_closed_steps: npt.NDArray[np.uint32] | None = field(default=None, repr=False)
+    dest_recirculated: UsageArray | None = field(default=None, repr=False)
+    chute_drops: UsageArray | None = field(default=None, repr=False)
+    chute_closed_steps: UsageArray | None = field(default=None, repr=False)
     chute_noise_excess: FloatArray | None = field(default=None, repr=False)
     chute_noise_excess_late: FloatArray | None = field(default=None, repr=False)
+    scenario_names: tuple[str, ...] = ()
+    scenario_probabilities: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    by_scenario: tuple[BatchResult, ...] = field(default=(), repr=False)
+    objective: str | None = None
 
     @property
     def n_mappings(self) -> int:
@@ -104,15 +122,43 @@ class BatchResult(SummaryMixin):
             raise ValueError(f"unknown metric {metric!r}; choose one of {', '.join(COUNTS + METRICS)}")
         return np.asarray(getattr(self, metric))
 
+    def scenario(self, name: str) -> BatchResult:
+        """The results under scenario ``name``.
+
+        Raises:
+            KeyError: If the problem has no such scenario.
+        """
+        if name not in self.scenario_names:
+            raise KeyError(
+                f"no scenario {name!r}; the scenarios are {', '.join(self.scenario_names) or 'none'}"
+            )
+        return self.by_scenario[self.scenario_names.index(name)]
+
+    def scenario_means(self) -> FloatArray:
+        """``[B, S]`` mean throughput of every mapping under every scenario (``[B, 0]`` without scenarios)."""
+        if not self.by_scenario:
+            return np.zeros((self.n_mappings, 0))
+        return np.stack([r.mean() for r in self.by_scenario], axis=1)
+
     def summary(self) -> str:
-        """One line per mapping: mean ± standard error of throughput and recirculation rate."""
+        """One line per mapping: mean ± standard error of throughput and recirculation rate.
+
+        With scenarios, the line gives the objective and each scenario's mean throughput.
+        """
         tp, tps = self.mean(), self.sem()
         rr, rrs = self.mean("recirculation_rate"), self.sem("recirculation_rate")
-        return "\n".join(
-            f"mapping {b}: throughput {tp[b]:.3f} ± {tps[b]:.3f}, recirculation {100 * rr[b]:.2f}% "
-            f"± {100 * rrs[b]:.2f}% ({self.n_sims} simulations)"
-            for b in range(self.n_mappings)
-        )
+        per = self.scenario_means()
+        lines = []
+        for b in range(self.n_mappings):
+            what = "throughput" if self.objective is None else f"objective ({self.objective} over scenarios)"
+            line = (
+                f"mapping {b}: {what} {tp[b]:.3f} ± {tps[b]:.3f}, recirculation {100 * rr[b]:.2f}% "
+                f"± {100 * rrs[b]:.2f}% ({self.n_sims} simulations)"
+            )
+            if self.by_scenario:
+                line += "; " + ", ".join(f"{n} {per[b, k]:.3f}" for k, n in enumerate(self.scenario_names))
+            lines.append(line)
+        return "\n".join(lines)
 
 
 def _as_thetas(
@@ -154,8 +200,13 @@ def evaluate_batch(
     record_usage: bool = False,
     executor: Executor | None = None,
     chunk_size: int | None = None,
+    objective: str | Objective = "mean",
 ) -> BatchResult:
     """Simulates every mapping ``n_sims`` times in parallel and returns all counts and metrics.
+
+    A problem with volume scenarios (:attr:`tmo.Problem.scenarios`) is simulated under each of them on the
+    same random streams (common random numbers), and the results combine them with ``objective``
+    (:class:`BatchResult` says how).
 
     The GIL is released for the whole batch, which runs on a local pool of ``n_threads`` threads, or, with
     ``executor``, in chunks on that executor's workers (:mod:`tmo.parallel`). Simulation ``s`` of mapping
@@ -182,16 +233,34 @@ def evaluate_batch(
             ``Client.get_executor()``) to run the batch on, in chunks; None runs it here. ``n_threads`` is
             then the threads per chunk (None: each worker decides, see :func:`tmo.parallel.worker_threads`).
         chunk_size: Mappings per chunk with ``executor`` (None: about two chunks per worker thread).
+        objective: For a problem with scenarios: ``"mean"``, ``"worst"`` or ``"cvar:A"``
+            (:mod:`tmo.operations.objective`); ignored without scenarios.
 
     Returns:
         A :class:`BatchResult` with arrays ``[B, n_sims]``.
 
     Raises:
         MappingError: If a mapping is invalid (the message names the first invalid one).
-        ConfigError: If ``n_sims``, ``n_threads`` or ``chunk_size`` is not positive.
+        ConfigError: If ``n_sims``, ``n_threads`` or ``chunk_size`` is not positive, ``objective`` is unknown,
+            or visits or positions are asked of a problem with scenarios.
         ClusterError: If the executor cannot run the chunks (see :func:`tmo.parallel.run_chunks`).
     """
     thetas, prob = _as_thetas(mappings, problem)
+    if prob.scenarios:
+        return _evaluate_scenarios(
+            thetas,
+            prob,
+            objective if isinstance(objective, Objective) else Objective.parse(objective),
+            n_sims=n_sims,
+            seed=seed,
+            n_threads=n_threads,
+            index_offset=index_offset,
+            check_plan=check_plan,
+            record_usage=record_usage,
+            executor=executor,
+            chunk_size=chunk_size,
+            recorded=record_visits or record_positions,
+        )
     for name, value in (("n_sims", n_sims), ("n_threads", 1 if n_threads is None else n_threads)):
         if value < 1:
             raise ConfigError(f"invalid parameter {name} = {value}: use at least 1")
@@ -220,7 +289,56 @@ def evaluate_batch(
         raw = _core.evaluate_batch(
             prob, thetas, n_sims=n_sims, seed=seed, n_threads=n_threads, index_offset=index_offset, **flags
         )
-    return BatchResult(**raw, horizon=prob.horizon, seed=seed)
+    return BatchResult(**raw, horizon=prob.horizon, seed=seed)  # type: ignore[arg-type]
+
+
+_COMBINED = (
+    COUNTS
+    + METRICS[1:]
+    + (
+        "dest_recirculated",
+        "chute_drops",
+        "chute_closed_steps",
+        "chute_noise_excess",
+        "chute_noise_excess_late",
+    )
+)
+
+
+def _evaluate_scenarios(
+    thetas: IntArray, prob: Problem, objective: Objective, *, recorded: bool, **options: Any
+) -> BatchResult:
+    """Every scenario on the same streams, combined by ``objective`` (see :class:`BatchResult`)."""
+    if recorded:
+        raise ConfigError(
+            "visits and positions are recorded for one volume profile at a time; evaluate "
+            "problem.scenario_problem(k) for scenario k"
+        )
+    parts = tuple(
+        evaluate_batch(thetas, prob.scenario_problem(k), **options) for k in range(len(prob.scenarios))
+    )
+    names = tuple(name for name, _, _ in prob.scenarios)
+    p = np.array([q for _, q, _ in prob.scenarios], dtype=np.float64)
+    x = np.stack([r.throughput for r in parts], axis=1)
+    w = objective.weights(x, p)
+    combined: dict[str, Any] = {"throughput": (w * x).sum(axis=1)}
+    for name in _COMBINED:
+        arrays = [getattr(r, name) for r in parts]
+        if arrays[0] is None:
+            combined[name] = None
+            continue
+        y = np.stack([np.asarray(a, dtype=np.float64) for a in arrays], axis=1)
+        ww = w.reshape(w.shape + (1,) * (y.ndim - w.ndim))
+        combined[name] = (ww * y).sum(axis=1)
+    return BatchResult(
+        **combined,
+        horizon=prob.horizon,
+        seed=parts[0].seed,
+        scenario_names=names,
+        scenario_probabilities=p,
+        by_scenario=parts,
+        objective=str(objective),
+    )
 
 
 def evaluate(

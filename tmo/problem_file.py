@@ -10,7 +10,11 @@ A problem file is a JSON object (``docs/formats.md``, "Problem files")::
       "horizon": 5000,
       "volumes": "volumes.csv",              # optional: a CSV "destination,volume", or a list of N numbers
       "preset": "published",                 # optional (default "paper")
-      "config": {"alpha": 6.0}               # optional: SimConfig fields that override the preset
+      "config": {"alpha": 6.0},              # optional: SimConfig fields that override the preset
+      "disabled": "disabled.csv",            # optional: chutes out of service (a CSV, or a list of indices)
+      "pinned": "pinned.csv",                # optional: fixed chutes (a CSV, or [chute, destination] pairs)
+      "scenarios": "scenarios.csv"           # optional: volume scenarios (a CSV, or a list of
+                                             # {"name", "probability", "weights"})
     }
 
 or, for one of the study's setups, ``{"setup": 1, "preset": "published"}`` (``n_agents`` and ``horizon`` may
@@ -33,9 +37,29 @@ from tmo._core import Floor, Problem, SimConfig, load_floor
 from tmo.errors import ConfigError, TmoIOError
 from tmo.floors import bundled_floors
 
-__all__ = ["load_problem", "problem_from_dict", "problem_to_dict", "read_volumes", "save_problem"]
+__all__ = [
+    "extras_to_dict",
+    "load_problem",
+    "problem_from_dict",
+    "problem_to_dict",
+    "read_volumes",
+    "save_problem",
+    "with_extras",
+]
 
-_KEYS = {"setup", "floor", "n_destinations", "n_agents", "horizon", "volumes", "weights", "preset", "config"}
+_EXTRAS = ("disabled", "pinned", "scenarios")
+_KEYS = {
+    "setup",
+    "floor",
+    "n_destinations",
+    "n_agents",
+    "horizon",
+    "volumes",
+    "weights",
+    "preset",
+    "config",
+    *_EXTRAS,
+}
 
 
 def problem_to_dict(problem: Problem) -> dict[str, Any]:
@@ -55,7 +79,88 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         "horizon": problem.horizon,
         "weights": [float(w) for w in problem.weights],
         "config": problem.config.to_dict(),
+        **extras_to_dict(problem),
     }
+
+
+def extras_to_dict(problem: Problem) -> dict[str, Any]:
+    """The problem's chute rules and scenarios as JSON data; only those it has (none: an empty dict).
+
+    Returns:
+        Some of ``"disabled"`` (chute indices), ``"pinned"`` (``[chute, destination]`` pairs) and
+        ``"scenarios"`` (``{"name", "probability", "weights"}`` objects).
+    """
+    out: dict[str, Any] = {}
+    if problem.disabled:
+        out["disabled"] = list(problem.disabled)
+    if problem.pinned:
+        out["pinned"] = [[c, d] for c, d in sorted(problem.pinned.items())]
+    if problem.scenarios:
+        out["scenarios"] = [
+            {"name": n, "probability": float(p), "weights": [float(x) for x in w]}
+            for n, p, w in problem.scenarios
+        ]
+    return out
+
+
+def with_extras(
+    problem: Problem, data: MappingABC[str, Any], base: str | PathLike[str] | None = None
+) -> Problem:
+    """``problem`` with the chute rules and scenarios that ``data`` gives (files relative to ``base``).
+
+    Raises:
+        ConfigError: If an entry is malformed or does not fit the problem.
+        TmoIOError: If a referenced file cannot be read.
+    """
+    from tmo.operations.files import read_disabled, read_pinned, read_scenarios
+
+    folder = None if base is None else Path(base)
+
+    def path_of(value: str) -> Path:
+        p = Path(value)
+        return p if p.is_absolute() or folder is None else folder / p
+
+    changes: dict[str, Any] = {}
+    disabled, pinned, scenarios = (data.get(k) for k in _EXTRAS)
+    if disabled is not None:
+        if isinstance(disabled, str):
+            disabled = read_disabled(path_of(disabled), problem.floor)
+        if not isinstance(disabled, list) or not all(
+            isinstance(c, int) and not isinstance(c, bool) for c in disabled
+        ):
+            raise ConfigError(
+                f"a problem's 'disabled' must be a CSV file or a list of chute indices, got {disabled!r}"
+            )
+        changes["disabled"] = disabled
+    if pinned is not None:
+        if isinstance(pinned, str):
+            pinned = read_pinned(path_of(pinned), problem.floor)
+        elif isinstance(pinned, list) and all(isinstance(x, list) and len(x) == 2 for x in pinned):
+            pinned = {int(c): int(d) for c, d in pinned}
+        else:
+            raise ConfigError(
+                "a problem's 'pinned' must be a CSV file or a list of [chute, destination] pairs, "
+                f"got {pinned!r}"
+            )
+        changes["pinned"] = pinned
+    if scenarios is not None:
+        if isinstance(scenarios, str):
+            scenarios = read_scenarios(path_of(scenarios), problem.n_destinations)
+        elif isinstance(scenarios, list) and all(isinstance(x, MappingABC) for x in scenarios):
+            try:
+                scenarios = [
+                    (str(x["name"]), float(x.get("probability", 1.0)), list(x["weights"])) for x in scenarios
+                ]
+            except (KeyError, TypeError, ValueError) as e:
+                raise ConfigError(
+                    f"a scenario needs 'name' and 'weights' (and may give 'probability'): {e}"
+                ) from None
+        else:
+            raise ConfigError(
+                f"a problem's 'scenarios' must be a CSV file or a list of objects, got {scenarios!r}"
+            )
+        changes["scenarios"] = scenarios
+    return problem.replace(**changes) if changes else problem
 
 
 def read_volumes(path: str | PathLike[str], n_destinations: int | None = None) -> list[float]:
@@ -181,7 +286,7 @@ def problem_from_dict(data: MappingABC[str, Any], base: str | PathLike[str] | No
         setup = _count(data, "setup")
         problem = Problem.setup(int(setup or 0), str(data.get("preset", "paper")))
         problem = problem.replace(config=_config(data)) if "config" in data else problem
-        return problem.replace(n_agents=agents, horizon=horizon)
+        return with_extras(problem.replace(n_agents=agents, horizon=horizon), data, folder)
     for key in ("floor", "n_destinations", "n_agents"):
         if key not in data:
             raise ConfigError(f"a problem needs '{key}' (or 'setup' for one of the study's setups)")
@@ -192,7 +297,7 @@ def problem_from_dict(data: MappingABC[str, Any], base: str | PathLike[str] | No
     if isinstance(weights, str):
         p = Path(weights)
         weights = read_volumes(p if p.is_absolute() or folder is None else folder / p, n)
-    return Problem(
+    problem = Problem(
         _floor(data["floor"], folder),
         int(n or 0),
         int(agents or 0),
@@ -200,6 +305,7 @@ def problem_from_dict(data: MappingABC[str, Any], base: str | PathLike[str] | No
         weights=weights,
         config=_config(data),
     )
+    return with_extras(problem, data, folder)
 
 
 def load_problem(path: str | PathLike[str]) -> Problem:

@@ -1,7 +1,8 @@
 """The :class:`Mapping` type: a destination per chute, bound to its problem, with the study's JSON format.
 
 A mapping is an integer array ``theta[M]``: ``theta[i]`` is the destination of chute ``i`` (chute-index order,
-i.e. ascending cell id). The study's JSON format is ``{"<destination>": [chute cell id, ...], ...}``.
+i.e. ascending cell id), ``-1`` for a disabled chute. The study's JSON format is
+``{"<destination>": [chute cell id, ...], ...}``; a disabled chute is in no list.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo._core import Problem, mapping_violations
-from tmo.errors import MappingError, TmoIOError
+from tmo.errors import ConfigError, MappingError, TmoIOError
 
 __all__ = ["Mapping", "random_valid"]
 
@@ -34,6 +35,15 @@ def _describe(problem: Problem, theta: npt.NDArray[np.int64]) -> str | None:
         more = f" ... ({len(bad) - 5} more)" if len(bad) > 5 else ""
         n = problem.n_destinations
         return f"destinations out of range (use 0 to {n - 1}, N = {n}): {', '.join(bad[:5])}{more}"
+    broken = [
+        f"disabled chute {c} -> {d} (use -1)" if k == "disabled_assigned" else f"pinned chute {c} -> {d}"
+        for k, c, d in found
+        if k in ("disabled_assigned", "pin_moved")
+    ]
+    if broken:
+        more = f" ... ({len(broken) - 5} more)" if len(broken) > 5 else ""
+        pins = ", ".join(f"{c} -> {d}" for c, d in sorted(problem.pinned.items())[:5])
+        return f"it breaks the chute rules: {', '.join(broken[:5])}{more} (pins: {pins or 'none'}); repair it"
     missing = [d for k, _, d in found if k == "no_chute"]
     more = f" ... ({len(missing) - 8} more)" if len(missing) > 8 else ""
     return (
@@ -46,12 +56,14 @@ class Mapping:
     """A valid destination-to-chute mapping bound to its :class:`tmo.Problem`.
 
     Args:
-        theta: Integer array ``[M]``: the destination (``0..N-1``, ``N-1`` = recirculation) of each chute.
+        theta: Integer array ``[M]``: the destination (``0..N-1``, ``N-1`` = recirculation) of each chute,
+            ``-1`` for the problem's disabled chutes.
         problem: The problem the mapping belongs to.
 
     Raises:
-        MappingError: If ``theta`` has the wrong length, out-of-range entries, or leaves a destination without
-            chute.
+        MappingError: If ``theta`` has the wrong length, out-of-range entries, leaves a destination without
+            chute, or breaks the problem's chute rules (a disabled chute with a destination, a pinned chute
+            moved).
     """
 
     __slots__ = ("_problem", "_theta")
@@ -160,7 +172,10 @@ class Mapping:
                 f"mapping names cell id(s) {shown} that are not chutes of floor {floor.name}; is the mapping "
                 "for another floor?"
             )
-        missing = np.flatnonzero(~assigned)
+        off = np.zeros(floor.n_chutes, dtype=bool)
+        off[problem.disabled] = True
+        theta[off & ~assigned] = -1
+        missing = np.flatnonzero(~assigned & ~off)
         if missing.size:
             cells = floor.chutes[missing[:8]].tolist()
             raise MappingError(f"mapping gives no destination to {missing.size} chute(s), e.g. cells {cells}")
@@ -246,6 +261,21 @@ def random_valid(problem: Problem, seed: int = 0) -> Mapping:
     rng = np.random.default_rng(seed)
     m, n = problem.n_chutes, problem.n_destinations
     theta = rng.choice(n, size=m, p=problem.weights)
-    first = rng.permutation(m)[:n]
-    theta[first] = np.arange(n)
+    if not problem.disabled and not problem.pinned:
+        first = rng.permutation(m)[:n]
+        theta[first] = np.arange(n)
+        return Mapping(theta, problem)
+    free = np.ones(m, dtype=bool)
+    free[problem.disabled] = False
+    theta[problem.disabled] = -1
+    for c, d in problem.pinned.items():
+        theta[c], free[c] = d, False
+    uncovered = np.setdiff1d(np.arange(n), list(problem.pinned.values()))
+    first = rng.permutation(np.flatnonzero(free))[: uncovered.size]
+    if first.size < uncovered.size:
+        raise ConfigError(
+            f"no valid mapping: {uncovered.size} destinations have no pinned chute but only {first.size} "
+            "chutes are in service and free"
+        )
+    theta[first] = uncovered
     return Mapping(theta, problem)

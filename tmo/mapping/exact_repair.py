@@ -11,6 +11,11 @@ distance ``|{i : theta'_i != theta_i}|`` subject to every chute having one desti
   method is checked against (slow: seconds on the study's larger setups).
 
 Both check feasibility first: ``N <= M <= sum_j U_j``, else :class:`tmo.ConfigError`.
+
+Under chute rules (a problem's disabled and pinned chutes) or a change budget (at most ``max_changes`` chutes
+changed from a ``center`` mapping, the one in use today), repair is the exact constrained repair of
+:mod:`tmo.mapping.constrained` whatever the method: disabled chutes get ``-1``, pinned chutes keep their pin,
+``M`` counts the chutes in service, and the result is the nearest mapping within the budget.
 """
 
 from __future__ import annotations
@@ -52,7 +57,7 @@ def check_feasible(problem: Problem, delta: float = DEFAULT_DELTA) -> IntArray:
             not be given a destination without exceeding a bound), or ``delta`` is not > 0.
     """
     bounds = volume_bounds(problem, delta)
-    m, n = problem.n_chutes, problem.n_destinations
+    m, n = problem.n_enabled_chutes, problem.n_destinations
     if m < n:
         raise ConfigError(
             f"repair is infeasible: {m} chutes cannot give each of the {n} destinations a chute; "
@@ -94,6 +99,8 @@ def repair_array(
     method: RepairMethod = "flow",
     delta: float = DEFAULT_DELTA,
     n_threads: int | None = None,
+    center: npt.ArrayLike | Mapping | None = None,
+    max_changes: int | None = None,
 ) -> IntArray:
     """Repairs mappings and returns the results as an array of the input's shape.
 
@@ -104,20 +111,42 @@ def repair_array(
         method: ``"flow"`` (exact, fast, Rust) or ``"milp"`` (PuLP + CBC reference).
         delta: Slack factor of the volume bounds ``U_j``.
         n_threads: Threads for ``"flow"`` batches (None = all cores); ignored by ``"milp"``.
+        center: The mapping in use today (``[M]`` or a :class:`tmo.Mapping`): with ``max_changes``, every
+            result is within ``max_changes`` changed chutes of it.
+        max_changes: The change budget K (needs ``center``).
 
     Returns:
         int64 array of the input's shape (``[M]`` for a :class:`tmo.Mapping`): each row a valid mapping
-        within the bounds with the fewest changed chutes. Rows already valid and within bounds are unchanged.
+        within the bounds (and the budget) with the fewest changed chutes. Rows already valid, within bounds
+        and within the budget are unchanged.
 
     Raises:
         MappingError: If ``thetas`` is not an integer array of M columns.
-        ConfigError: If the problem is infeasible (``M < N`` or ``M > sum_j U_j``) or ``method`` is unknown.
+        ConfigError: If the problem is infeasible (``M < N`` or ``M > sum_j U_j``), ``method`` is unknown,
+            ``max_changes`` is given without ``center`` or is below the changes that the chute rules and the
+            bounds force on ``center`` (the message gives that number).
         SolverNotFoundError: If ``method="milp"`` and no CBC executable is found.
     """
     if method not in METHODS:
         raise ConfigError(f"unknown repair method {method!r}; use one of {', '.join(METHODS)}")
     batch, single = _as_batch(thetas, problem)
     bounds = check_feasible(problem, delta)
+    if max_changes is not None and center is None:
+        raise ConfigError(
+            "max_changes needs center: the change budget counts changes from the current mapping"
+        )
+    if problem.disabled or problem.pinned or center is not None:
+        from tmo.mapping.constrained import Rules, constrained_repair_batch
+
+        rules = Rules.build(
+            problem.n_chutes,
+            disabled=problem.disabled,
+            pinned=problem.pinned,
+            center=center.theta if isinstance(center, Mapping) else center,
+            max_changes=max_changes,
+        )
+        out = constrained_repair_batch(batch, problem.n_destinations, bounds, rules)
+        return out[0] if single else out
     if method == "flow":
         out = _core.repair_batch(problem, batch, delta=float(delta), n_threads=n_threads)
     else:
@@ -137,6 +166,8 @@ def repair(
     method: RepairMethod = "flow",
     delta: float = DEFAULT_DELTA,
     n_threads: int | None = None,
+    center: npt.ArrayLike | Mapping | None = None,
+    max_changes: int | None = None,
 ) -> Mapping: ...
 @overload
 def repair(
@@ -146,6 +177,8 @@ def repair(
     method: RepairMethod = "flow",
     delta: float = DEFAULT_DELTA,
     n_threads: int | None = None,
+    center: npt.ArrayLike | Mapping | None = None,
+    max_changes: int | None = None,
 ) -> Mapping | list[Mapping]: ...
 def repair(
     theta: npt.ArrayLike | Mapping,
@@ -154,8 +187,13 @@ def repair(
     method: RepairMethod = "flow",
     delta: float = DEFAULT_DELTA,
     n_threads: int | None = None,
+    center: npt.ArrayLike | Mapping | None = None,
+    max_changes: int | None = None,
 ) -> Mapping | list[Mapping]:
     """The valid mapping nearest to ``theta``: fewest changed chutes, every destination within its bound.
+
+    On a problem with chute rules it keeps them; with ``center`` and ``max_changes`` it stays within that
+    many changed chutes of ``center`` (:func:`repair_array`).
 
     Args:
         theta: ``[M]`` integer destinations per chute (a :class:`tmo.Mapping` too), or ``[B, M]`` for a batch.
@@ -163,6 +201,8 @@ def repair(
         method: ``"flow"`` (exact, fast, Rust) or ``"milp"`` (PuLP + CBC reference).
         delta: Slack factor of the volume bounds ``U_j = ceil(max(1, delta * M * v_j))``.
         n_threads: Threads for ``"flow"`` batches (None = all cores).
+        center: The mapping in use today, for ``max_changes``.
+        max_changes: The change budget K: results are within K changed chutes of ``center``.
 
     Returns:
         A :class:`tmo.Mapping` for ``[M]`` input, a list of ``B`` mappings for ``[B, M]`` input.
@@ -183,7 +223,15 @@ def repair(
         if not isinstance(theta, Mapping):
             raise ConfigError("repair of an array needs its problem: tmo.repair(theta, problem)")
         problem = theta.problem
-    out = repair_array(theta, problem, method=method, delta=delta, n_threads=n_threads)
+    out = repair_array(
+        theta,
+        problem,
+        method=method,
+        delta=delta,
+        n_threads=n_threads,
+        center=center,
+        max_changes=max_changes,
+    )
     if out.ndim == 1:
         return Mapping(out, problem)
     return [Mapping(row, problem) for row in out]

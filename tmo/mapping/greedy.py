@@ -13,11 +13,15 @@ Destinations go in descending weight (stable in index) and destination ``k`` wan
   ties by chute index).
 
 All three always return valid mappings; the greedy ones are deterministic, :func:`sampled` given its seed.
+On a problem with chute rules (:attr:`tmo.Problem.disabled`, :attr:`tmo.Problem.pinned`), the greedy mapping
+of the whole floor is repaired onto the rules with the fewest changes (:func:`tmo.repair`), so it keeps every
+pin and leaves every disabled chute without a destination.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from tmo import _core
 from tmo._core import Problem
@@ -56,7 +60,7 @@ def min_dist(problem: Problem) -> Mapping:
     Returns:
         The valid mapping (see the module docstring for the algorithm).
     """
-    return Mapping(_core.greedy_min_dist(problem), problem)
+    return _with_rules(_core.greedy_min_dist(problem), problem)
 
 
 def cluster(problem: Problem) -> Mapping:
@@ -68,4 +72,11 @@ def cluster(problem: Problem) -> Mapping:
     Returns:
         The valid mapping (see the module docstring for the algorithm).
     """
-    return Mapping(_core.greedy_cluster(problem), problem)
+    return _with_rules(_core.greedy_cluster(problem), problem)
+
+
+def _with_rules(theta: npt.NDArray[np.int64], problem: Problem) -> Mapping:
+    """``theta`` as a mapping; repaired onto the problem's chute rules if it has any."""
+    if problem.disabled or problem.pinned:
+        theta = repair_array(theta, problem)
+    return Mapping(theta, problem)

@@ -1,9 +1,11 @@
 """Validity of a mapping and the volume bounds U_j used by repair.
 
-A mapping ``theta[M]`` is *valid* for a problem with N destinations when every entry is in ``0..N-1`` and
-every destination (recirculation, ``N-1``, included) has at least one chute. Repair also keeps each
-destination within its volume bound ``U_j = ceil(max(1, delta * M * v_j))``, ``v`` the weights normalised over
-all N entries; that bound is checked here only when ``delta`` is given.
+A mapping ``theta[M]`` is *valid* for a problem with N destinations when every chute in service has a
+destination in ``0..N-1``, every disabled chute (:attr:`tmo.Problem.disabled`) has ``-1``
+(:data:`NO_DESTINATION`), every pinned chute (:attr:`tmo.Problem.pinned`) has its pin, and every destination
+(recirculation, ``N-1``, included) has at least one chute. Repair also keeps each destination within its
+volume bound ``U_j = ceil(max(1, delta * M * v_j))``, ``M`` the chutes in service and ``v`` the weights
+normalised over all N entries; that bound is checked here only when ``delta`` is given.
 
 Example:
     >>> import numpy as np, tmo
@@ -26,12 +28,22 @@ from tmo._core import Problem
 from tmo.errors import ConfigError, MappingError
 from tmo.mapping.core import Mapping
 
-__all__ = ["DEFAULT_DELTA", "Violation", "ViolationKind", "is_valid", "violations", "volume_bounds"]
+__all__ = [
+    "DEFAULT_DELTA",
+    "NO_DESTINATION",
+    "Violation",
+    "ViolationKind",
+    "is_valid",
+    "violations",
+    "volume_bounds",
+]
 
 #: The study's slack factor of the volume bounds.
 DEFAULT_DELTA = 1.5
+#: The mapping entry of a disabled chute: it serves no destination.
+NO_DESTINATION = -1
 
-ViolationKind = Literal["length", "out_of_range", "no_chute", "over_bound"]
+ViolationKind = Literal["length", "out_of_range", "disabled_assigned", "pin_moved", "no_chute", "over_bound"]
 
 
 @dataclass(frozen=True)
@@ -39,16 +51,18 @@ class Violation:
     """One way in which a mapping is not valid.
 
     Attributes:
-        kind: ``"length"`` (wrong number of entries; reported alone), ``"out_of_range"`` (a chute's
-            destination is not in ``0..N-1``), ``"no_chute"`` (a destination has no chute) or ``"over_bound"``
-            (a destination has more than ``U_j`` chutes; only checked when a ``delta`` is given).
-        chute: The chute index (``"out_of_range"``), else None.
-        destination: The destination (``"out_of_range"``: the bad value; ``"no_chute"``, ``"over_bound"``),
-            else None.
+        kind: ``"length"`` (wrong number of entries; reported alone), ``"out_of_range"`` (a chute in service
+            whose destination is not in ``0..N-1``), ``"disabled_assigned"`` (a disabled chute with a
+            destination), ``"pin_moved"`` (a pinned chute with another destination), ``"no_chute"`` (a
+            destination has no chute) or ``"over_bound"`` (a destination has more than ``U_j`` chutes; only
+            checked when a ``delta`` is given).
+        chute: The chute index (``"out_of_range"``, ``"disabled_assigned"``, ``"pin_moved"``), else None.
+        destination: The destination (the chute's value for the chute kinds; ``"no_chute"``,
+            ``"over_bound"``), else None.
         count: Entries of the mapping (``"length"``) or chutes of the destination (``"no_chute"``: 0,
             ``"over_bound"``), else None.
-        bound: The expected number of entries M (``"length"``), the least number of chutes 1 (``"no_chute"``)
-            or ``U_j`` (``"over_bound"``), else None.
+        bound: The expected number of entries M (``"length"``), the least number of chutes 1 (``"no_chute"``),
+            ``U_j`` (``"over_bound"``) or the pin (``"pin_moved"``), else None.
     """
 
     kind: ViolationKind
@@ -62,6 +76,10 @@ class Violation:
             return f"mapping has {self.count} entries but the floor has {self.bound} chutes"
         if self.kind == "out_of_range":
             return f"chute {self.chute} has destination {self.destination}, which is out of range"
+        if self.kind == "disabled_assigned":
+            return f"chute {self.chute} is disabled but has destination {self.destination} (use -1)"
+        if self.kind == "pin_moved":
+            return f"chute {self.chute} is pinned to {self.bound} but has destination {self.destination}"
         if self.kind == "no_chute":
             return f"destination {self.destination} has no chute"
         return f"destination {self.destination} has {self.count} chutes, more than its bound U = {self.bound}"
@@ -125,11 +143,18 @@ def violations(
     if arr.size != m:
         return [Violation("length", count=int(arr.size), bound=m)]
     found: list[Violation] = []
-    bad = (arr < 0) | (arr >= n)
-    found.extend(
-        Violation("out_of_range", chute=int(i), destination=int(arr[i])) for i in np.flatnonzero(bad)
-    )
-    counts = np.bincount(arr[~bad], minlength=n)
+    off = np.zeros(m, dtype=bool)
+    off[problem.disabled] = True
+    bad = ((arr < 0) | (arr >= n)) & ~off
+    pins = problem.pinned
+    for i in range(m):
+        if bad[i]:
+            found.append(Violation("out_of_range", chute=i, destination=int(arr[i])))
+        elif off[i] and arr[i] != NO_DESTINATION:
+            found.append(Violation("disabled_assigned", chute=i, destination=int(arr[i])))
+        elif i in pins and arr[i] != pins[i]:
+            found.append(Violation("pin_moved", chute=i, destination=int(arr[i]), bound=pins[i]))
+    counts = np.bincount(arr[~bad & ~off], minlength=n) if m else np.zeros(n, dtype=np.int64)
     for j in range(n):
         c = int(counts[j])
         if c == 0:

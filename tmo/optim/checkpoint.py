@@ -29,6 +29,7 @@ import numpy.typing as npt
 
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError, TmoIOError
+from tmo.optim.config import OPERATIONS_DEFAULTS
 
 __all__ = [
     "CHECKPOINT",
@@ -68,9 +69,12 @@ class Checkpoint:
 def run_identity(record: MappingABC[str, Any]) -> dict[str, Any]:
     """The identity of the run that a ``config.json`` record describes (kind, config, seed, problem)."""
     config = record.get("config")
-    config = (
-        {k: v for k, v in config.items() if k not in RESULT_NEUTRAL} if isinstance(config, dict) else config
-    )
+    if isinstance(config, dict):
+        config = {
+            k: v
+            for k, v in config.items()
+            if k not in RESULT_NEUTRAL and not (k in OPERATIONS_DEFAULTS and v == OPERATIONS_DEFAULTS[k])
+        }
     return {
         "kind": record.get("kind"),
         "seed": record.get("seed"),

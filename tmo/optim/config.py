@@ -14,12 +14,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping as MappingABC
+from dataclasses import dataclass
 from numbers import Integral, Real
 from typing import Any, ClassVar, TypeVar
 
 from tmo.errors import ConfigError
 
 __all__ = [
+    "OPERATIONS_DEFAULTS",
+    "OperationsFields",
     "OptimConfig",
     "check_bool",
     "check_int",
@@ -161,3 +164,55 @@ def _lists(value: Any) -> Any:
 def json_tuples(value: Any) -> Any:
     """JSON lists back to tuples: the configurations' sequence fields are tuples."""
     return tuple(json_tuples(v) for v in value) if isinstance(value, list) else value
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperationsFields:
+    """The day-to-day fields every optimiser's configuration has (all off by default).
+
+    Attributes:
+        start: The mapping in use today (``M`` destinations, ``-1`` for disabled chutes), or None. The run's
+            first candidate is this mapping (repaired onto the problem's chute rules if it breaks them).
+        max_changes: At most this many chutes may differ from ``start`` in any candidate the optimiser
+            considers (needs ``start``); None: no budget.
+        objective: For a problem with volume scenarios: ``"mean"``, ``"worst"`` or ``"cvar:A"``
+            (:mod:`tmo.operations.objective`); ignored without scenarios.
+    """
+
+    start: tuple[int, ...] | None = None
+    max_changes: int | None = None
+    objective: str = "mean"
+
+    def check_operations(self, owner: str) -> None:
+        """Checks the three fields.
+
+        Raises:
+            ConfigError: If ``start`` is not a sequence of integers, ``max_changes`` is negative or given
+                without ``start``, or ``objective`` is unknown.
+        """
+        from tmo.operations.objective import Objective
+
+        if self.start is not None:
+            ok = isinstance(self.start, tuple) and all(
+                isinstance(x, Integral) and not isinstance(x, bool) for x in self.start
+            )
+            if not ok or not self.start:
+                raise invalid(owner, "start", self.start, "give the current mapping as a tuple of M integers")
+        if self.max_changes is not None:
+            check_int(owner, "max_changes", self.max_changes, 0, "use a number of changed chutes >= 0")
+            if self.start is None:
+                raise invalid(
+                    owner,
+                    "max_changes",
+                    self.max_changes,
+                    "give start too: the budget counts changes from it",
+                )
+        try:
+            Objective.parse(self.objective)
+        except ConfigError as e:
+            raise invalid(owner, "objective", self.objective, str(e)) from None
+
+
+#: The day-to-day fields and their defaults: a run identity leaves them out while they are at the default, so
+#: that runs without them keep the identity they had before the fields existed.
+OPERATIONS_DEFAULTS: dict[str, Any] = {"start": None, "max_changes": None, "objective": "mean"}

@@ -31,8 +31,9 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo._core import Problem
-from tmo.mapping import Mapping, check_feasible, repair_array
+from tmo.mapping import Mapping
 from tmo.optim.config import (
+    OperationsFields,
     OptimConfig,
     check_bool,
     check_int,
@@ -44,6 +45,7 @@ from tmo.optim.config import (
 from tmo.optim.mutation import geometric_mutation, initial_population
 from tmo.optim.result import OptimResult
 from tmo.optim.session import Session, resume_config
+from tmo.optim.space import SearchSpace
 
 __all__ = ["KIND", "EAConfig", "run_ea"]
 
@@ -56,7 +58,7 @@ IntArray = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True, kw_only=True)
-class EAConfig(OptimConfig):
+class EAConfig(OptimConfig, OperationsFields):
     """Parameters of the (1 + lambda) EA, with the study's defaults.
 
     Attributes:
@@ -69,6 +71,8 @@ class EAConfig(OptimConfig):
         p_mutation: p of the geometric number of mutated chutes (mean ``1 / p``).
         delta: Slack factor of the repair's volume bounds ``U_j``.
         n_threads: Threads for simulation and repair (None = all cores); results do not depend on it.
+        start, max_changes, objective: The mapping in use today, the change budget around it and the
+            objective over volume scenarios (:class:`tmo.optim.config.OperationsFields`; off by default).
 
     Raises:
         ConfigError: If a value is out of range (the message names it and the fix).
@@ -116,6 +120,7 @@ class EAConfig(OptimConfig):
         )
         check_real("EA", "delta", self.delta, 0.0, "use a finite delta > 0 (default 1.5)", strict=True)
         check_threads("EA", self.n_threads)
+        self.check_operations("EA")
 
 
 class _EA:
@@ -123,6 +128,7 @@ class _EA:
 
     def __init__(self, problem: Problem, config: EAConfig, session: Session) -> None:
         self.problem, self.config, self.session = problem, config, session
+        self.space = SearchSpace.for_config(problem, config)
         self.rng = np.random.default_rng(config.seed)
         self.done, self.best_tp = 0, -math.inf
         self.best_theta: IntArray = np.zeros(problem.n_chutes, dtype=np.int64)
@@ -143,13 +149,14 @@ class _EA:
                 rng=self.rng,
                 delta=cfg.delta,
                 n_threads=cfg.n_threads,
+                space=self.space,
             )
         size = min(cfg.lam, cfg.n_evals - self.done)  # step 3: the last batch is cut
-        n = problem.n_destinations
+        n, free = problem.n_destinations, self.space.free
         children = np.stack(
-            [geometric_mutation(self.best_theta, n, self.rng, cfg.p_mutation) for _ in range(size)]
+            [geometric_mutation(self.best_theta, n, self.rng, cfg.p_mutation, free) for _ in range(size)]
         )
-        return repair_array(children, problem, delta=cfg.delta, n_threads=cfg.n_threads)
+        return self.space.repair(children)
 
     def iterate(self) -> tuple[int, bool]:
         """One iteration, evaluated and checkpointed; the mappings it evaluated and whether it improved."""
@@ -158,7 +165,12 @@ class _EA:
         thetas = self.batch()
         t_sim = self.session.elapsed()
         res = self.session.evaluate(
-            thetas, self.problem, n_sims=cfg.n_sims, seed=cfg.seed, index_offset=self.done
+            thetas,
+            self.problem,
+            n_sims=cfg.n_sims,
+            seed=cfg.seed,
+            index_offset=self.done,
+            objective=cfg.objective,
         )
         tp = res.mean("throughput")
         t_sim = self.session.elapsed() - t_sim
@@ -225,7 +237,9 @@ def run_ea(
         TmoIOError: If the run folder cannot be read or written.
     """
     config = resume_config(config, resume, kind=KIND)
-    check_feasible(problem, config.delta)
+    SearchSpace.for_config(
+        problem, config
+    )  # refuses an infeasible problem or budget before any folder exists
     with Session.start(
         KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor
     ) as session:

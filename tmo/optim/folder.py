@@ -46,6 +46,7 @@ from tmo.errors import ConfigError, TmoIOError
 from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
 from tmo.optim.checkpoint import CHECKPOINT, Checkpoint, read_checkpoint, run_identity, write_checkpoint
+from tmo.problem_file import extras_to_dict, with_extras
 
 __all__ = [
     "HISTORY_COLUMNS",
@@ -100,6 +101,7 @@ def problem_description(problem: Problem) -> dict[str, Any]:
         "horizon": problem.horizon,
         "weights": [float(w) for w in problem.weights],
         "sim_config": problem.config.to_dict(),
+        **extras_to_dict(problem),
     }
 
 
@@ -124,7 +126,7 @@ def problem_from_description(desc: MappingABC[str, Any]) -> Problem:
         want = desc.get("layout_sha256")
         if want is not None and _layout_sha256(floor) != want:
             raise ConfigError(f"the run's floor layout does not match its recorded hash (floor {name!r})")
-        return Problem(
+        problem = Problem(
             floor,
             int(desc["n_destinations"]),
             int(desc["n_agents"]),
@@ -132,6 +134,7 @@ def problem_from_description(desc: MappingABC[str, Any]) -> Problem:
             weights=[float(w) for w in desc["weights"]],
             config=SimConfig(**desc["sim_config"]),
         )
+        return with_extras(problem, desc)
     except (KeyError, TypeError, ValueError) as e:
         if isinstance(e, ConfigError):
             raise

@@ -54,11 +54,11 @@ except ImportError:  # pragma: no cover - only without the qd extra
 from tmo._core import Problem
 from tmo.errors import ConfigError, InternalError
 from tmo.mapping.core import Mapping
-from tmo.mapping.exact_repair import check_feasible, repair_array
 from tmo.mapping.measures import DEFAULT_TOP_SHARE, amdw_acd, chute_workstation_distance, top_destinations
 from tmo.mapping.validity import DEFAULT_DELTA
 from tmo.optim.archive_state import archive_state, restore_archive
 from tmo.optim.config import (
+    OperationsFields,
     OptimConfig,
     check_bool,
     check_int,
@@ -71,6 +71,7 @@ from tmo.optim.folder import RunFolder
 from tmo.optim.mutation import geometric_mutation, initial_population
 from tmo.optim.result import OptimResult
 from tmo.optim.session import Session, resume_config
+from tmo.optim.space import SearchSpace
 
 __all__ = [
     "ARCHIVE_COLUMNS",
@@ -111,7 +112,7 @@ ARCHIVE_COLUMNS = ("index_0", "index_1", "amdw", "acd", "throughput", "theta")
 
 
 @dataclass(frozen=True, kw_only=True)
-class MapElitesConfig(OptimConfig):
+class MapElitesConfig(OptimConfig, OperationsFields):
     """Parameters of a MAP-Elites run (the study's defaults, but a 100,000-evaluation budget).
 
     Attributes:
@@ -129,6 +130,8 @@ class MapElitesConfig(OptimConfig):
             index; the stored measures are the true values).
         top_share: Share of high-volume destinations the measures are taken over.
         n_threads: Threads for simulation and repair (None = all cores); never changes results.
+        start, max_changes, objective: The mapping in use today, the change budget around it and the
+            objective over volume scenarios (:class:`tmo.optim.config.OperationsFields`; off by default).
     """
 
     OWNER: ClassVar[str] = "MAP-Elites"
@@ -181,6 +184,7 @@ class MapElitesConfig(OptimConfig):
         if self.ranges is not None:
             object.__setattr__(self, "ranges", _check_ranges(self.ranges))
         check_threads(owner, self.n_threads)
+        self.check_operations(owner)
 
     def resolved(self, problem: Problem) -> MapElitesConfig:
         """This configuration with its archive ranges filled in (what the run folder records)."""
@@ -306,11 +310,12 @@ class StudyEmitter(EmitterBase):
             archive,
             solution_dim=m,
             bounds=None,
-            lower_bounds=np.zeros(m, dtype=np.int64),
+            lower_bounds=np.full(m, -1 if problem.disabled else 0, dtype=np.int64),
             upper_bounds=np.full(m, problem.n_destinations - 1, dtype=np.int64),
         )
         self.problem = problem
         self.config = config
+        self.space = SearchSpace.for_config(problem, config)
         self.rng = rng
         self.initialised = False
         #: Solutions the next ask returns (the run cuts the last batch to the remaining budget).
@@ -328,14 +333,15 @@ class StudyEmitter(EmitterBase):
                 rng=self.rng,
                 delta=cfg.delta,
                 n_threads=cfg.n_threads,
+                space=self.space,
             )
             return np.ascontiguousarray(pop, dtype=np.int64)
         parents = np.asarray(self.archive.sample_elites(self.batch_size)["solution"], dtype=np.int64)
-        n = problem.n_destinations
+        n, free = problem.n_destinations, self.space.free
         children = np.stack(
-            [geometric_mutation(parent, n, self.rng, p=cfg.p_mutation) for parent in parents]
+            [geometric_mutation(parent, n, self.rng, p=cfg.p_mutation, free=free) for parent in parents]
         ).astype(np.int64)
-        return repair_array(children, problem, delta=cfg.delta, n_threads=cfg.n_threads)
+        return self.space.repair(children)
 
 
 def _make_scheduler(problem: Problem, config: MapElitesConfig, ranges: Ranges) -> Scheduler:
@@ -425,7 +431,9 @@ def _iterate(
     archive = cast(GridArchive, scheduler.archive)
     cast(StudyEmitter, scheduler.emitters[0]).batch_size = min(config.lam, config.n_evals - done)
     thetas = np.asarray(scheduler.ask(), dtype=np.int64)
-    res = session.evaluate(thetas, problem, n_sims=config.n_sims, seed=config.seed, index_offset=done)
+    res = session.evaluate(
+        thetas, problem, n_sims=config.n_sims, seed=config.seed, index_offset=done, objective=config.objective
+    )
     objective = res.mean("throughput")
     scheduler.tell(objective, amdw_acd(thetas, problem, top_share=config.top_share))
     now, stats = session.elapsed(), archive.stats
@@ -482,8 +490,10 @@ def run_map_elites(
         ClusterError: If ``executor`` cannot run a batch; the message names the run folder to resume.
         TmoIOError: If the run folder cannot be read or written, or its checkpoint is not a MAP-Elites one.
     """
-    check_feasible(problem, config.delta)
     config = resume_config(config, resume, kind=KIND).resolved(problem)
+    SearchSpace.for_config(
+        problem, config
+    )  # refuses an infeasible problem or budget before any folder exists
     with Session.start(
         KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor
     ) as session:

@@ -20,6 +20,7 @@ import numpy.typing as npt
 from tmo._core import Problem
 from tmo.errors import ConfigError, MappingError
 from tmo.mapping import DEFAULT_DELTA, cluster, min_dist, repair_array
+from tmo.optim.space import SearchSpace
 
 __all__ = ["geometric_mutation", "initial_population"]
 
@@ -33,7 +34,11 @@ def _check_p(p: float) -> float:
 
 
 def geometric_mutation(
-    theta: IntArray, n_destinations: int, rng: np.random.Generator, p: float = 0.5
+    theta: IntArray,
+    n_destinations: int,
+    rng: np.random.Generator,
+    p: float = 0.5,
+    free: npt.NDArray[np.bool_] | None = None,
 ) -> IntArray:
     """A mutated copy of ``theta``: ``k ~ Geometric(p)`` distinct chutes get uniformly random destinations.
 
@@ -46,6 +51,8 @@ def geometric_mutation(
         n_destinations: N.
         rng: The generator drawn from (one geometric, one choice of ``k`` chutes, ``k`` integers).
         p: Success probability of the geometric distribution (the study's 1/2).
+        free: ``[M]`` the chutes that may change (:attr:`tmo.optim.space.SearchSpace.free`); None: all. ``k``
+            is then capped at the number of free chutes and the chutes are drawn among them.
 
     Returns:
         int64 ``[M]``: the child.
@@ -70,10 +77,18 @@ def geometric_mutation(
     p = _check_p(p)
     if n_destinations < 1:
         raise ConfigError(f"invalid n_destinations = {n_destinations}: use at least 1")
+    child = arr.astype(np.int64, copy=True)
+    if free is not None:
+        idx = np.flatnonzero(free)
+        if idx.size == 0:
+            return child
+        k = min(int(rng.geometric(p)), idx.size)
+        chutes = idx[rng.choice(idx.size, size=k, replace=False)]
+        child[chutes] = rng.integers(0, n_destinations, size=k)
+        return child
     m = arr.size
     k = min(int(rng.geometric(p)), m)
     chutes = rng.choice(m, size=k, replace=False)
-    child = arr.astype(np.int64, copy=True)
     child[chutes] = rng.integers(0, n_destinations, size=k)
     return child
 
@@ -86,6 +101,7 @@ def initial_population(
     rng: np.random.Generator,
     delta: float = DEFAULT_DELTA,
     n_threads: int | None = None,
+    space: SearchSpace | None = None,
 ) -> IntArray:
     """The study's initial population: sampled mappings, plus the two greedy ones when ``greedy_init``.
 
@@ -101,6 +117,8 @@ def initial_population(
         rng: The generator drawn from.
         delta: Slack factor of the repair's volume bounds.
         n_threads: Threads of the batched repair (None = all cores).
+        space: The search space (chute rules, change budget): every row is repaired onto it, and with a
+            start mapping, row 0 is the start (repaired onto the rules). None: the plain problem.
 
     Returns:
         int64 ``[size, M]``, every row a valid mapping within the bounds.
@@ -120,8 +138,16 @@ def initial_population(
     pop = np.empty((size, m), dtype=np.int64)
     if n_sampled:
         drawn = np.stack([rng.choice(n, size=m, p=weights) for _ in range(n_sampled)]).astype(np.int64)
-        pop[:n_sampled] = repair_array(drawn, problem, delta=delta, n_threads=n_threads)
+        if space is None:
+            pop[:n_sampled] = repair_array(drawn, problem, delta=delta, n_threads=n_threads)
+        else:
+            pop[:n_sampled] = space.repair(drawn)
     if greedy_init:
         pop[-2] = min_dist(problem).theta
         pop[-1] = cluster(problem).theta
+        if space is not None:
+            pop[-2:] = space.repair(pop[-2:])
+    first = None if space is None else space.first()
+    if first is not None:
+        pop[0] = first
     return pop

@@ -217,8 +217,11 @@ class Session:
         seed: int,
         index_offset: int,
         record_usage: bool = False,
+        objective: str = "mean",
     ) -> BatchResult:
         """:func:`tmo.evaluate_batch` of ``[B, M]`` valid mappings, on the session's threads and executor.
+
+        ``objective`` combines the volume scenarios of a problem that has them.
 
         Raises:
             ClusterError: If the executor cannot run the batch; the message ends with how to resume the run.
@@ -233,6 +236,7 @@ class Session:
                 n_threads=self.n_threads,
                 executor=self.executor,
                 record_usage=record_usage,
+                objective=objective,
             )
         except ClusterError as e:
             raise ClusterError(f"{e}; {self.folder.resume_hint(self.checkpointed())}") from e

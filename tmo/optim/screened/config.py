@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from tmo.optim.config import (
+    OperationsFields,
     OptimConfig,
     check_bool,
     check_int,
@@ -64,7 +65,7 @@ def _check_weights(ws: object) -> None:
 
 
 @dataclass(frozen=True, kw_only=True)
-class ScreenedEAConfig(OptimConfig):
+class ScreenedEAConfig(OptimConfig, OperationsFields):
     """Parameters of the screened EA (see :mod:`tmo.optim.screened.loop` for the algorithm).
 
     Attributes:
@@ -85,6 +86,8 @@ class ScreenedEAConfig(OptimConfig):
         seed: Master seed.
         delta: Slack factor of the repair's volume bounds ``U_j``.
         n_threads: Threads for simulation and repair (None = all cores); results do not depend on it.
+        start, max_changes, objective: The mapping in use today, the change budget around it and the
+            objective over volume scenarios (:class:`tmo.optim.config.OperationsFields`; off by default).
 
     Raises:
         ConfigError: If a value is out of range (the message names it and the fix).
@@ -127,6 +130,7 @@ class ScreenedEAConfig(OptimConfig):
         check_seed(_OWNER, self.seed)
         check_real(_OWNER, "delta", self.delta, 0.0, "use a finite delta > 0 (default 1.5)", strict=True)
         check_threads(_OWNER, self.n_threads)
+        self.check_operations(_OWNER)
 
     @property
     def start_size(self) -> int:

@@ -46,7 +46,8 @@ import numpy.typing as npt
 
 from tmo._core import Problem
 from tmo.errors import ConfigError
-from tmo.mapping import Mapping, check_feasible, repair_array
+from tmo.mapping import Mapping
+from tmo.operations.objective import Objective
 from tmo.optim.mutation import initial_population
 from tmo.optim.result import OptimResult
 from tmo.optim.screened.config import (
@@ -61,6 +62,7 @@ from tmo.optim.screened.config import (
 from tmo.optim.screened.controls import ControlVariate, noise_controls
 from tmo.optim.screened.operators import OPERATORS, Operators
 from tmo.optim.session import Session, resume_config
+from tmo.optim.space import SearchSpace
 
 __all__ = ["KIND", "ScreenedResult", "run_screened_ea"]
 
@@ -110,7 +112,10 @@ class _Sims:
         self.sim_s = 0.0
         # without closure noise the controls are all 0: nothing to record or adjust
         noisy = problem.config.closed_noise_mean > 0
-        self.cv = ControlVariate() if config.control_variates and noisy else None
+        # the controls have mean 0 under a fixed combination of scenarios only (the mean objective)
+        fixed = not problem.scenarios or Objective.parse(config.objective).kind == "mean"
+        self.cv = ControlVariate() if config.control_variates and noisy and fixed else None
+        self.per_eval = max(1, len(problem.scenarios))
         if self.cv is not None and state.get("controls") is not None:
             self.cv.load(state["controls"])
 
@@ -124,10 +129,11 @@ class _Sims:
             seed=self.config.seed,
             index_offset=self.next_index,
             record_usage=self.cv is not None,
+            objective=self.config.objective,
         )
         self.sim_s += self.session.elapsed() - t0
         self.next_index += len(thetas)
-        self.timesteps += len(thetas) * n_sims * self.problem.horizon
+        self.timesteps += len(thetas) * n_sims * self.problem.horizon * self.per_eval
         tp = np.asarray(res.throughput, dtype=np.float64)
         if self.cv is None:
             return tp
@@ -145,7 +151,7 @@ def _worst_cost(problem: Problem, config: ScreenedEAConfig, first: bool) -> int:
     sims = rows * SCREEN_SIMS + config.n_promote * config.n_sims
     if not first:
         sims += INCUMBENT_SIMS + CLOSE_SIMS
-    return sims * problem.horizon
+    return sims * problem.horizon * max(1, len(problem.scenarios))
 
 
 def _ranked(screen: FloatArray) -> npt.NDArray[np.int64]:
@@ -164,7 +170,8 @@ class _Search:
 
     def __init__(self, problem: Problem, config: ScreenedEAConfig, session: Session) -> None:
         self.problem, self.config, self.session = problem, config, session
-        self.ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation)
+        self.space = SearchSpace.for_config(problem, config)
+        self.ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation, free=self.space.free)
         self.rng = np.random.default_rng(config.seed)
         self.sims = _Sims(problem, config, session)
         self.inc: IntArray = np.zeros(problem.n_chutes, dtype=np.int64)
@@ -195,6 +202,7 @@ class _Search:
             rng=self.rng,
             delta=cfg.delta,
             n_threads=cfg.n_threads,
+            space=self.space,
         )
 
     def children(self) -> tuple[IntArray, list[int]]:
@@ -208,7 +216,7 @@ class _Search:
             for _try in range(_REDRAWS):
                 op = self.ops.choose(weights, self.rng)
                 child = self.ops.mutate(parent, OPERATORS[op], self.rng)
-                child = repair_array(child, self.problem, delta=cfg.delta, n_threads=cfg.n_threads)
+                child = self.space.repair(child[None, :])[0]
                 if child.tobytes() not in seen:
                     seen.add(child.tobytes())
                     kids.append(child)
@@ -334,7 +342,9 @@ def run_screened_ea(
         TmoIOError: If the run folder cannot be read or written.
     """
     config = resume_config(config, resume, kind=KIND)
-    check_feasible(problem, config.delta)
+    SearchSpace.for_config(
+        problem, config
+    )  # refuses an infeasible problem or budget before any folder exists
     _check_budget(problem, config)
     with Session.start(
         KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor

@@ -15,7 +15,9 @@ destinations).
   nearer a workstation (:func:`tmo.mapping.measures.chute_workstation_distance`) whose destination has less
   volume.
 
-All draw only from the generator they are given, so children are deterministic given its state.
+All draw only from the generator they are given, so children are deterministic given its state. Given the
+*free* chutes of a problem with chute rules (:attr:`tmo.optim.space.SearchSpace.free`), every operator changes
+only free chutes.
 """
 
 from __future__ import annotations
@@ -45,12 +47,20 @@ class Operators:
         problem: The problem (its floor's chute coordinates and workstation distances, and the weights).
         neighbours: Nearest chutes a ``"swap"`` partner is drawn from (at least 1).
         p: Success probability of the geometric number of changes (mean ``1 / p``).
+        free: ``[M]`` the chutes the operators may change; None: all.
 
     Raises:
         ConfigError: If ``neighbours < 1`` or ``p`` is not in ``(0, 1]``.
     """
 
-    def __init__(self, problem: Problem, *, neighbours: int = 8, p: float = 0.5) -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        *,
+        neighbours: int = 8,
+        p: float = 0.5,
+        free: npt.NDArray[np.bool_] | None = None,
+    ) -> None:
         if neighbours < 1:
             raise ConfigError(f"invalid neighbours = {neighbours}: use at least 1 nearest chute")
         if not 0.0 < p <= 1.0:
@@ -65,6 +75,8 @@ class Operators:
         k = min(neighbours, self.m - 1)
         self.nearest: IntArray = np.argsort(d2, axis=1, kind="stable")[:, :k].astype(np.int64)
         self.ws_dist: IntArray = chute_workstation_distance(floor).astype(np.int64)
+        self.free = None if free is None else np.asarray(free, dtype=bool)
+        self.free_idx: IntArray = np.flatnonzero(self.free) if self.free is not None else np.arange(self.m)
 
     def _k(self, rng: np.random.Generator) -> int:
         return min(int(rng.geometric(self.p)), self.m)
@@ -85,7 +97,7 @@ class Operators:
             ConfigError: If ``operator`` is unknown.
         """
         if operator == "uniform":
-            return geometric_mutation(theta, self.n, rng, self.p)
+            return geometric_mutation(theta, self.n, rng, self.p, free=self.free)
         child = np.asarray(theta, dtype=np.int64).copy()
         k = self._k(rng)
         if operator == "move":
@@ -102,7 +114,7 @@ class Operators:
         return child
 
     def _move(self, child: IntArray, rng: np.random.Generator) -> None:
-        counts = np.bincount(child, minlength=self.n)
+        counts = np.bincount(child[child >= 0], minlength=self.n)
         j = int(rng.choice(self.n, p=self.v))
         surplus = counts / (self.v * self.m + 1.0)
         surplus[(counts < 2) | (np.arange(self.n) == j)] = 0.0
@@ -110,12 +122,21 @@ class Operators:
         if total <= 0:
             return
         d = int(rng.choice(self.n, p=surplus / total))
-        chutes = np.flatnonzero(child == d)
+        chutes = np.flatnonzero(child == d) if self.free is None else np.flatnonzero((child == d) & self.free)
+        if chutes.size == 0:
+            return
         child[int(chutes[rng.integers(chutes.size)])] = j
 
     def _swap(self, child: IntArray, rng: np.random.Generator) -> None:
-        a = int(rng.integers(self.m))
-        partners = self.nearest[a][child[self.nearest[a]] != child[a]]
+        if self.free is None:
+            a = int(rng.integers(self.m))
+            partners = self.nearest[a][child[self.nearest[a]] != child[a]]
+        else:
+            if self.free_idx.size == 0:
+                return
+            a = int(self.free_idx[rng.integers(self.free_idx.size)])
+            near = self.nearest[a]
+            partners = near[(child[near] != child[a]) & self.free[near]]
         if partners.size == 0:
             return
         b = int(partners[rng.integers(partners.size)])
@@ -123,11 +144,12 @@ class Operators:
 
     def _closer(self, child: IntArray, rng: np.random.Generator) -> None:
         j = int(rng.choice(self.n, p=self.v))
-        own = np.flatnonzero(child == j)
+        own = np.flatnonzero(child == j) if self.free is None else np.flatnonzero((child == j) & self.free)
         if own.size == 0:
             return
         a = int(own[rng.integers(own.size)])
-        partners = np.flatnonzero((self.ws_dist < self.ws_dist[a]) & (self.v[child] < self.v[j]))
+        nearer = (self.ws_dist < self.ws_dist[a]) & (self.v[child] < self.v[j])
+        partners = np.flatnonzero(nearer if self.free is None else nearer & self.free)
         if partners.size == 0:
             return
         b = int(partners[rng.integers(partners.size)])
