@@ -3,8 +3,8 @@
 Every optimiser draws its candidates through one :class:`SearchSpace`: it mutates only the *free* chutes
 (those neither pinned nor disabled), and every candidate passes :meth:`SearchSpace.repair`, the exact repair
 onto the problem's volume bounds and chute rules and, with a change budget, onto the ball of ``max_changes``
-changed chutes around the mapping in use today (:mod:`tmo.mapping.constrained`). So every mapping a run evaluates is
-valid, keeps every pin, leaves every disabled chute out of service and stays within the budget.
+changed chutes around the mapping in use today (:mod:`tmo.mapping.constrained`). So every mapping a run
+evaluates is valid, keeps every pin, leaves every disabled chute out of service and stays within the budget.
 """
 
 from __future__ import annotations
