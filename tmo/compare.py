@@ -74,6 +74,7 @@ def compare(
     n_sims: int = 20,
     seed: int = 0,
     n_threads: int | None = None,
+    objective: str = "mean",
 ) -> Comparison:
     """Simulates every mapping on the same streams and compares each with the first.
 
@@ -83,6 +84,8 @@ def compare(
         n_sims: Simulations per mapping (the pairs of the test); at least 2.
         seed: Master seed.
         n_threads: Threads per batch (None: all cores).
+        objective: How a problem's volume scenarios combine (``"mean"``, ``"worst"``, ``"cvar:A"``); the
+            compared throughput is that objective (ignored without scenarios).
 
     Returns:
         The :class:`Comparison`.
@@ -107,7 +110,10 @@ def compare(
         problem = first.problem
     thetas = [np.asarray(m.theta if isinstance(m, Mapping) else m, dtype=np.int64) for m in mappings]
     results = [
-        evaluate_batch(t[None, :], problem, n_sims=n_sims, seed=seed, n_threads=n_threads) for t in thetas
+        evaluate_batch(
+            t[None, :], problem, n_sims=n_sims, seed=seed, n_threads=n_threads, objective=objective
+        )
+        for t in thetas
     ]
     base = results[0].throughput[0]
     means, lows, highs, ps = [], [], [], []

@@ -11,14 +11,16 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import click
+import numpy as np
+import numpy.typing as npt
 
 from tmo._core import Floor, Problem, SimConfig, load_floor
-from tmo.errors import Interrupted, TmoError, TmoIOError
+from tmo.errors import Interrupted, MappingError, TmoError, TmoIOError
 from tmo.evaluate import evaluate_batch
 from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
 from tmo.parallel import dask_executor
-from tmo.problem_file import load_problem, read_volumes
+from tmo.problem_file import load_problem, read_volumes, with_extras
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -52,7 +54,25 @@ def build_problem(
     horizon: int | None,
     destinations: int | None,
 ) -> Problem:
-    """Builds the problem selected by the common options (``--problem`` and ``--weights`` included)."""
+    """Builds the problem selected by the common options.
+
+    ``--problem``, ``--weights``, ``--disabled``, ``--pinned`` and ``--scenarios`` included.
+    """
+    problem = _base_problem(setup, floor, preset, agents, horizon, destinations)
+    meta = click.get_current_context().meta if click.get_current_context(silent=True) else {}
+    extras = {key: str(meta[flag]) for key, flag in _EXTRA_KEYS.items() if flag in meta}
+    return with_extras(problem, extras) if extras else problem
+
+
+def _base_problem(
+    setup: int | None,
+    floor: Path | None,
+    preset: str,
+    agents: int | None,
+    horizon: int | None,
+    destinations: int | None,
+) -> Problem:
+    """The problem of the common options before chute rules and scenarios."""
     meta = click.get_current_context().meta if click.get_current_context(silent=True) else {}
     problem_file: Path | None = meta.get(_PROBLEM_KEY)
     volumes_file: Path | None = meta.get(_WEIGHTS_KEY)
@@ -101,6 +121,12 @@ def build_problem(
 
 
 _PROBLEM_KEY, _WEIGHTS_KEY = "tmo.problem_file", "tmo.weights_file"
+#: Problem file keys of the operations options, and where their files are remembered.
+_EXTRA_KEYS = {
+    "disabled": "tmo.disabled_file",
+    "pinned": "tmo.pinned_file",
+    "scenarios": "tmo.scenarios_file",
+}
 
 
 def _remember(key: str) -> Callable[[click.Context, click.Parameter, Any], None]:
@@ -112,9 +138,9 @@ def _remember(key: str) -> Callable[[click.Context, click.Parameter, Any], None]
 
 
 def problem_file_given() -> bool:
-    """Whether ``--problem`` or ``--weights`` was given to the running command."""
+    """Whether ``--problem``, ``--weights`` or an operations file was given to the running command."""
     meta = click.get_current_context().meta
-    return _PROBLEM_KEY in meta or _WEIGHTS_KEY in meta
+    return any(key in meta for key in (_PROBLEM_KEY, _WEIGHTS_KEY, *_EXTRA_KEYS.values()))
 
 
 def problem_options(f: F) -> F:
@@ -133,6 +159,28 @@ def problem_options(f: F) -> F:
             expose_value=False,
             callback=_remember(_WEIGHTS_KEY),
             help="Destination volumes, a CSV 'destination,volume' (with --setup, --floor or no floor).",
+        ),
+        click.option(
+            "--disabled",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            expose_value=False,
+            callback=_remember(_EXTRA_KEYS["disabled"]),
+            help="Chutes out of service, a CSV 'chute' or 'cell' (docs/formats.md): never used.",
+        ),
+        click.option(
+            "--pinned",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            expose_value=False,
+            callback=_remember(_EXTRA_KEYS["pinned"]),
+            help="Chutes whose destination may not change, a CSV 'chute,destination' or 'cell,destination'.",
+        ),
+        click.option(
+            "--scenarios",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            expose_value=False,
+            callback=_remember(_EXTRA_KEYS["scenarios"]),
+            help="Volume scenarios, a CSV 'destination,<name>,...' (docs/formats.md); mappings are then "
+            "evaluated under each (see --objective).",
         ),
         click.option(
             "--setup",
@@ -160,6 +208,27 @@ def problem_options(f: F) -> F:
     for option in reversed(options):
         f = option(f)
     return f
+
+
+def load_current(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
+    """The mapping in use today from a file (study JSON or .npy), as ``[M]`` destinations.
+
+    It may break the problem's chute rules (a chute disabled since, a pin it does not keep): it is read with
+    the floor alone then, and a chute it leaves out gets -1.
+
+    Raises:
+        MappingError: If it is not a mapping of the problem's floor and destinations.
+    """
+    try:
+        return Mapping.load(path, problem).to_array()
+    except MappingError as first:
+        bare = problem.replace(disabled=[], pinned={}) if problem.disabled or problem.pinned else None
+        if bare is None:
+            raise
+        try:
+            return Mapping.load(path, bare).to_array()
+        except MappingError:
+            raise first from None
 
 
 def floor_named(name: str) -> Floor:

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 
 from tmo._core import Problem, load_floor
 from tmo.cli.common import (
@@ -21,6 +22,7 @@ from tmo.cli.common import (
     METHODS,
     STUDY,
     build_problem,
+    load_current,
     matplotlib_and_plots,
     open_executor,
     problem_file_given,
@@ -31,7 +33,7 @@ from tmo.cli.common import (
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
 from tmo.floors import bundled_floors
-from tmo.mapping import Mapping
+from tmo.mapping import Mapping, is_valid
 from tmo.optim.config import json_tuples
 
 # --- optimize -----------------------------------------------------------------------------------------------
@@ -83,6 +85,29 @@ RUN_OPTIONS = (
     help="map-elites: archive cells along AMDW and ACD.  [default: 25 25]",
 )
 @click.option("--seed", type=click.IntRange(min=0), help="Master seed.  [default: 0]")
+@click.option(
+    "--from",
+    "start_file",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="The mapping in use today (JSON or .npy): the run starts from it and writes work_order.csv, the "
+    "changes ordered by their gain (docs/operations.md).",
+)
+@click.option(
+    "--max-changes",
+    type=click.IntRange(min=0),
+    help="With --from: every candidate stays within this many changed chutes of today's mapping.",
+)
+@click.option(
+    "--objective",
+    help="With --scenarios: mean, worst or cvar:A (0 < A <= 1) over the volume scenarios.  [default: mean]",
+)
+@click.option(
+    "--work-order-sims",
+    default=10,
+    show_default=True,
+    type=click.IntRange(min=2),
+    help="With --from: simulations of each comparison that estimates a change's gain.",
+)
 @threads_option
 @click.option(
     "--out",
@@ -113,9 +138,12 @@ def optimize(ctx: click.Context, /, **options: Any) -> None:
             return
 
         with contextlib.redirect_stdout(sys.stderr):  # the run's messages; stdout gets the JSON alone
-            result = _optimize(ctx, executor)
+            result, order = _optimize(ctx, executor)
 
-        emit(_result_fields(result))
+        fields = _result_fields(result)
+        if order is not None:
+            fields["work_order"] = [c.row(i) for i, c in enumerate(order, start=1)]
+        emit(fields)
 
 
 def _result_fields(result: Any) -> dict[str, Any]:
@@ -134,8 +162,8 @@ def _result_fields(result: Any) -> dict[str, Any]:
     return fields
 
 
-def _optimize(ctx: click.Context, executor: Executor | None) -> Any:
-    """The body of :func:`optimize`, with the options in ``ctx.params``."""
+def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[Any] | None]:
+    """The body of :func:`optimize`, with the options in ``ctx.params``: the result and its work order."""
     p = ctx.params
     method, setup, floor, preset = p["method"], p["setup"], p["floor"], p["preset"]
     agents, horizon, destinations = p["agents"], p["horizon"], p["destinations"]
@@ -148,10 +176,16 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> Any:
         p["threads"],
     )
     out, resume, no_progress = p["out"], p["resume"], p["no_progress"]
+    if p["max_changes"] is not None and p["start_file"] is None:
+        raise click.UsageError("--max-changes counts changes from today's mapping: give it with --from")
     t0 = time.perf_counter()
     if resume is not None:
         if out is not None:
             raise click.UsageError("--resume continues the run in its own folder; drop --out")
+        for name in ("start_file", "max_changes", "objective"):
+            if p[name] is not None:
+                flag = "--from" if name == "start_file" else "--" + name.replace("_", "-")
+                raise click.UsageError(f"{flag} conflicts with --resume: the run folder fixes it")
         if problem_file_given():
             raise click.UsageError(
                 "--problem and --weights conflict with --resume: the run folder fixes the problem"
@@ -185,6 +219,7 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> Any:
                 params["dims"] = (dims[0], dims[1])
         else:
             params["greedy_init"] = method == "ea-greedy"
+        params.update(_operations(problem, p))
         result = _run(
             problem,
             method,
@@ -195,7 +230,59 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> Any:
             executor=executor,
         )
     _report(result, sims, time.perf_counter() - t0, resumed=resume is not None)
-    return result
+    return result, _work_order(result, p["work_order_sims"], threads)
+
+
+def _operations(problem: Problem, p: dict[str, Any]) -> dict[str, Any]:
+    """The config fields of --from, --max-changes and --objective."""
+    fields: dict[str, Any] = {}
+    if p["objective"] is not None:
+        if not problem.scenarios:
+            raise click.UsageError(
+                "--objective combines volume scenarios: give --scenarios (or a problem with them)"
+            )
+        fields["objective"] = p["objective"]
+    if p["start_file"] is not None:
+        fields["start"] = tuple(int(x) for x in load_current(p["start_file"], problem))
+        if p["max_changes"] is not None:
+            fields["max_changes"] = p["max_changes"]
+            click.echo(f"change budget: at most {p['max_changes']} chutes changed from {p['start_file']}")
+    return fields
+
+
+def _work_order(result: Any, n_sims: int, threads: int | None) -> list[Any] | None:
+    """With a start mapping: the work order, estimated, written to the run folder and summarised."""
+    from tmo.operations.work_order import work_order, write_work_order
+    from tmo.optim.folder import RunFolder
+
+    run = RunFolder.open(result.run_dir).config["config"]
+    if run.get("start") is None:
+        return None
+    problem = result.best.problem
+    theta = np.asarray(run["start"], dtype=np.int64)
+    current = Mapping(theta, problem if is_valid(theta, problem) else problem.replace(disabled=[], pinned={}))
+    click.echo(f"estimating the gain of each change ({n_sims} simulations per comparison)...")
+    order = work_order(
+        current,
+        result.best,
+        n_sims=n_sims,
+        seed=run["seed"],
+        n_threads=threads,
+        objective=run.get("objective", "mean"),
+    )
+    path = Path(result.run_dir) / "work_order.csv"
+    write_work_order(order, path)
+    click.echo(f"work order: {len(order)} changed chutes, written to {path}")
+    for step, c in enumerate(order[:10], start=1):
+        gain = (
+            "together with others"
+            if c.gain is None
+            else f"gain {c.gain:+.4f} [{c.gain_low:+.4f}, {c.gain_high:+.4f}]"
+        )
+        click.echo(f"  {step:3d}. chute {c.chute} (cell {c.cell}): {c.old} -> {c.new}, {gain}")
+    if len(order) > 10:
+        click.echo(f"  ... {len(order) - 10} more in {path.name}")
+    return order
 
 
 def _run(

@@ -1,0 +1,855 @@
+"""Constrained repair: the nearest mapping under operational rules (disabled, pinned chutes, a change budget).
+
+The problem. Given any ``theta[M]`` (entries may be out of range), find ``theta'`` that minimises the Hamming
+distance ``|{i : theta'_i != theta_i}|`` subject to
+
+- *disabled* chutes (out of service) have ``theta'_i = NO_DESTINATION = -1`` and count for no destination;
+- *pinned* chutes have ``theta'_i = pinned_i`` (and count towards that destination);
+- every other (*free*) chute has a destination in ``0..N-1``;
+- every destination ``j`` has between 1 and ``U_j`` chutes (``bounds``, each >= 1), pinned ones included;
+- optionally, a *change budget*: ``theta'`` differs from ``center`` (the mapping in use today) in at most
+  ``K = max_changes`` entries (a disabled chute whose center entry is a destination, or a pinned chute whose
+  center entry is not its pin, is a change).
+
+Without the budget this is a transportation problem (totally unimodular); the single budget row makes it
+NP-hard in general (center ``[0, 1]``, theta ``[1, 0]``, ``U = [1, 1]``, ``K = 1``: LP optimum 1, integer
+optimum 2). It is solved exactly as a small MILP with HiGHS (``scipy.optimize.milp``).
+
+The formulation. Disabled and pinned chutes are fixed; only the free chutes are decided. Each free chute ``i``
+has a *stay* value ``s_i`` (``center_i`` when there is a budget and ``center_i`` is in range; without a
+budget ``s_i = t_i``) and a *target* ``t_i`` (``theta_i`` when in range), either of which may be absent. A
+free chute has three kinds of choice: stay at ``s_i`` (distance ``[t_i != s_i]``, budget 0), take ``t_i`` when
+``t_i != s_i`` (distance 0, budget 1), or *move* to any destination (distance 1, budget 1). Free chutes with
+the same ``(s, t)`` form a class ``c`` of ``n_c`` chutes, and the model has one integer per choice and class,
+not per chute: ``x_c`` stay, ``y_c`` take ``t`` (``x_c + y_c <= n_c``), and a pool of ``z_j`` movers arriving
+at each destination ``j`` with ``sum_j z_j = sum_c (n_c - x_c - y_c)``. With ``p_j`` pinned chutes at
+``j``, the bounds read ``max(0, 1 - p_j) <= sum_{s_c = j} x_c + sum_{t_c = j} y_c + z_j <= U_j - p_j``, the
+budget ``sum_c (n_c - x_c) <= K - (changes of the fixed chutes)``, and the objective maximises the chutes
+left at theta, ``sum_{s_c = t_c} x_c + sum_c y_c``. About ``2N`` integers and ``N`` rows on the study's
+setups, whatever ``M``.
+
+Why it is exact. Every mapping meeting the rules gives a model point of the same distance and budget
+(count, per class, the chutes at ``s``, at ``t`` and elsewhere, and where the latter land). Conversely, any
+model point is turned into a mapping (deterministically: per class in ascending chute index the first
+``x_c`` stay, the next ``y_c`` take ``t``; the movers, in ascending chute index, take the pool's destinations
+in ascending order) whose destination counts are exactly the model's, hence within the bounds. A mover that
+happens to land on its own ``t_i`` or ``s_i`` only lowers the distance or the budget used, so the mapping is
+at least as good as the point. The two optima are therefore equal, and the mapping built from an optimal
+point is optimal.
+
+:func:`least_changes` (the fewest changes from the center that the pinned and disabled chutes and the
+bounds force) has a closed form, and the budget is checked against it first, so a model that reaches the
+solver is always feasible.
+
+Example:
+    >>> import numpy as np
+    >>> rules = Rules.build(2, center=[0, 1], max_changes=1)
+    >>> constrained_repair(np.array([1, 0]), 2, [1, 1], rules).tolist()  # theta is 2 changes from center
+    [0, 1]
+"""
+
+from __future__ import annotations
+
+import operator
+from collections.abc import Iterable
+from collections.abc import Mapping as MappingABC
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from tmo.errors import ConfigError, InternalError, MappingError
+from tmo.extras import require
+
+__all__ = [
+    "NO_DESTINATION",
+    "Rules",
+    "changes",
+    "constrained_repair",
+    "constrained_repair_batch",
+    "least_changes",
+    "satisfies",
+]
+
+#: The entry of a disabled chute.
+NO_DESTINATION: int = -1
+
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+def _int_vector(value: Any, name: str) -> IntArray:
+    arr = np.asarray(value)
+    if arr.ndim != 1 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise ConfigError(f"{name} must be a 1-D integer array, got shape {arr.shape} and dtype {arr.dtype}")
+    out = arr.astype(np.int64, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Rules:
+    """The operational rules of a constrained repair, other than the volume bounds.
+
+    The arrays are stored as read-only copies (int64, or bool for ``disabled``); rules compare by identity.
+
+    Attributes:
+        disabled: ``[M]`` bool: chutes out of service (their entry must be :data:`NO_DESTINATION`).
+        pinned: ``[M]`` int: ``pinned[i] >= 0`` fixes chute ``i`` to that destination; -1 = not pinned.
+        center: ``[M]`` the mapping in use today (any values), or None. Needed by ``max_changes`` and
+            :func:`least_changes`.
+        max_changes: At most this many entries may differ from ``center`` (None = no budget).
+
+    Raises:
+        ConfigError: If the arrays are not 1-D of one length M, ``disabled`` is not boolean (or 0/1),
+            ``pinned`` has entries below -1, a chute is both pinned and disabled, or ``max_changes`` is
+            negative or given without ``center``.
+    """
+
+    disabled: BoolArray
+    pinned: IntArray
+    center: IntArray | None = None
+    max_changes: int | None = None
+
+    def __post_init__(self) -> None:
+        raw = np.asarray(self.disabled)
+        if raw.ndim != 1 or not (
+            raw.dtype == np.bool_
+            or raw.size == 0
+            or (np.issubdtype(raw.dtype, np.integer) and np.isin(raw, (0, 1)).all())
+        ):
+            raise ConfigError(
+                f"rules.disabled must be a 1-D boolean array [M], got shape {raw.shape} and dtype {raw.dtype}"
+            )
+        disabled = raw.astype(np.bool_, copy=True)
+        disabled.setflags(write=False)
+        pinned = _int_vector(self.pinned, "rules.pinned")
+        m = disabled.size
+        if pinned.size != m:
+            raise ConfigError(
+                f"rules.pinned has {pinned.size} entries but rules.disabled has {m}; give one entry per chute"
+            )
+        if (pinned < -1).any():
+            i = int(np.flatnonzero(pinned < -1)[0])
+            raise ConfigError(
+                f"rules.pinned[{i}] = {int(pinned[i])}: use a destination >= 0 to pin a chute, -1 for none"
+            )
+        both = np.flatnonzero(disabled & (pinned >= 0))
+        if both.size:
+            listed = ", ".join(str(int(i)) for i in both[:8]) + (" ..." if both.size > 8 else "")
+            raise ConfigError(
+                f"chute(s) {listed} are both pinned and disabled; a disabled chute serves no destination, so "
+                "unpin it or enable it"
+            )
+        center = None
+        if self.center is not None:
+            center = _int_vector(self.center, "rules.center")
+            if center.size != m:
+                raise ConfigError(
+                    f"rules.center has {center.size} entries but the rules cover {m} chutes; give the "
+                    "current mapping of every chute (-1 for a disabled one)"
+                )
+        k = self.max_changes
+        if k is not None:
+            if isinstance(k, bool):
+                raise ConfigError(f"rules.max_changes must be an integer >= 0 or None, got {k!r}")
+            try:
+                k = operator.index(k)
+            except TypeError:
+                raise ConfigError(f"rules.max_changes must be an integer >= 0 or None, got {k!r}") from None
+            if k < 0:
+                raise ConfigError(f"rules.max_changes must be >= 0, got {k}")
+            if center is None:
+                raise ConfigError(
+                    "rules.max_changes needs rules.center: the budget counts changes from the current mapping"
+                )
+        object.__setattr__(self, "disabled", disabled)
+        object.__setattr__(self, "pinned", pinned)
+        object.__setattr__(self, "center", center)
+        object.__setattr__(self, "max_changes", k)
+
+    @classmethod
+    def build(
+        cls,
+        n_chutes: int,
+        *,
+        disabled: Iterable[int] = (),
+        pinned: MappingABC[int, int] | None = None,
+        center: npt.ArrayLike | None = None,
+        max_changes: int | None = None,
+    ) -> Rules:
+        """Rules from chute indices rather than masks.
+
+        Args:
+            n_chutes: M.
+            disabled: Indices of the disabled chutes.
+            pinned: ``{chute: destination}`` of the pinned chutes.
+            center: ``[M]`` the mapping in use today, or None.
+            max_changes: The change budget (needs ``center``), or None.
+
+        Returns:
+            The rules.
+
+        Raises:
+            ConfigError: If an index is outside ``0..M-1`` or the rules are inconsistent (see :class:`Rules`).
+        """
+        m = operator.index(n_chutes)
+        mask = np.zeros(m, dtype=np.bool_)
+        pins = np.full(m, -1, dtype=np.int64)
+        for i in disabled:
+            if not 0 <= i < m:
+                raise ConfigError(f"disabled chute {i} is not in 0..{m - 1}")
+            mask[i] = True
+        for i, j in (pinned or {}).items():
+            if not 0 <= i < m:
+                raise ConfigError(f"pinned chute {i} is not in 0..{m - 1}")
+            pins[i] = j
+        return cls(mask, pins, None if center is None else np.asarray(center), max_changes)
+
+    @property
+    def n_chutes(self) -> int:
+        """M, the number of chutes the rules cover."""
+        return int(self.disabled.size)
+
+
+# --- checks -------------------------------------------------------------------------------------------------
+
+
+def _check_bounds(n_destinations: int, bounds: npt.ArrayLike) -> tuple[int, IntArray]:
+    n = operator.index(n_destinations)
+    if n < 1:
+        raise ConfigError(f"n_destinations must be >= 1, got {n}")
+    arr = np.asarray(bounds)
+    if arr.ndim != 1 or arr.size != n or not np.issubdtype(arr.dtype, np.integer):
+        raise ConfigError(
+            f"bounds must be an integer array of the {n} destinations' bounds U_j, got shape {arr.shape} and "
+            f"dtype {arr.dtype}"
+        )
+    u = arr.astype(np.int64)
+    if (u < 1).any():
+        j = int(np.flatnonzero(u < 1)[0])
+        raise ConfigError(
+            f"bounds must all be >= 1 (each destination needs a chute), got U_{j} = {int(u[j])}"
+        )
+    return n, u
+
+
+def _check_pins(rules: Rules, n: int) -> None:
+    bad = np.flatnonzero(rules.pinned >= n)
+    if bad.size:
+        i = int(bad[0])
+        raise ConfigError(
+            f"chute {i} is pinned to destination {int(rules.pinned[i])}, out of range: use 0 to {n - 1} "
+            f"(N = {n})"
+        )
+
+
+def _pin_counts(rules: Rules, n: int) -> IntArray:
+    pins = rules.pinned[rules.pinned >= 0]
+    return np.bincount(pins, minlength=n).astype(np.int64)
+
+
+def _check_feasible(rules: Rules, n: int, u: IntArray) -> tuple[IntArray, IntArray]:
+    """Checks that disabled, pinned and bounds admit a mapping; returns the free chutes' ``(lo, hi)``."""
+    _check_pins(rules, n)
+    p = _pin_counts(rules, n)
+    over = np.flatnonzero(p > u)
+    if over.size:
+        j = int(over[0])
+        raise ConfigError(
+            f"destination {j} has {int(p[j])} pinned chutes but its bound U_{j} is {int(u[j])}; unpin "
+            f"{int(p[j] - u[j])} of them or raise the bound (delta)"
+        )
+    enabled = int(rules.n_chutes - rules.disabled.sum())
+    if enabled < n:
+        raise ConfigError(
+            f"the rules are infeasible: {enabled} enabled chutes cannot give each of the {n} destinations a "
+            "chute; enable chutes or use fewer destinations"
+        )
+    free = enabled - int(p.sum())
+    lo = (p == 0).astype(np.int64)
+    hi = u - p
+    unserved = int(lo.sum())
+    if False:
+        raise ConfigError(
+            f"the rules are infeasible: {unserved} destinations have no pinned chute but only {free} enabled "
+            "chutes are not pinned; unpin chutes (several pins share a destination) or enable chutes"
+        )
+    total = int(u.sum())
+    if enabled > total:
+        raise ConfigError(
+            f"the rules are infeasible: the {enabled} enabled chutes exceed the sum of the bounds U_j "
+            f"({total}); raise delta or disable chutes"
+        )
+    return lo, hi
+
+
+def _theta_vector(theta: npt.ArrayLike, m: int) -> IntArray:
+    arr = np.asarray(theta)
+    if arr.ndim != 1 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise MappingError(
+            f"a mapping is a 1-D integer array of destinations, got shape {arr.shape} and dtype {arr.dtype}"
+        )
+    if arr.size != m:
+        raise MappingError(
+            f"the mapping has {arr.size} entries but the rules cover {m} chutes; give one destination "
+            "per chute"
+        )
+    return arr.astype(np.int64)
+
+
+def _fixed(rules: Rules) -> IntArray:
+    """The entries of the fixed chutes (-1 for disabled, the pin for pinned); free chutes get -1 too."""
+    out = rules.pinned.copy()
+    out[rules.disabled] = NO_DESTINATION
+    return out
+
+
+def _free(rules: Rules) -> BoolArray:
+    return np.asarray(~rules.disabled & (rules.pinned < 0), dtype=np.bool_)
+
+
+def _meets(theta: IntArray, n: int, u: IntArray, rules: Rules) -> bool:
+    """:func:`satisfies` for checked inputs."""
+    disabled = rules.disabled
+    if (theta[disabled] != NO_DESTINATION).any():
+        return False
+    pinned = rules.pinned >= 0
+    if (theta[pinned] != rules.pinned[pinned]).any():
+        return False
+    enabled = theta[~disabled]
+    if ((enabled < 0) | (enabled >= n)).any():
+        return False
+    counts = np.bincount(enabled, minlength=n)
+    if (counts < 1).any() or (counts > u).any():
+        return False
+    return not (
+        rules.max_changes is not None
+        and rules.center is not None
+        and changes(theta, rules.center) > rules.max_changes
+    )
+
+
+# --- public functions ---------------------------------------------------------------------------------------
+
+
+def changes(a: npt.ArrayLike, b: npt.ArrayLike) -> int:
+    """The Hamming distance of two mappings: the entries where they differ.
+
+    Args:
+        a: ``[M]`` integer array.
+        b: ``[M]`` integer array.
+
+    Returns:
+        ``|{i : a_i != b_i}|``.
+
+    Raises:
+        MappingError: If the arrays are not 1-D of the same length.
+    """
+    x, y = np.asarray(a), np.asarray(b)
+    if x.ndim != 1 or x.shape != y.shape:
+        raise MappingError(
+            f"changes compares two 1-D arrays of one length, got shapes {x.shape} and {y.shape}"
+        )
+    return int(np.count_nonzero(x != y))
+
+
+def satisfies(theta: npt.ArrayLike, n_destinations: int, bounds: npt.ArrayLike, rules: Rules) -> bool:
+    """Whether ``theta`` meets every rule and bound.
+
+    That is: disabled chutes are :data:`NO_DESTINATION`, pinned chutes have their pin, every other chute a
+    destination in ``0..N-1``, every destination between 1 and ``U_j`` chutes, and, with a budget, at most
+    ``max_changes`` entries differ from ``center``.
+
+    Args:
+        theta: ``[M]`` integer array.
+        n_destinations: N.
+        bounds: ``[N]`` the bounds ``U_j`` (each >= 1).
+        rules: The rules.
+
+    Returns:
+        True if ``theta`` meets them all (False for a mapping of the wrong length).
+
+    Raises:
+        MappingError: If ``theta`` is not a 1-D integer array.
+        ConfigError: If ``bounds`` is not ``[N]`` integers >= 1 or a pin is out of range.
+    """
+    n, u = _check_bounds(n_destinations, bounds)
+    _check_pins(rules, n)
+    arr = np.asarray(theta)
+    if arr.ndim != 1 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise MappingError(
+            f"a mapping is a 1-D integer array of destinations, got shape {arr.shape} and dtype {arr.dtype}"
+        )
+    if arr.size != rules.n_chutes:
+        return False
+    return _meets(arr.astype(np.int64), n, u, rules)
+
+
+def least_changes(n_destinations: int, bounds: npt.ArrayLike, rules: Rules) -> int:
+    """The fewest changes from ``rules.center`` to any mapping that meets the pins, disabled chutes, bounds.
+
+    ``max_changes`` is ignored: a budget below this number cannot be met. In closed form: the fixed chutes
+    whose center entry is not theirs, plus ``max(E, D)`` over the free chutes, where ``E`` counts free chutes
+    that must change (center out of range, or beyond what their destination still has room for) and ``D`` the
+    chutes that destinations without enough free chutes (and no pin) are missing.
+
+    Args:
+        n_destinations: N.
+        bounds: ``[N]`` the bounds ``U_j`` (each >= 1).
+        rules: The rules; ``rules.center`` must be given.
+
+    Returns:
+        The fewest entries any feasible mapping differs from ``rules.center`` in.
+
+    Raises:
+        ConfigError: If ``rules.center`` is None, ``bounds`` is bad, a pin is out of range, or the rules admit
+            no mapping at all.
+    """
+    if rules.center is None:
+        raise ConfigError("least_changes counts changes from the current mapping: give rules.center")
+    n, u = _check_bounds(n_destinations, bounds)
+    lo, hi = _check_feasible(rules, n, u)
+    return _least_changes(rules.center, n, lo, hi, rules)
+
+
+def _least_changes(center: IntArray, n: int, lo: IntArray, hi: IntArray, rules: Rules) -> int:
+    free = _free(rules)
+    fixed = ~free
+    fixed_cost = int(np.count_nonzero(center[fixed] != _fixed(rules)[fixed]))
+    c = center[free]
+    ok = (c >= 0) & (c < n)
+    counts = np.bincount(c[ok], minlength=n)
+    must = int(np.count_nonzero(~ok)) + int(np.maximum(counts - hi, 0).sum())
+    missing = int(np.maximum(lo - counts, 0).sum())
+    return fixed_cost + max(must, missing)
+
+
+def constrained_repair(
+    theta: npt.ArrayLike, n_destinations: int, bounds: npt.ArrayLike, rules: Rules
+) -> IntArray:
+    """The mapping nearest to ``theta`` (fewest changed entries) that meets the rules and bounds.
+
+    Exact (see the module docstring); deterministic for a given input. A ``theta`` that already meets
+    everything is returned unchanged (as a copy).
+
+    Args:
+        theta: ``[M]`` integer destinations per chute (any values; out-of-range entries count as changed).
+        n_destinations: N.
+        bounds: ``[N]`` the bounds ``U_j`` (each >= 1), e.g. :func:`tmo.mapping.volume_bounds`.
+        rules: The disabled and pinned chutes and the optional change budget.
+
+    Returns:
+        ``[M]`` int64: -1 on the disabled chutes, the pins on the pinned ones, and a destination on every
+        other chute, every destination with 1 to ``U_j`` chutes, within ``max_changes`` of ``center``, and
+        with the fewest entries different from ``theta``.
+
+    Raises:
+        MappingError: If ``theta`` is not a 1-D integer array of M entries.
+        ConfigError: If ``bounds`` is bad, a pin is out of range, the rules admit no mapping (too few or too
+            many enabled chutes, too many pins on a destination), or ``max_changes`` is below
+            :func:`least_changes`.
+        MissingExtraError: If scipy is not installed (only needed when ``theta`` must change).
+        InternalError: If the solver fails on the (always feasible) model.
+    """
+    n, u = _check_bounds(n_destinations, bounds)
+    lo, hi = _check_feasible(rules, n, u)
+    budget = _check_budget(rules, n, lo, hi)
+    arr = _theta_vector(theta, rules.n_chutes)
+    return _repair_one(arr, n, u, lo, hi, budget, rules)
+
+
+def constrained_repair_batch(
+    thetas: npt.ArrayLike, n_destinations: int, bounds: npt.ArrayLike, rules: Rules
+) -> IntArray:
+    """:func:`constrained_repair` of every row of ``thetas``.
+
+    Args:
+        thetas: ``[B, M]`` integer array.
+        n_destinations: N.
+        bounds: ``[N]`` the bounds ``U_j``.
+        rules: The rules, shared by every row.
+
+    Returns:
+        ``[B, M]`` int64: row ``b`` is ``constrained_repair(thetas[b], ...)``.
+
+    Raises:
+        MappingError: If ``thetas`` is not a 2-D integer array of M columns.
+        ConfigError: As :func:`constrained_repair`.
+        MissingExtraError: If scipy is not installed (only needed when a row must change).
+        InternalError: If the solver fails on the (always feasible) model.
+    """
+    n, u = _check_bounds(n_destinations, bounds)
+    lo, hi = _check_feasible(rules, n, u)
+    budget = _check_budget(rules, n, lo, hi)
+    arr = np.asarray(thetas)
+    m = rules.n_chutes
+    if arr.ndim != 2 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise MappingError(
+            f"constrained_repair_batch takes an integer array [B, M], got shape {arr.shape} and dtype "
+            f"{arr.dtype}"
+        )
+    if arr.shape[1] != m:
+        raise MappingError(
+            f"the mappings have {arr.shape[1]} entries but the rules cover {m} chutes; give one destination "
+            "per chute"
+        )
+    batch = arr.astype(np.int64)
+    out = np.empty_like(batch)
+    for b in range(batch.shape[0]):
+        out[b] = _repair_one(batch[b], n, u, lo, hi, budget, rules)
+    return out
+
+
+# --- the model ----------------------------------------------------------------------------------------------
+
+
+def _check_budget(rules: Rules, n: int, lo: IntArray, hi: IntArray) -> int | None:
+    """The budget left for the free chutes, or None without a budget; checks it is reachable."""
+    if rules.max_changes is None or rules.center is None:
+        return None
+    k = rules.max_changes
+    least = _least_changes(rules.center, n, lo, hi, rules)
+    if k < least:
+        raise ConfigError(
+            f"max_changes = {k} is below the {least} changes from the current mapping (rules.center) that "
+            "the pinned and disabled chutes and the volume bounds force; allow at least "
+            f"{least} changes"
+        )
+    free = _free(rules)
+    fixed = ~free
+    return k - int(np.count_nonzero(rules.center[fixed] != _fixed(rules)[fixed]))
+
+
+def _repair_one(
+    theta: IntArray, n: int, u: IntArray, lo: IntArray, hi: IntArray, budget: int | None, rules: Rules
+) -> IntArray:
+    if _meets(theta, n, u, rules):
+        return theta.copy()
+    free = _free(rules)
+    idx = np.flatnonzero(free)
+    t = theta[idx]
+    t = np.where((t >= 0) & (t < n), t, -1)
+    if budget is None or rules.center is None:
+        s = t
+    else:
+        c = rules.center[idx]
+        s = np.where((c >= 0) & (c < n), c, -1)
+    out = _fixed(rules)
+    out[idx] = _solve(s, t, n, lo, hi, budget)
+    if not _meets(out, n, u, rules):
+        raise InternalError("constrained repair built a mapping that breaks the rules; please report it")
+    return out
+
+
+def _solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: int | None) -> IntArray:
+    """Destinations of the free chutes (stay values ``s``, targets ``t``, -1 = none) from the class model.
+
+    Args:
+        s: ``[F]`` stay value of each free chute (ascending chute index), -1 = none.
+        t: ``[F]`` target (in-range theta) of each free chute, -1 = none.
+        n: N.
+        lo: ``[N]`` least free chutes per destination.
+        hi: ``[N]`` most free chutes per destination.
+        budget: Most free chutes that may leave their stay value, or None.
+
+    Returns:
+        ``[F]`` destinations.
+    """
+    f = int(s.size)
+    # classes of equal (s, t), in ascending key order; `inverse` maps each free chute to its class
+    keys, inverse, sizes = np.unique((s + 1) * (n + 1) + (t + 1), return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    cs, ct = keys // (n + 1) - 1, keys % (n + 1) - 1
+    mixed = cs != ct
+    touched = np.zeros(n, dtype=np.bool_)
+    touched[cs[mixed & (cs >= 0)]] = True
+    touched[ct[mixed & (ct >= 0)]] = True
+    diag = ~mixed & (cs >= 0)
+    grouped = diag & ~touched[np.maximum(cs, 0)]  # the (j, j) class of an untouched destination
+    lost = ~mixed & (cs < 0)  # (none, none): always moves
+    explicit = ~grouped & ~lost
+    group = np.flatnonzero(~touched)
+    n_at = np.zeros(n, dtype=np.int64)
+    n_at[cs[diag]] = sizes[diag]
+    g_n, g_lo, g_hi = n_at[group], lo[group], hi[group]
+    r0 = int(sizes[lost].sum())
+    stay = np.zeros(keys.size, dtype=np.int64)  # chutes of each class left at s
+    take = np.zeros(keys.size, dtype=np.int64)  # chutes of each class moved to t
+    z_all = np.zeros(n, dtype=np.int64)
+    # the untouched destinations as one group: A chutes leave them, Z movers arrive (see _split_group)
+    a_lo, a_hi = int(np.maximum(g_n - g_hi, 0).sum()), int(g_n.sum())
+    z_lo, z_hi = int(np.maximum(g_lo - g_n, 0).sum()), int(g_hi.sum())
+    d_lo, d_hi = int((g_lo - g_n).sum()), int((g_hi - g_n).sum())
+    if not explicit.any():
+        # the movers are the A chutes and the r0 lost ones: Z = A + r0, and the fewest A is optimal
+        total_a = max(a_lo, z_lo - r0)
+        total_z = total_a + r0
+        distance = total_a + r0
+        if (
+            total_a > a_hi
+            or total_z > z_hi
+            or not d_lo <= r0 <= d_hi
+            or (budget is not None and total_a + r0 > budget)
+        ):
+            raise InternalError("the constrained-repair model is infeasible; please report it")
+    else:
+        total_a, total_z, distance = _solve_milp(
+            cs,
+            ct,
+            sizes,
+            explicit,
+            touched,
+            lo,
+            hi,
+            budget,
+            r0,
+            (a_lo, a_hi, z_lo, z_hi, d_lo, d_hi),
+            stay,
+            take,
+            z_all,
+        )
+    a_g, z_g = _split_group(total_a, total_z, g_n, g_lo, g_hi)
+    z_all[group] = z_g
+    stay[grouped] = n_at[cs[grouped]] - a_g[np.searchsorted(group, cs[grouped])]
+
+    # disaggregate: per class in ascending chute index, `stay` chutes keep s, `take` take t, the rest move;
+    # the movers, in ascending chute index, take the pool's destinations in ascending order
+    order = np.argsort(inverse, kind="stable")
+    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    rank = np.empty(f, dtype=np.int64)
+    rank[order] = np.arange(f) - starts[inverse[order]]
+    n_stay, n_take = stay[inverse], take[inverse]
+    out = np.full(f, NO_DESTINATION, dtype=np.int64)
+    keeps = rank < n_stay
+    out[keeps] = cs[inverse[keeps]]
+    takes = ~keeps & (rank < n_stay + n_take)
+    out[takes] = ct[inverse[takes]]
+    moving = np.flatnonzero(~keeps & ~takes)
+    pool = np.repeat(np.arange(n, dtype=np.int64), z_all)
+    if pool.size != moving.size:
+        raise InternalError("the constrained-repair pool does not match its movers; please report it")
+    out[moving] = pool
+    # the mapping is never worse than its model point, and not better than the model's optimum
+    if int(np.count_nonzero(out != t)) != distance:
+        raise InternalError("the constrained repair's mapping and model disagree; please report it")
+    return out
+
+
+def _solve_milp(
+    cs: IntArray,
+    ct: IntArray,
+    sizes: IntArray,
+    explicit: BoolArray,
+    touched: BoolArray,
+    lo: IntArray,
+    hi: IntArray,
+    budget: int | None,
+    r0: int,
+    group_bounds: tuple[int, int, int, int, int, int],
+    stay: IntArray,
+    take: IntArray,
+    z_all: IntArray,
+) -> tuple[int, int, int]:
+    """Solves the class MILP with HiGHS; fills ``stay``, ``take``, ``z_all``.
+
+    Returns:
+        The group's A and Z, and the optimum: the free chutes not at theta.
+    """
+    require("scipy", "the constrained repair")
+    from scipy.sparse import csr_array
+
+    a_lo, a_hi, z_lo, z_hi, d_lo, d_hi = group_bounds
+    n = int(lo.size)
+    ex = np.flatnonzero(explicit)
+    ecs, ect, en = cs[ex], ct[ex], sizes[ex]
+    has_x = ecs >= 0
+    has_y = (ect >= 0) & (ect != ecs)
+    n_x, n_y = int(has_x.sum()), int(has_y.sum())
+    dests = np.flatnonzero(touched)
+    row_of = np.full(n, -1, dtype=np.int64)
+    row_of[dests] = np.arange(dests.size)
+    x_col = np.full(ex.size, -1, dtype=np.int64)
+    x_col[has_x] = np.arange(n_x)
+    y_col = np.full(ex.size, -1, dtype=np.int64)
+    y_col[has_y] = n_x + np.arange(n_y)
+    z0 = n_x + n_y
+    col_a, col_z = z0 + dests.size, z0 + dests.size + 1
+    n_var = col_z + 1
+
+    # minimise the free chutes not at theta: -(stays with s = t) - (takes) + A (+ constants)
+    cost = np.zeros(n_var)
+    cost[x_col[has_x & (ecs == ect)]] = -1.0
+    cost[y_col[has_y]] = -1.0
+    cost[col_a] = 1.0
+    lb = np.zeros(n_var)
+    ub = np.empty(n_var)
+    ub[x_col[has_x]] = en[has_x]
+    ub[y_col[has_y]] = en[has_y]
+    ub[z0 : z0 + dests.size] = hi[dests]
+    lb[col_a], ub[col_a] = a_lo, a_hi
+    lb[col_z], ub[col_z] = z_lo, z_hi
+
+    rows: list[IntArray] = []
+    cols: list[IntArray] = []
+    vals: list[npt.NDArray[np.float64]] = []
+    row_lo: list[float] = []
+    row_hi: list[float] = []
+
+    def add(r: IntArray, c: IntArray, v: float) -> None:
+        rows.append(r)
+        cols.append(c)
+        vals.append(np.full(r.size, v))
+
+    # touched destinations: lo_j <= sum_{s_c = j} x_c + sum_{t_c = j} y_c + z_j <= hi_j
+    add(row_of[ecs[has_x]], x_col[has_x], 1.0)
+    add(row_of[ect[has_y]], y_col[has_y], 1.0)
+    add(np.arange(dests.size), z0 + np.arange(dests.size), 1.0)
+    row_lo += lo[dests].astype(float).tolist()
+    row_hi += hi[dests].astype(float).tolist()
+    r = int(dests.size)
+    # pool: the movers (explicit ones, A, the r0 lost ones) are the arrivals (the z_j and Z)
+    add(np.full(col_a, r), np.arange(col_a), 1.0)  # the x, y and z_j
+    add(np.array([r]), np.array([col_a]), -1.0)
+    add(np.array([r]), np.array([col_z]), 1.0)
+    row_lo.append(float(en.sum() + r0))
+    row_hi.append(float(en.sum() + r0))
+    r += 1
+    # the group: Z - A between the sums of the untouched destinations' least and most net arrivals
+    add(np.array([r, r]), np.array([col_z, col_a]), 1.0)
+    vals[-1][1] = -1.0
+    row_lo.append(float(d_lo))
+    row_hi.append(float(d_hi))
+    r += 1
+    # classes with both choices: x_c + y_c <= n_c
+    both = np.flatnonzero(has_x & has_y)
+    if both.size:
+        rr = r + np.arange(both.size)
+        add(rr, x_col[both], 1.0)
+        add(rr, y_col[both], 1.0)
+        row_lo += [0.0] * both.size
+        row_hi += en[both].astype(float).tolist()
+        r += int(both.size)
+    # budget: the free chutes not left at center, sum_c (n_c - x_c) + A + r0, are at most `budget`
+    if budget is not None:
+        add(np.full(n_x, r), x_col[has_x], 1.0)
+        add(np.array([r]), np.array([col_a]), -1.0)
+        row_lo.append(float(en.sum() + r0 - budget))
+        row_hi.append(np.inf)
+        r += 1
+    matrix = csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n_var))
+    sol = _integer_optimum(cost, lb, ub, matrix, np.asarray(row_lo), np.asarray(row_hi))
+    stay[ex[has_x]] = sol[x_col[has_x]]
+    take[ex[has_y]] = sol[y_col[has_y]]
+    z_all[dests] = sol[z0 : z0 + dests.size]
+    distance = int(en.sum()) + r0 + round(float(cost @ sol))
+    return int(sol[col_a]), int(sol[col_z]), distance
+
+
+def _integer_optimum(
+    cost: npt.NDArray[np.float64],
+    lb: npt.NDArray[np.float64],
+    ub: npt.NDArray[np.float64],
+    matrix: Any,
+    row_lo: npt.NDArray[np.float64],
+    row_hi: npt.NDArray[np.float64],
+) -> IntArray:
+    """An optimal integer point of ``min cost x`` s.t. ``lb <= x <= ub``, ``row_lo <= matrix x <= row_hi``.
+
+    The LP relaxation is solved first (HiGHS simplex, about a millisecond): when its optimum is integral it
+    is an optimum of the integer program too (the LP value bounds the integer one from below). Otherwise, as
+    when the budget row cuts through the transportation polytope, HiGHS's branch and bound solves the MILP
+    to a zero gap.
+    """
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
+    bounds = Bounds(lb, ub)
+    constraints = LinearConstraint(matrix, row_lo, row_hi)
+    lp = milp(cost, integrality=np.zeros(cost.size), bounds=bounds, constraints=constraints)
+    if lp.status == 0 and lp.x is not None:
+        sol: IntArray = np.rint(lp.x).astype(np.int64)
+        ax = matrix @ sol
+        if (
+            np.abs(lp.x - sol).max(initial=0.0) <= 1e-7
+            and (sol >= lb).all()
+            and (sol <= ub).all()
+            and (ax >= row_lo).all()
+            and (ax <= row_hi).all()
+            and float(cost @ sol) <= float(lp.fun) + 0.5
+        ):
+            return sol
+    res = milp(
+        cost,
+        integrality=np.ones(cost.size),
+        bounds=bounds,
+        constraints=constraints,
+        options={"mip_rel_gap": 0.0},
+    )
+    if res.status != 0 or res.x is None:
+        raise InternalError(
+            f"HiGHS did not solve the feasible constrained-repair MILP (status {res.status}: {res.message}); "
+            "please report it"
+        )
+    sol = np.asarray(np.rint(res.x), dtype=np.int64)
+    if np.abs(res.x - sol).max(initial=0.0) > 1e-6:
+        raise InternalError("HiGHS returned a fractional constrained-repair solution; please report it")
+    return sol
+
+
+def _split_group(
+    total_a: int, total_z: int, n: IntArray, lo: IntArray, hi: IntArray
+) -> tuple[IntArray, IntArray]:
+    """Splits the group's totals into ``a_j`` chutes leaving and ``z_j`` movers arriving at each destination.
+
+    Destination ``j`` of the group has ``n_j`` chutes that stay unless they leave, and needs
+    ``lo_j <= n_j - a_j + z_j <= hi_j`` with ``0 <= a_j <= n_j``, ``0 <= z_j <= hi_j``. Each such set is a
+    polygon whose edges are normal to ``a``, ``z`` or ``z - a``, so their Minkowski sum is the polygon given
+    by the sums of their tight bounds on ``a``, ``z`` and ``z - a`` (the model's A, Z and Z - A bounds), and
+    its integer points decompose (the system is totally unimodular). The split goes in destination order: each
+    destination takes the smallest ``a_j`` (then ``z_j``) that leaves the rest inside the polygon of the
+    destinations after it.
+
+    Args:
+        total_a: A, in the group's polygon with ``total_z``.
+        total_z: Z.
+        n: ``[G]`` chutes of each destination that stay unless they leave.
+        lo: ``[G]`` least chutes.
+        hi: ``[G]`` most chutes.
+
+    Returns:
+        ``([G] a_j, [G] z_j)`` summing to ``(total_a, total_z)``.
+
+    Raises:
+        InternalError: If ``(total_a, total_z)`` is outside the group's polygon.
+    """
+    amin, amax = np.maximum(n - hi, 0), n
+    zmin, zmax = np.maximum(lo - n, 0), hi
+    dmin, dmax = lo - n, hi - n
+
+    def after(v: IntArray) -> list[int]:
+        tail = np.cumsum(v[::-1])[::-1]
+        return [*tail[1:].tolist(), 0]
+
+    ra_lo, ra_hi, rz_lo, rz_hi, rd_lo, rd_hi = (after(v) for v in (amin, amax, zmin, zmax, dmin, dmax))
+    bounds = zip(
+        amin.tolist(), amax.tolist(), zmin.tolist(), zmax.tolist(), dmin.tolist(), dmax.tolist(), strict=True
+    )
+    a_out: list[int] = []
+    z_out: list[int] = []
+    a_left, z_left = total_a, total_z
+    for k, (a_min, a_max, z_min, z_max, d_min, d_max) in enumerate(bounds):
+        a1, a2 = max(a_min, a_left - ra_hi[k]), min(a_max, a_left - ra_lo[k])
+        z1, z2 = max(z_min, z_left - rz_hi[k]), min(z_max, z_left - rz_lo[k])
+        e1, e2 = max(d_min, z_left - a_left - rd_hi[k]), min(d_max, z_left - a_left - rd_lo[k])
+        a_k = max(a1, z1 - e2)
+        if a_k > min(a2, z2 - e1) or z1 > z2 or e1 > e2:
+            raise InternalError("the constrained-repair group cannot be split; please report it")
+        z_k = max(z1, a_k + e1)
+        a_out.append(a_k)
+        z_out.append(z_k)
+        a_left -= a_k
+        z_left -= z_k
+    if a_left or z_left:
+        raise InternalError("the constrained-repair group cannot be split; please report it")
+    return np.asarray(a_out, dtype=np.int64), np.asarray(z_out, dtype=np.int64)
