@@ -153,13 +153,13 @@ def work_order(
         c = lines[k]
         lo, hi = -cmp.diff_high[j], -cmp.diff_low[j]
         estimated.append(
-            Change(c.chute, c.cell, c.old, c.new, 0.0 - cmp.diff_mean[j] + 0.0, lo + 0.0, hi + 0.0)
+            Change(c.chute, c.cell, c.old, c.new, False, 0.0 - cmp.diff_mean[j], lo + 0.0, hi + 0.0)
         )
     estimated.sort(
         key=lambda c: (-(c.gain if c.gain is not None and math.isfinite(c.gain) else -math.inf), c.chute)
     )
-    rest = [lines[k] for k in range(len(lines)) if k not in set(which)]
-    return estimated + rest
+    rest = [c for k, c in enumerate(lines) if k not in set(which) and not c.forced]
+    return forced + estimated + rest
 
 
 def write_work_order(changes: list[Change], path: str | Path) -> None:
