@@ -275,7 +275,9 @@ def _work_order(result: Any, n_sims: int, threads: int | None) -> list[Any] | No
     click.echo(f"work order: {len(order)} changed chutes, written to {path}")
     for step, c in enumerate(order[:10], start=1):
         gain = (
-            "together with others"
+            "forced by the chute rules"
+            if c.forced
+            else "together with others"
             if c.gain is None
             else f"gain {c.gain:+.4f} [{c.gain_low:+.4f}, {c.gain_high:+.4f}]"
         )

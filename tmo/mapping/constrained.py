@@ -580,11 +580,11 @@ def _solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget:
     z_all = np.zeros(n, dtype=np.int64)
     # the untouched destinations as one group: A chutes leave them, Z movers arrive (see _split_group)
     a_lo, a_hi = int(np.maximum(g_n - g_hi, 0).sum()), int(g_n.sum())
-    z_lo, z_hi = 0, int(g_hi.sum())
+    z_lo, z_hi = int(np.maximum(g_lo - g_n, 0).sum()), int(g_hi.sum())
     d_lo, d_hi = int((g_lo - g_n).sum()), int((g_hi - g_n).sum())
     if not explicit.any():
         # the movers are the A chutes and the r0 lost ones: Z = A + r0, and the fewest A is optimal
-        total_a = max(a_lo, z_lo - r0)
+        total_a = a_lo
         total_z = total_a + r0
         distance = total_a + r0
         if (
