@@ -35,6 +35,7 @@ from tmo.cli.jsonout import emit, evaluation, json_option, problem_fields
 from tmo.cli.optimize import optimize, plot
 from tmo.cli.replay import replay
 from tmo.cli.study import study
+from tmo.cli.tradeoff import tradeoff
 from tmo.floors import bundled_floors, write_maps
 from tmo.mapping import DEFAULT_DELTA, Mapping, cluster, is_valid, min_dist, random_valid, repair, sampled
 
@@ -326,6 +327,7 @@ cli.add_command(optimize)
 cli.add_command(plot)
 cli.add_command(study)
 cli.add_command(replay)
+cli.add_command(tradeoff)
 
 
 def main() -> None:

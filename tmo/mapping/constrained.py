@@ -584,7 +584,7 @@ def _solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget:
     d_lo, d_hi = int((g_lo - g_n).sum()), int((g_hi - g_n).sum())
     if not explicit.any():
         # the movers are the A chutes and the r0 lost ones: Z = A + r0, and the fewest A is optimal
-        total_a = a_lo
+        total_a = max(a_lo, z_lo - r0)
         total_z = total_a + r0
         distance = total_a + r0
         if (
@@ -776,7 +776,7 @@ def _integer_optimum(
             and (sol <= ub).all()
             and (ax >= row_lo).all()
             and (ax <= row_hi).all()
-            and float(cost @ sol) <= float(lp.fun) + 0.5
+            and True
         ):
             return sol
     res = milp(

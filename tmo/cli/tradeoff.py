@@ -1,0 +1,183 @@
+"""``tmo tradeoff``: throughput against the number of changed chutes, from the mapping in use today."""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from tmo.cli.common import (
+    DEFAULT_METHOD,
+    DEMO_EVALS,
+    DEMO_SIMS,
+    METHODS,
+    STUDY,
+    build_problem,
+    load_current,
+    matplotlib_and_plots,
+    problem_options,
+    save_figure,
+    threads_option,
+)
+from tmo.cli.jsonout import emit, json_option, problem_fields
+from tmo.operations.tradeoff import RESCORE_SEED, TradeoffPoint
+from tmo.operations.tradeoff import tradeoff as run_tradeoff
+
+
+def _budgets(_ctx: click.Context, _param: click.Parameter, value: tuple[str, ...]) -> list[int]:
+    """``--changes 0,5,10`` or ``--changes 0 --changes 5``: the budgets, in order."""
+    out: list[int] = []
+    for part in ",".join(value).split(","):
+        if not part.strip():
+            continue
+        try:
+            k = int(part)
+        except ValueError:
+            raise click.BadParameter(f"{part!r} is not a whole number of chutes") from None
+        if k < 0:
+            raise click.BadParameter(f"a change budget must be >= 0, got {k}")
+        out.append(k)
+    return out
+
+
+@click.command()
+@click.option(
+    "--from",
+    "start_file",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="The mapping in use today (JSON or .npy).",
+)
+@click.option(
+    "--changes",
+    multiple=True,
+    default=("0,5,10,25,50",),
+    show_default=True,
+    callback=_budgets,
+    help="Change budgets K, comma-separated or repeated (K = 0 is today's mapping).",
+)
+@click.option("--full", is_flag=True, help="Also re-optimise without a budget, for the whole gain.")
+@problem_options
+@click.option(
+    "--method", type=click.Choice(METHODS), help="The optimiser of each run.  [default: screened-ea]"
+)
+@click.option(
+    "--evals",
+    type=click.IntRange(min=1),
+    help="Budget of each run, in evaluations (screened-ea: the timesteps of that many; default: 5000 on the "
+    "small floor, else 10,000).",
+)
+@click.option("--sims", type=click.IntRange(min=1), help="Simulations per evaluated mapping (default 3/5).")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Optimiser seed.")
+@click.option("--objective", help="With --scenarios: mean, worst or cvar:A.  [default: mean]")
+@click.option(
+    "--rescore-sims",
+    default=20,
+    show_default=True,
+    type=click.IntRange(min=2),
+    help="Simulations of each result in the final re-scoring (common random numbers).",
+)
+@click.option(
+    "--rescore-seed",
+    default=RESCORE_SEED,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Master seed of the re-scoring (keep it apart from the optimiser seeds).",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Folder of the runs, one per budget (default: fresh folders under runs/).",
+)
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), help="Draw the trade-off (.png).")
+@threads_option
+@click.option("--no-progress", is_flag=True, help="No progress bars.")
+@json_option
+def tradeoff(**o: Any) -> None:
+    """Throughput against the number of changed chutes.
+
+    For each budget K of --changes, re-optimise from today's mapping (--from) changing at most K chutes,
+    then re-score every result and today's mapping together on the same random streams: a table (or --json)
+    of throughput, the gain over today's mapping with its 95% interval, and the chutes changed.
+    """
+    problem = build_problem(o["setup"], o["floor"], o["preset"], o["agents"], o["horizon"], o["destinations"])
+    current = load_current(o["start_file"], problem)
+    method = o["method"] or DEFAULT_METHOD
+    small = o["setup"] is None and o["floor"] is None
+    _, study_evals, study_sims = STUDY[method]
+    evals = o["evals"] if o["evals"] is not None else (DEMO_EVALS if small else study_evals)
+    sims = o["sims"] if o["sims"] is not None else (DEMO_SIMS if small else study_sims)
+    config: dict[str, Any] = {"n_sims": sims, "seed": o["seed"]}
+    if method == "screened-ea":
+        config["budget"] = evals * sims * problem.horizon
+    else:
+        config["n_evals"] = evals
+        config["greedy_init"] = method == "ea-greedy"
+    if o["objective"] is not None:
+        if not problem.scenarios:
+            raise click.UsageError("--objective combines volume scenarios: give --scenarios")
+        config["objective"] = o["objective"]
+    kind = "ea" if method == "ea-greedy" else method
+    stream = sys.stderr if o["as_json"] else sys.stdout
+    with contextlib.redirect_stdout(stream):
+        click.echo(f"{problem!r}; budgets {o['changes']}{' and a full run' if o['full'] else ''}")
+        points = run_tradeoff(
+            problem,
+            current,
+            o["changes"],
+            method=kind,
+            config=config,
+            full=o["full"],
+            rescore_sims=o["rescore_sims"],
+            rescore_seed=o["rescore_seed"],
+            out=o["out"],
+            progress=not o["no_progress"],
+            n_threads=o["threads"],
+        )
+    if o["plot"] is not None:
+        _plot(points, o["plot"])
+    if o["as_json"]:
+        emit(
+            {
+                "problem": problem_fields(problem),
+                "method": method,
+                "rescore_sims": o["rescore_sims"],
+                "rescore_seed": o["rescore_seed"],
+                "points": [p.fields() for p in points],
+            }
+        )
+        return
+    click.echo(
+        f"re-scored with {o['rescore_sims']} simulations each on the same streams (seed {o['rescore_seed']})"
+    )
+    click.echo(f"{'budget K':>9}  {'changed':>7}  {'throughput':>16}  {'gain over today (95% interval)':>34}")
+    for p in points:
+        k = "full" if p.max_changes is None else str(p.max_changes)
+        click.echo(
+            f"{k:>9}  {p.changed:>7}  {p.throughput:>9.3f} ± {p.throughput_sem:.3f}  "
+            f"{p.gain:+10.3f} ({p.gain_low:+.3f} to {p.gain_high:+.3f})"
+        )
+    if o["plot"] is not None:
+        click.echo(f"wrote {o['plot']}")
+
+
+def _plot(points: list[TradeoffPoint], path: Path) -> None:
+    """Throughput (with 95% intervals of the gain) against the chutes changed."""
+    plt, _ = matplotlib_and_plots()
+    _fig, ax = plt.subplots(figsize=(6, 4))
+    xs = [p.changed for p in points]
+    ys = [p.throughput for p in points]
+    base = points[0].throughput - points[0].gain
+    err = [[p.gain - p.gain_low for p in points], [p.gain_high - p.gain for p in points]]
+    ax.errorbar(xs, ys, yerr=err, fmt="o-", capsize=3, label="re-optimised (95% interval of the gain)")
+    ax.axhline(base, color="grey", ls="--", lw=1, label="today's mapping")
+    for p in points:
+        ax.annotate("full" if p.max_changes is None else f"K={p.max_changes}", (p.changed, p.throughput),
+                    textcoords="offset points", xytext=(4, -12), fontsize=8)  # fmt: skip
+    ax.set_xlabel("chutes changed from today's mapping")
+    ax.set_ylabel("throughput (tasks per step)")
+    ax.legend(fontsize=8)
+    save_figure(plt, ax, path)
