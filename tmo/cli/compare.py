@@ -30,6 +30,12 @@ from tmo.mapping import Mapping
 @seed_option
 @threads_option
 @click.option(
+    "--objective",
+    default="mean",
+    show_default=True,
+    help="With --scenarios: mean, worst or cvar:A; the compared throughput is that objective.",
+)
+@click.option(
     "--plot",
     type=click.Path(dir_okay=False, path_type=Path),
     help="Draw the last mapping with the chutes that differ from the first circled (.png).",
@@ -46,6 +52,7 @@ def compare(
     sims: int,
     seed: int,
     threads: int | None,
+    objective: str,
     plot: Path | None,
     as_json: bool = False,
 ) -> None:
@@ -59,7 +66,7 @@ def compare(
         raise click.UsageError("give at least two mappings (the first is the baseline)")
     problem = build_problem(setup, floor, preset, agents, horizon, destinations)
     loaded = [Mapping.load(p, problem) for p in mappings]
-    result = compare_mappings(loaded, problem, n_sims=sims, seed=seed, n_threads=threads)
+    result = compare_mappings(loaded, problem, n_sims=sims, seed=seed, n_threads=threads, objective=objective)
     rows = result.rows()
     if plot is not None:
         plt, plots = matplotlib_and_plots()
