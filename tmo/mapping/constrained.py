@@ -25,17 +25,31 @@ not per chute: ``x_c`` stay, ``y_c`` take ``t`` (``x_c + y_c <= n_c``), and a po
 at each destination ``j`` with ``sum_j z_j = sum_c (n_c - x_c - y_c)``. With ``p_j`` pinned chutes at
 ``j``, the bounds read ``max(0, 1 - p_j) <= sum_{s_c = j} x_c + sum_{t_c = j} y_c + z_j <= U_j - p_j``, the
 budget ``sum_c (n_c - x_c) <= K - (changes of the fixed chutes)``, and the objective maximises the chutes
-left at theta, ``sum_{s_c = t_c} x_c + sum_c y_c``. About ``2N`` integers and ``N`` rows on the study's
-setups, whatever ``M``.
+left at theta, ``sum_{s_c = t_c} x_c + sum_c y_c``.
+
+The group. A destination ``j`` that no class other than ``(j, j)`` names (with a budget: each free chute
+whose center or theta entry is ``j`` has both; without one: every destination) has just ``x_jj`` and
+``z_j``. All such destinations are merged into one group with two integers: ``A = sum_j (n_jj - x_jj)``
+chutes leaving and ``Z = sum_j z_j`` movers arriving. Each destination's feasible ``(a_j, z_j)`` is a polygon
+with edges normal to ``a``, ``z`` or ``z - a``; so is their Minkowski sum, which is therefore given exactly
+by the sums of the destinations' tight bounds on ``A``, ``Z`` and ``Z - A``, and its integer points split
+into integer ``(a_j, z_j)`` (the system is totally unimodular; :func:`_split_group` splits them greedily).
+The model thus has about two integers per destination that theta and the center disagree on, whatever M
+and N (a few dozen on the study's setups, where the full model has ``2N``). With no such destination the
+optimum is in closed form (the fewest ``A``) and no solver is called (so scipy is only needed with a
+budget); otherwise the LP relaxation is
+solved first and, when its optimum is integral (the usual case), it is the MILP's optimum; else HiGHS's
+branch and bound solves the MILP to a zero gap.
 
 Why it is exact. Every mapping meeting the rules gives a model point of the same distance and budget
-(count, per class, the chutes at ``s``, at ``t`` and elsewhere, and where the latter land). Conversely, any
-model point is turned into a mapping (deterministically: per class in ascending chute index the first
-``x_c`` stay, the next ``y_c`` take ``t``; the movers, in ascending chute index, take the pool's destinations
-in ascending order) whose destination counts are exactly the model's, hence within the bounds. A mover that
-happens to land on its own ``t_i`` or ``s_i`` only lowers the distance or the budget used, so the mapping is
-at least as good as the point. The two optima are therefore equal, and the mapping built from an optimal
-point is optimal.
+(count, per class, the chutes at ``s``, at ``t`` and elsewhere, and where the latter land; per group
+destination, the chutes leaving and arriving). Conversely, any model point is turned into a mapping
+(deterministically: the group's ``A`` and ``Z`` are split per destination; per class in ascending chute
+index the first ``x_c`` stay, the next ``y_c`` take ``t``; the movers, in ascending chute index, take the
+pool's destinations in ascending order) whose destination counts are exactly the model's, hence within the
+bounds. A mover that happens to land on its own ``t_i`` or ``s_i`` only lowers the distance or the budget
+used, so the mapping is at least as good as the point. The two optima are therefore equal, and the mapping
+built from an optimal point is optimal (and is checked to have exactly the model's distance).
 
 :func:`least_changes` (the fewest changes from the center that the pinned and disabled chutes and the
 bounds force) has a closed form, and the budget is checked against it first, so a model that reaches the
@@ -450,7 +464,8 @@ def constrained_repair(
         ConfigError: If ``bounds`` is bad, a pin is out of range, the rules admit no mapping (too few or too
             many enabled chutes, too many pins on a destination), or ``max_changes`` is below
             :func:`least_changes`.
-        MissingExtraError: If scipy is not installed (only needed when ``theta`` must change).
+        MissingExtraError: If scipy is needed and not installed (only with a budget, when ``theta`` must
+            change and differs from ``center`` on a free chute).
         InternalError: If the solver fails on the (always feasible) model.
     """
     n, u = _check_bounds(n_destinations, bounds)
@@ -477,7 +492,7 @@ def constrained_repair_batch(
     Raises:
         MappingError: If ``thetas`` is not a 2-D integer array of M columns.
         ConfigError: As :func:`constrained_repair`.
-        MissingExtraError: If scipy is not installed (only needed when a row must change).
+        MissingExtraError: As :func:`constrained_repair`.
         InternalError: If the solver fails on the (always feasible) model.
     """
     n, u = _check_bounds(n_destinations, bounds)
@@ -776,7 +791,7 @@ def _integer_optimum(
             and (sol <= ub).all()
             and (ax >= row_lo).all()
             and (ax <= row_hi).all()
-            and True
+            and float(cost @ sol) <= float(lp.fun) + 0.5
         ):
             return sol
     res = milp(
