@@ -49,7 +49,9 @@ def evaluation(
 
     Returns:
         ``{"n_sims", "seed", "seconds", "throughput": {"mean", "sem", "per_sim"},
-        "recirculation_rate": {...}, "counts": {name: [per simulation]}}``.
+        "recirculation_rate": {...}, "counts": {name: [per simulation]}}``; for a problem with scenarios also
+        ``"objective"`` and ``"scenarios": {name: mean throughput}`` (the counts are then the objective's
+        weighted means, floats).
     """
     t0 = time.perf_counter()
     res = evaluate_batch([m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan)
@@ -60,10 +62,13 @@ def evaluation(
             "sem": float(res.sem(metric)[0]),
             "per_sim": [float(x) for x in np.asarray(getattr(res, metric))[0]],
         }
-    out["counts"] = {
-        k: [int(x) for x in np.asarray(getattr(res, k))[0]]
-        for k in ("pickups", "sorted", "recirculated", "closures", "closed_chute_steps")
-    }
+    counts = ("pickups", "sorted", "recirculated", "closures", "closed_chute_steps")
+    out["counts"] = {k: np.asarray(getattr(res, k))[0].tolist() for k in counts}  # floats over scenarios
+    if res.scenario_names:
+        out["objective"] = res.objective
+        out["scenarios"] = {
+            name: float(mean) for name, mean in zip(res.scenario_names, res.scenario_means()[0], strict=True)
+        }
     return out
 
 
