@@ -6,9 +6,10 @@
 |---|---|---|
 | ``qd`` | ribs | MAP-Elites (``tmo.run_map_elites``, ``tmo optimize --method map-elites``) |
 | ``milp`` | pulp (with CBC) | the MILP reference repair (``tmo.mapping.exact_repair``) |
+| ``ops`` | scipy | change budgets (``--max-changes``), ``tmo compare``, ``tmo tradeoff``, work orders |
 | ``distributed`` | dask, distributed | ``executor=`` on a Dask cluster, ``--scheduler`` |
 | ``viz`` | matplotlib, pillow | plots, ``tmo plot``, ``tmo floors --plot``, ``tmo replay --gif`` |
-| ``study`` | scipy and the ``qd``, ``milp`` and ``viz`` extras | ``tmo study`` and its statistics |
+| ``study`` | the ``qd``, ``milp``, ``ops`` and ``viz`` extras | ``tmo study`` and its statistics |
 | ``all`` | every extra | |
 """
 
@@ -28,7 +29,7 @@ EXTRAS = {
     "distributed": "distributed",
     "matplotlib": "viz",
     "PIL": "viz",
-    "scipy": "study",
+    "scipy": "ops",
 }
 
 
