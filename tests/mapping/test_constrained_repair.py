@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 import tmo
 from tmo.errors import ConfigError, MappingError
-from tmo.mapping import constrained
+from tmo.mapping import constrained, constrained_model
 from tmo.mapping.constrained import (
     NO_DESTINATION,
     Rules,
@@ -230,12 +230,12 @@ def test_group_split_reaches_every_point_of_the_polygon(data: st.DataObject) -> 
     }
     assert reachable == described
     for a_tot, z_tot in sorted(described):
-        a, z = constrained._split_group(a_tot, z_tot, n, lo, hi)
+        a, z = constrained_model._split_group(a_tot, z_tot, n, lo, hi)
         assert int(a.sum()) == a_tot
         assert int(z.sum()) == z_tot
         assert all((int(a[j]), int(z[j])) in own(j) for j in range(g))
     with pytest.raises(tmo.InternalError):
-        constrained._split_group(a_hi + 1, z_hi + 1, n, lo, hi)
+        constrained_model._split_group(a_hi + 1, z_hi + 1, n, lo, hi)
 
 
 # --- examples -----------------------------------------------------------------------------------------------

@@ -1,0 +1,337 @@
+"""The integer program behind :mod:`tmo.mapping.constrained`: the class model, its solution and its split.
+
+:func:`solve` gives the free chutes' destinations from their stay values ``s`` and targets ``t``
+(:mod:`tmo.mapping.constrained` explains the formulation and why it is exact): a closed form when no
+destination is touched by a change, else the LP relaxation, and HiGHS branch and bound
+(``scipy.optimize.milp``) when that is fractional.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from tmo.errors import InternalError
+from tmo.extras import require
+
+__all__ = ["solve"]
+
+#: The entry of a disabled chute (as :data:`tmo.mapping.constrained.NO_DESTINATION`).
+NO_DESTINATION = -1
+
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: int | None) -> IntArray:
+    """Destinations of the free chutes (stay values ``s``, targets ``t``, -1 = none) from the class model.
+
+    Args:
+        s: ``[F]`` stay value of each free chute (ascending chute index), -1 = none.
+        t: ``[F]`` target (in-range theta) of each free chute, -1 = none.
+        n: N.
+        lo: ``[N]`` least free chutes per destination.
+        hi: ``[N]`` most free chutes per destination.
+        budget: Most free chutes that may leave their stay value, or None.
+
+    Returns:
+        ``[F]`` destinations.
+    """
+    f = int(s.size)
+    # classes of equal (s, t), in ascending key order; `inverse` maps each free chute to its class
+    keys, inverse, sizes = np.unique((s + 1) * (n + 1) + (t + 1), return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    cs, ct = keys // (n + 1) - 1, keys % (n + 1) - 1
+    mixed = cs != ct
+    touched = np.zeros(n, dtype=np.bool_)
+    touched[cs[mixed & (cs >= 0)]] = True
+    touched[ct[mixed & (ct >= 0)]] = True
+    diag = ~mixed & (cs >= 0)
+    grouped = diag & ~touched[np.maximum(cs, 0)]  # the (j, j) class of an untouched destination
+    lost = ~mixed & (cs < 0)  # (none, none): always moves
+    explicit = ~grouped & ~lost
+    group = np.flatnonzero(~touched)
+    n_at = np.zeros(n, dtype=np.int64)
+    n_at[cs[diag]] = sizes[diag]
+    g_n, g_lo, g_hi = n_at[group], lo[group], hi[group]
+    r0 = int(sizes[lost].sum())
+    stay = np.zeros(keys.size, dtype=np.int64)  # chutes of each class left at s
+    take = np.zeros(keys.size, dtype=np.int64)  # chutes of each class moved to t
+    z_all = np.zeros(n, dtype=np.int64)
+    # the untouched destinations as one group: A chutes leave them, Z movers arrive (see _split_group)
+    a_lo, a_hi = int(np.maximum(g_n - g_hi, 0).sum()), int(g_n.sum())
+    z_lo, z_hi = int(np.maximum(g_lo - g_n, 0).sum()), int(g_hi.sum())
+    d_lo, d_hi = int((g_lo - g_n).sum()), int((g_hi - g_n).sum())
+    if not explicit.any():
+        # the movers are the A chutes and the r0 lost ones: Z = A + r0, and the fewest A is optimal
+        total_a = max(a_lo, z_lo - r0)
+        total_z = total_a + r0
+        distance = total_a + r0
+        if (
+            total_a > a_hi
+            or total_z > z_hi
+            or not d_lo <= r0 <= d_hi
+            or (budget is not None and total_a + r0 > budget)
+        ):
+            raise InternalError("the constrained-repair model is infeasible; please report it")
+    else:
+        total_a, total_z, distance = _solve_milp(
+            cs,
+            ct,
+            sizes,
+            explicit,
+            touched,
+            lo,
+            hi,
+            budget,
+            r0,
+            (a_lo, a_hi, z_lo, z_hi, d_lo, d_hi),
+            stay,
+            take,
+            z_all,
+        )
+    a_g, z_g = _split_group(total_a, total_z, g_n, g_lo, g_hi)
+    z_all[group] = z_g
+    stay[grouped] = n_at[cs[grouped]] - a_g[np.searchsorted(group, cs[grouped])]
+
+    # disaggregate: per class in ascending chute index, `stay` chutes keep s, `take` take t, the rest move;
+    # the movers, in ascending chute index, take the pool's destinations in ascending order
+    order = np.argsort(inverse, kind="stable")
+    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    rank = np.empty(f, dtype=np.int64)
+    rank[order] = np.arange(f) - starts[inverse[order]]
+    n_stay, n_take = stay[inverse], take[inverse]
+    out = np.full(f, NO_DESTINATION, dtype=np.int64)
+    keeps = rank < n_stay
+    out[keeps] = cs[inverse[keeps]]
+    takes = ~keeps & (rank < n_stay + n_take)
+    out[takes] = ct[inverse[takes]]
+    moving = np.flatnonzero(~keeps & ~takes)
+    pool = np.repeat(np.arange(n, dtype=np.int64), z_all)
+    if pool.size != moving.size:
+        raise InternalError("the constrained-repair pool does not match its movers; please report it")
+    out[moving] = pool
+    # the mapping is never worse than its model point, and not better than the model's optimum
+    if int(np.count_nonzero(out != t)) != distance:
+        raise InternalError("the constrained repair's mapping and model disagree; please report it")
+    return out
+
+
+def _solve_milp(
+    cs: IntArray,
+    ct: IntArray,
+    sizes: IntArray,
+    explicit: BoolArray,
+    touched: BoolArray,
+    lo: IntArray,
+    hi: IntArray,
+    budget: int | None,
+    r0: int,
+    group_bounds: tuple[int, int, int, int, int, int],
+    stay: IntArray,
+    take: IntArray,
+    z_all: IntArray,
+) -> tuple[int, int, int]:
+    """Solves the class MILP with HiGHS; fills ``stay``, ``take``, ``z_all``.
+
+    Returns:
+        The group's A and Z, and the optimum: the free chutes not at theta.
+    """
+    require("scipy", "the constrained repair")
+    from scipy.sparse import csr_array
+
+    a_lo, a_hi, z_lo, z_hi, d_lo, d_hi = group_bounds
+    n = int(lo.size)
+    ex = np.flatnonzero(explicit)
+    ecs, ect, en = cs[ex], ct[ex], sizes[ex]
+    has_x = ecs >= 0
+    has_y = (ect >= 0) & (ect != ecs)
+    n_x, n_y = int(has_x.sum()), int(has_y.sum())
+    dests = np.flatnonzero(touched)
+    row_of = np.full(n, -1, dtype=np.int64)
+    row_of[dests] = np.arange(dests.size)
+    x_col = np.full(ex.size, -1, dtype=np.int64)
+    x_col[has_x] = np.arange(n_x)
+    y_col = np.full(ex.size, -1, dtype=np.int64)
+    y_col[has_y] = n_x + np.arange(n_y)
+    z0 = n_x + n_y
+    col_a, col_z = z0 + dests.size, z0 + dests.size + 1
+    n_var = col_z + 1
+
+    # minimise the free chutes not at theta: -(stays with s = t) - (takes) + A (+ constants)
+    cost = np.zeros(n_var)
+    cost[x_col[has_x & (ecs == ect)]] = -1.0
+    cost[y_col[has_y]] = -1.0
+    cost[col_a] = 1.0
+    lb = np.zeros(n_var)
+    ub = np.empty(n_var)
+    ub[x_col[has_x]] = en[has_x]
+    ub[y_col[has_y]] = en[has_y]
+    ub[z0 : z0 + dests.size] = hi[dests]
+    lb[col_a], ub[col_a] = a_lo, a_hi
+    lb[col_z], ub[col_z] = z_lo, z_hi
+
+    rows: list[IntArray] = []
+    cols: list[IntArray] = []
+    vals: list[npt.NDArray[np.float64]] = []
+    row_lo: list[float] = []
+    row_hi: list[float] = []
+
+    def add(r: IntArray, c: IntArray, v: float) -> None:
+        rows.append(r)
+        cols.append(c)
+        vals.append(np.full(r.size, v))
+
+    # touched destinations: lo_j <= sum_{s_c = j} x_c + sum_{t_c = j} y_c + z_j <= hi_j
+    add(row_of[ecs[has_x]], x_col[has_x], 1.0)
+    add(row_of[ect[has_y]], y_col[has_y], 1.0)
+    add(np.arange(dests.size), z0 + np.arange(dests.size), 1.0)
+    row_lo += lo[dests].astype(float).tolist()
+    row_hi += hi[dests].astype(float).tolist()
+    r = int(dests.size)
+    # pool: the movers (explicit ones, A, the r0 lost ones) are the arrivals (the z_j and Z)
+    add(np.full(col_a, r), np.arange(col_a), 1.0)  # the x, y and z_j
+    add(np.array([r]), np.array([col_a]), -1.0)
+    add(np.array([r]), np.array([col_z]), 1.0)
+    row_lo.append(float(en.sum() + r0))
+    row_hi.append(float(en.sum() + r0))
+    r += 1
+    # the group: Z - A between the sums of the untouched destinations' least and most net arrivals
+    add(np.array([r, r]), np.array([col_z, col_a]), 1.0)
+    vals[-1][1] = -1.0
+    row_lo.append(float(d_lo))
+    row_hi.append(float(d_hi))
+    r += 1
+    # classes with both choices: x_c + y_c <= n_c
+    both = np.flatnonzero(has_x & has_y)
+    if both.size:
+        rr = r + np.arange(both.size)
+        add(rr, x_col[both], 1.0)
+        add(rr, y_col[both], 1.0)
+        row_lo += [0.0] * both.size
+        row_hi += en[both].astype(float).tolist()
+        r += int(both.size)
+    # budget: the free chutes not left at center, sum_c (n_c - x_c) + A + r0, are at most `budget`
+    if budget is not None:
+        add(np.full(n_x, r), x_col[has_x], 1.0)
+        add(np.array([r]), np.array([col_a]), -1.0)
+        row_lo.append(float(en.sum() + r0 - budget))
+        row_hi.append(np.inf)
+        r += 1
+    matrix = csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n_var))
+    sol = _integer_optimum(cost, lb, ub, matrix, np.asarray(row_lo), np.asarray(row_hi))
+    stay[ex[has_x]] = sol[x_col[has_x]]
+    take[ex[has_y]] = sol[y_col[has_y]]
+    z_all[dests] = sol[z0 : z0 + dests.size]
+    distance = int(en.sum()) + r0 + round(float(cost @ sol))
+    return int(sol[col_a]), int(sol[col_z]), distance
+
+
+def _integer_optimum(
+    cost: npt.NDArray[np.float64],
+    lb: npt.NDArray[np.float64],
+    ub: npt.NDArray[np.float64],
+    matrix: Any,
+    row_lo: npt.NDArray[np.float64],
+    row_hi: npt.NDArray[np.float64],
+) -> IntArray:
+    """An optimal integer point of ``min cost x`` s.t. ``lb <= x <= ub``, ``row_lo <= matrix x <= row_hi``.
+
+    The LP relaxation is solved first (HiGHS simplex, about a millisecond): when its optimum is integral it
+    is an optimum of the integer program too (the LP value bounds the integer one from below). Otherwise, as
+    when the budget row cuts through the transportation polytope, HiGHS's branch and bound solves the MILP
+    to a zero gap.
+    """
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
+    bounds = Bounds(lb, ub)
+    constraints = LinearConstraint(matrix, row_lo, row_hi)
+    lp = milp(cost, integrality=np.zeros(cost.size), bounds=bounds, constraints=constraints)
+    if lp.status == 0 and lp.x is not None:
+        sol: IntArray = np.rint(lp.x).astype(np.int64)
+        ax = matrix @ sol
+        if (
+            np.abs(lp.x - sol).max(initial=0.0) <= 1e-7
+            and (sol >= lb).all()
+            and (sol <= ub).all()
+            and (ax >= row_lo).all()
+            and (ax <= row_hi).all()
+            and float(cost @ sol) <= float(lp.fun) + 0.5
+        ):
+            return sol
+    res = milp(
+        cost,
+        integrality=np.ones(cost.size),
+        bounds=bounds,
+        constraints=constraints,
+        options={"mip_rel_gap": 0.0},
+    )
+    if res.status != 0 or res.x is None:
+        raise InternalError(
+            f"HiGHS did not solve the feasible constrained-repair MILP (status {res.status}: {res.message}); "
+            "please report it"
+        )
+    sol = np.asarray(np.rint(res.x), dtype=np.int64)
+    if np.abs(res.x - sol).max(initial=0.0) > 1e-6:
+        raise InternalError("HiGHS returned a fractional constrained-repair solution; please report it")
+    return sol
+
+
+def _split_group(
+    total_a: int, total_z: int, n: IntArray, lo: IntArray, hi: IntArray
+) -> tuple[IntArray, IntArray]:
+    """Splits the group's totals into ``a_j`` chutes leaving and ``z_j`` movers arriving at each destination.
+
+    Destination ``j`` of the group has ``n_j`` chutes that stay unless they leave, and needs
+    ``lo_j <= n_j - a_j + z_j <= hi_j`` with ``0 <= a_j <= n_j``, ``0 <= z_j <= hi_j``. Each such set is a
+    polygon whose edges are normal to ``a``, ``z`` or ``z - a``, so their Minkowski sum is the polygon given
+    by the sums of their tight bounds on ``a``, ``z`` and ``z - a`` (the model's A, Z and Z - A bounds), and
+    its integer points decompose (the system is totally unimodular). The split goes in destination order: each
+    destination takes the smallest ``a_j`` (then ``z_j``) that leaves the rest inside the polygon of the
+    destinations after it.
+
+    Args:
+        total_a: A, in the group's polygon with ``total_z``.
+        total_z: Z.
+        n: ``[G]`` chutes of each destination that stay unless they leave.
+        lo: ``[G]`` least chutes.
+        hi: ``[G]`` most chutes.
+
+    Returns:
+        ``([G] a_j, [G] z_j)`` summing to ``(total_a, total_z)``.
+
+    Raises:
+        InternalError: If ``(total_a, total_z)`` is outside the group's polygon.
+    """
+    amin, amax = np.maximum(n - hi, 0), n
+    zmin, zmax = np.maximum(lo - n, 0), hi
+    dmin, dmax = lo - n, hi - n
+
+    def after(v: IntArray) -> list[int]:
+        tail = np.cumsum(v[::-1])[::-1]
+        return [*tail[1:].tolist(), 0]
+
+    ra_lo, ra_hi, rz_lo, rz_hi, rd_lo, rd_hi = (after(v) for v in (amin, amax, zmin, zmax, dmin, dmax))
+    bounds = zip(
+        amin.tolist(), amax.tolist(), zmin.tolist(), zmax.tolist(), dmin.tolist(), dmax.tolist(), strict=True
+    )
+    a_out: list[int] = []
+    z_out: list[int] = []
+    a_left, z_left = total_a, total_z
+    for k, (a_min, a_max, z_min, z_max, d_min, d_max) in enumerate(bounds):
+        a1, a2 = max(a_min, a_left - ra_hi[k]), min(a_max, a_left - ra_lo[k])
+        z1, z2 = max(z_min, z_left - rz_hi[k]), min(z_max, z_left - rz_lo[k])
+        e1, e2 = max(d_min, z_left - a_left - rd_hi[k]), min(d_max, z_left - a_left - rd_lo[k])
+        a_k = max(a1, z1 - e2)
+        if a_k > min(a2, z2 - e1) or z1 > z2 or e1 > e2:
+            raise InternalError("the constrained-repair group cannot be split; please report it")
+        z_k = max(z1, a_k + e1)
+        a_out.append(a_k)
+        z_out.append(z_k)
+        a_left -= a_k
+        z_left -= z_k
+    if a_left or z_left:
+        raise InternalError("the constrained-repair group cannot be split; please report it")
+    return np.asarray(a_out, dtype=np.int64), np.asarray(z_out, dtype=np.int64)
