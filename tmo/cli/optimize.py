@@ -207,8 +207,11 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[
         problem = build_problem(setup, floor, preset, agents, horizon, destinations)
         if method != "map-elites" and dims is not None:
             raise click.UsageError("--dims is for --method map-elites")
+        operations = _operations(problem, p)
         click.echo(f"{problem!r}")
         click.echo(f"{method}: lambda {lam}, {evals} evaluations, {sims} simulations each, seed {seed or 0}")
+        if p["max_changes"] is not None:
+            click.echo(f"change budget: at most {p['max_changes']} chutes changed from {p['start_file']}")
         params: dict[str, Any] = {"lam": lam, "n_evals": evals, "n_sims": sims, "seed": seed or 0}
         params["n_threads"] = threads
         if method == "screened-ea":
@@ -219,7 +222,7 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[
                 params["dims"] = (dims[0], dims[1])
         else:
             params["greedy_init"] = method == "ea-greedy"
-        params.update(_operations(problem, p))
+        params.update(operations)
         result = _run(
             problem,
             method,
@@ -246,7 +249,6 @@ def _operations(problem: Problem, p: dict[str, Any]) -> dict[str, Any]:
         fields["start"] = tuple(int(x) for x in load_current(p["start_file"], problem))
         if p["max_changes"] is not None:
             fields["max_changes"] = p["max_changes"]
-            click.echo(f"change budget: at most {p['max_changes']} chutes changed from {p['start_file']}")
     return fields
 
 

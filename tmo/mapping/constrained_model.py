@@ -8,6 +8,7 @@ destination is touched by a change, else the LP relaxation, and HiGHS branch and
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -39,7 +40,6 @@ def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: 
     Returns:
         ``[F]`` destinations.
     """
-    f = int(s.size)
     # classes of equal (s, t), in ascending key order; `inverse` maps each free chute to its class
     keys, inverse, sizes = np.unique((s + 1) * (n + 1) + (t + 1), return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
@@ -65,17 +65,7 @@ def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: 
     z_lo, z_hi = int(np.maximum(g_lo - g_n, 0).sum()), int(g_hi.sum())
     d_lo, d_hi = int((g_lo - g_n).sum()), int((g_hi - g_n).sum())
     if not explicit.any():
-        # the movers are the A chutes and the r0 lost ones: Z = A + r0, and the fewest A is optimal
-        total_a = max(a_lo, z_lo - r0)
-        total_z = total_a + r0
-        distance = total_a + r0
-        if (
-            total_a > a_hi
-            or total_z > z_hi
-            or not d_lo <= r0 <= d_hi
-            or (budget is not None and total_a + r0 > budget)
-        ):
-            raise InternalError("the constrained-repair model is infeasible; please report it")
+        total_a, total_z, distance = _group_only(r0, (a_lo, a_hi, z_lo, z_hi, d_lo, d_hi), budget)
     else:
         total_a, total_z, distance = _solve_milp(
             cs,
@@ -96,8 +86,48 @@ def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: 
     z_all[group] = z_g
     stay[grouped] = n_at[cs[grouped]] - a_g[np.searchsorted(group, cs[grouped])]
 
-    # disaggregate: per class in ascending chute index, `stay` chutes keep s, `take` take t, the rest move;
-    # the movers, in ascending chute index, take the pool's destinations in ascending order
+    out = _disaggregate(inverse, sizes, cs, ct, stay, take, z_all)
+    # the mapping is never worse than its model point, and not better than the model's optimum
+    if int(np.count_nonzero(out != t)) != distance:
+        raise InternalError("the constrained repair's mapping and model disagree; please report it")
+    return out
+
+
+def _group_only(
+    r0: int, group_bounds: tuple[int, int, int, int, int, int], budget: int | None
+) -> tuple[int, int, int]:
+    """The closed form when every destination is untouched: the group's A and Z, and the optimum.
+
+    The movers are the A chutes and the ``r0`` lost ones: Z = A + r0, and the fewest A is optimal.
+    """
+    a_lo, a_hi, z_lo, z_hi, d_lo, d_hi = group_bounds
+    total_a = max(a_lo, z_lo - r0)
+    total_z = total_a + r0
+    if (
+        total_a > a_hi
+        or total_z > z_hi
+        or not d_lo <= r0 <= d_hi
+        or (budget is not None and total_a + r0 > budget)
+    ):
+        raise InternalError("the constrained-repair model is infeasible; please report it")
+    return total_a, total_z, total_a + r0
+
+
+def _disaggregate(
+    inverse: IntArray,
+    sizes: IntArray,
+    cs: IntArray,
+    ct: IntArray,
+    stay: IntArray,
+    take: IntArray,
+    z_all: IntArray,
+) -> IntArray:
+    """The free chutes' destinations from the class counts.
+
+    Per class in ascending chute index, ``stay`` chutes keep s, ``take`` take t, the rest move; the movers, in
+    ascending chute index, take the pool's destinations (``z_all`` of each) in ascending order.
+    """
+    f = int(inverse.size)
     order = np.argsort(inverse, kind="stable")
     starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
     rank = np.empty(f, dtype=np.int64)
@@ -109,14 +139,37 @@ def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: 
     takes = ~keeps & (rank < n_stay + n_take)
     out[takes] = ct[inverse[takes]]
     moving = np.flatnonzero(~keeps & ~takes)
-    pool = np.repeat(np.arange(n, dtype=np.int64), z_all)
+    pool = np.repeat(np.arange(z_all.size, dtype=np.int64), z_all)
     if pool.size != moving.size:
         raise InternalError("the constrained-repair pool does not match its movers; please report it")
     out[moving] = pool
-    # the mapping is never worse than its model point, and not better than the model's optimum
-    if int(np.count_nonzero(out != t)) != distance:
-        raise InternalError("the constrained repair's mapping and model disagree; please report it")
     return out
+
+
+@dataclass(frozen=True)
+class _Columns:
+    """The variables of the class MILP.
+
+    x_c (stay) and y_c (take t) of the explicit classes, z_j of the touched destinations, then the group's A
+    and Z.
+    """
+
+    ecs: IntArray  # stay value of each explicit class
+    ect: IntArray  # target of each explicit class
+    en: IntArray  # size of each explicit class
+    has_x: BoolArray
+    has_y: BoolArray
+    x_col: IntArray
+    y_col: IntArray
+    dests: IntArray  # the touched destinations
+    row_of: IntArray  # each touched destination's row
+    z0: int
+    col_a: int
+    col_z: int
+
+    @property
+    def n_var(self) -> int:
+        return self.col_z + 1
 
 
 def _solve_milp(
@@ -139,39 +192,60 @@ def _solve_milp(
     Returns:
         The group's A and Z, and the optimum: the free chutes not at theta.
     """
-    require("scipy", "the constrained repair")
-    from scipy.sparse import csr_array
-
     a_lo, a_hi, z_lo, z_hi, d_lo, d_hi = group_bounds
-    n = int(lo.size)
     ex = np.flatnonzero(explicit)
-    ecs, ect, en = cs[ex], ct[ex], sizes[ex]
+    c = _columns(cs[ex], ct[ex], sizes[ex], touched)
+    # minimise the free chutes not at theta: -(stays with s = t) - (takes) + A (+ constants)
+    cost = np.zeros(c.n_var)
+    cost[c.x_col[c.has_x & (c.ecs == c.ect)]] = -1.0
+    cost[c.y_col[c.has_y]] = -1.0
+    cost[c.col_a] = 1.0
+    lb = np.zeros(c.n_var)
+    ub = np.empty(c.n_var)
+    ub[c.x_col[c.has_x]] = c.en[c.has_x]
+    ub[c.y_col[c.has_y]] = c.en[c.has_y]
+    ub[c.z0 : c.z0 + c.dests.size] = hi[c.dests]
+    lb[c.col_a], ub[c.col_a] = a_lo, a_hi
+    lb[c.col_z], ub[c.col_z] = z_lo, z_hi
+    matrix, row_lo, row_hi = _constraints(c, lo, hi, r0, (d_lo, d_hi), budget)
+    sol = _integer_optimum(cost, lb, ub, matrix, row_lo, row_hi)
+    stay[ex[c.has_x]] = sol[c.x_col[c.has_x]]
+    take[ex[c.has_y]] = sol[c.y_col[c.has_y]]
+    z_all[c.dests] = sol[c.z0 : c.z0 + c.dests.size]
+    distance = int(c.en.sum()) + r0 + round(float(cost @ sol))
+    return int(sol[c.col_a]), int(sol[c.col_z]), distance
+
+
+def _columns(ecs: IntArray, ect: IntArray, en: IntArray, touched: BoolArray) -> _Columns:
+    """The MILP's columns for the explicit classes ``(ecs, ect)`` of sizes ``en``."""
+    n = int(touched.size)
     has_x = ecs >= 0
     has_y = (ect >= 0) & (ect != ecs)
     n_x, n_y = int(has_x.sum()), int(has_y.sum())
     dests = np.flatnonzero(touched)
     row_of = np.full(n, -1, dtype=np.int64)
     row_of[dests] = np.arange(dests.size)
-    x_col = np.full(ex.size, -1, dtype=np.int64)
+    x_col = np.full(ecs.size, -1, dtype=np.int64)
     x_col[has_x] = np.arange(n_x)
-    y_col = np.full(ex.size, -1, dtype=np.int64)
+    y_col = np.full(ecs.size, -1, dtype=np.int64)
     y_col[has_y] = n_x + np.arange(n_y)
     z0 = n_x + n_y
-    col_a, col_z = z0 + dests.size, z0 + dests.size + 1
-    n_var = col_z + 1
+    return _Columns(
+        ecs, ect, en, has_x, has_y, x_col, y_col, dests, row_of, z0, z0 + dests.size, z0 + dests.size + 1
+    )
 
-    # minimise the free chutes not at theta: -(stays with s = t) - (takes) + A (+ constants)
-    cost = np.zeros(n_var)
-    cost[x_col[has_x & (ecs == ect)]] = -1.0
-    cost[y_col[has_y]] = -1.0
-    cost[col_a] = 1.0
-    lb = np.zeros(n_var)
-    ub = np.empty(n_var)
-    ub[x_col[has_x]] = en[has_x]
-    ub[y_col[has_y]] = en[has_y]
-    ub[z0 : z0 + dests.size] = hi[dests]
-    lb[col_a], ub[col_a] = a_lo, a_hi
-    lb[col_z], ub[col_z] = z_lo, z_hi
+
+def _constraints(
+    c: _Columns,
+    lo: IntArray,
+    hi: IntArray,
+    r0: int,
+    net: tuple[int, int],
+    budget: int | None,
+) -> tuple[Any, npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The MILP's rows: the matrix (sparse) and the rows' lower and upper bounds."""
+    require("scipy", "the constrained repair")
+    from scipy.sparse import csr_array
 
     rows: list[IntArray] = []
     cols: list[IntArray] = []
@@ -179,30 +253,31 @@ def _solve_milp(
     row_lo: list[float] = []
     row_hi: list[float] = []
 
-    def add(r: IntArray, c: IntArray, v: float) -> None:
+    def add(r: IntArray, col: IntArray, v: float) -> None:
         rows.append(r)
-        cols.append(c)
+        cols.append(col)
         vals.append(np.full(r.size, v))
 
+    has_x, has_y, x_col, y_col, en = c.has_x, c.has_y, c.x_col, c.y_col, c.en
     # touched destinations: lo_j <= sum_{s_c = j} x_c + sum_{t_c = j} y_c + z_j <= hi_j
-    add(row_of[ecs[has_x]], x_col[has_x], 1.0)
-    add(row_of[ect[has_y]], y_col[has_y], 1.0)
-    add(np.arange(dests.size), z0 + np.arange(dests.size), 1.0)
-    row_lo += lo[dests].astype(float).tolist()
-    row_hi += hi[dests].astype(float).tolist()
-    r = int(dests.size)
+    add(c.row_of[c.ecs[has_x]], x_col[has_x], 1.0)
+    add(c.row_of[c.ect[has_y]], y_col[has_y], 1.0)
+    add(np.arange(c.dests.size), c.z0 + np.arange(c.dests.size), 1.0)
+    row_lo += lo[c.dests].astype(float).tolist()
+    row_hi += hi[c.dests].astype(float).tolist()
+    r = int(c.dests.size)
     # pool: the movers (explicit ones, A, the r0 lost ones) are the arrivals (the z_j and Z)
-    add(np.full(col_a, r), np.arange(col_a), 1.0)  # the x, y and z_j
-    add(np.array([r]), np.array([col_a]), -1.0)
-    add(np.array([r]), np.array([col_z]), 1.0)
+    add(np.full(c.col_a, r), np.arange(c.col_a), 1.0)  # the x, y and z_j
+    add(np.array([r]), np.array([c.col_a]), -1.0)
+    add(np.array([r]), np.array([c.col_z]), 1.0)
     row_lo.append(float(en.sum() + r0))
     row_hi.append(float(en.sum() + r0))
     r += 1
     # the group: Z - A between the sums of the untouched destinations' least and most net arrivals
-    add(np.array([r, r]), np.array([col_z, col_a]), 1.0)
+    add(np.array([r, r]), np.array([c.col_z, c.col_a]), 1.0)
     vals[-1][1] = -1.0
-    row_lo.append(float(d_lo))
-    row_hi.append(float(d_hi))
+    row_lo.append(float(net[0]))
+    row_hi.append(float(net[1]))
     r += 1
     # classes with both choices: x_c + y_c <= n_c
     both = np.flatnonzero(has_x & has_y)
@@ -215,18 +290,14 @@ def _solve_milp(
         r += int(both.size)
     # budget: the free chutes not left at center, sum_c (n_c - x_c) + A + r0, are at most `budget`
     if budget is not None:
-        add(np.full(n_x, r), x_col[has_x], 1.0)
-        add(np.array([r]), np.array([col_a]), -1.0)
+        add(np.full(int(has_x.sum()), r), x_col[has_x], 1.0)
+        add(np.array([r]), np.array([c.col_a]), -1.0)
         row_lo.append(float(en.sum() + r0 - budget))
         row_hi.append(np.inf)
         r += 1
-    matrix = csr_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n_var))
-    sol = _integer_optimum(cost, lb, ub, matrix, np.asarray(row_lo), np.asarray(row_hi))
-    stay[ex[has_x]] = sol[x_col[has_x]]
-    take[ex[has_y]] = sol[y_col[has_y]]
-    z_all[dests] = sol[z0 : z0 + dests.size]
-    distance = int(en.sum()) + r0 + round(float(cost @ sol))
-    return int(sol[col_a]), int(sol[col_z]), distance
+    data = (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols)))
+    matrix = csr_array(data, shape=(r, c.n_var))
+    return matrix, np.asarray(row_lo), np.asarray(row_hi)
 
 
 def _integer_optimum(

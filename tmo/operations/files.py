@@ -70,18 +70,22 @@ def read_disabled(path: str | PathLike[str], floor: Floor) -> list[int]:
 
     Raises:
         TmoIOError: If the file cannot be read.
-        ConfigError: For a wrong header, a row that is not one integer, or a chute the floor lacks.
+        ConfigError: For a wrong header, a row that is not one integer, a chute the floor lacks or a chute
+            listed twice.
     """
     path, what = Path(path), "disabled chutes"
     rows = _rows(path, what)
     header = [c.lower() for c in rows[0][1]]
     if header not in (["chute"], ["cell"]):
         raise ConfigError(f"{what} {path}: the first row must be the header 'chute' or 'cell'")
-    out = []
+    out: list[int] = []
     for line, row in rows[1:]:
         if len(row) != 1:
             raise ConfigError(f"{what} {path}, row {line}: expected one {header[0]}, got {row!r}")
-        out.append(_chute(header[0], _int(row[0], path, line, what), floor, path, line, what))
+        chute = _chute(header[0], _int(row[0], path, line, what), floor, path, line, what)
+        if chute in out:
+            raise ConfigError(f"{what} {path}, row {line}: chute {chute} is listed twice")
+        out.append(chute)
     return out
 
 

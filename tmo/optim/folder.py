@@ -46,6 +46,7 @@ from tmo.errors import ConfigError, TmoIOError
 from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
 from tmo.optim.checkpoint import CHECKPOINT, Checkpoint, read_checkpoint, run_identity, write_checkpoint
+from tmo.optim.config import OPERATIONS_DEFAULTS
 from tmo.problem_file import extras_to_dict, with_extras
 
 __all__ = [
@@ -385,7 +386,9 @@ class RunFolder:
             for key in sorted(set(stored) | set(wanted)):
                 if key in skip and section == "config":
                     continue
-                a, b = stored.get(key, "<missing>"), wanted.get(key, "<missing>")
+                # a folder written before the day-to-day fields existed lacks them: they were at the default
+                absent = OPERATIONS_DEFAULTS.get(key, "<missing>") if section == "config" else "<missing>"
+                a, b = stored.get(key, absent), wanted.get(key, "<missing>")
                 if a != b:
                     shown = (a, b) if key not in ("weights", "layout") else ("...", "...")
                     diffs.append(f"{section}.{key} (folder {shown[0]!r}, requested {shown[1]!r})")
