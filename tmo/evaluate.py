@@ -246,6 +246,7 @@ def evaluate_batch(
         ClusterError: If the executor cannot run the chunks (see :func:`tmo.parallel.run_chunks`).
     """
     thetas, prob = _as_thetas(mappings, problem)
+    _check_options(n_sims, n_threads, seed, index_offset)
     if prob.scenarios:
         return _evaluate_scenarios(
             thetas,
@@ -261,12 +262,6 @@ def evaluate_batch(
             chunk_size=chunk_size,
             recorded=record_visits or record_positions,
         )
-    for name, value in (("n_sims", n_sims), ("n_threads", 1 if n_threads is None else n_threads)):
-        if value < 1:
-            raise ConfigError(f"invalid parameter {name} = {value}: use at least 1")
-    for name, value in (("seed", seed), ("index_offset", index_offset)):
-        if not 0 <= value < 2**64:
-            raise ConfigError(f"invalid parameter {name} = {value}: use an integer in 0 <= {name} < 2**64")
     flags = {
         "record_visits": record_visits,
         "record_positions": record_positions,
@@ -303,6 +298,16 @@ _COMBINED = (
         "chute_noise_excess_late",
     )
 )
+
+
+def _check_options(n_sims: int, n_threads: int | None, seed: int, index_offset: int) -> None:
+    """Refuses counts below 1 and seeds or offsets outside ``0 .. 2**64 - 1`` (:class:`ConfigError`)."""
+    for name, value in (("n_sims", n_sims), ("n_threads", 1 if n_threads is None else n_threads)):
+        if value < 1:
+            raise ConfigError(f"invalid parameter {name} = {value}: use at least 1")
+    for name, value in (("seed", seed), ("index_offset", index_offset)):
+        if not 0 <= value < 2**64:
+            raise ConfigError(f"invalid parameter {name} = {value}: use an integer in 0 <= {name} < 2**64")
 
 
 def _evaluate_scenarios(

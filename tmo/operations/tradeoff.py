@@ -1,8 +1,8 @@
 """Throughput against the number of changed chutes: one re-optimisation per change budget, re-scored together.
 
 For each budget ``K`` the optimiser runs from the mapping in use today with ``max_changes = K`` (``K = 0`` is
-today's mapping itself, repaired onto the chute rules if it breaks them); optionally a run without a budget
-shows what a full re-optimisation reaches. Every resulting mapping is then re-scored on common random numbers
+today's mapping itself; a budget below the changes that the chute rules force on it is refused); optionally a
+run without a budget shows what a full re-optimisation reaches. Every resulting mapping is then re-scored on common random numbers
 against today's (:func:`tmo.compare.compare`, a master seed no optimiser run uses), so the points differ only
 by their mappings: each has its throughput, the paired gain over today's mapping with a 95% t-interval, and
 the number of chutes it changes.
@@ -35,7 +35,7 @@ class TradeoffPoint:
 
     Attributes:
         max_changes: The budget K (None: the run without a budget).
-        mapping: The best mapping the run found (today's repaired one for K = 0).
+        mapping: The best mapping the run found (today's for K = 0).
         changed: Chutes it changes from today's mapping.
         throughput: Its re-scored mean throughput (the objective, with scenarios).
         throughput_sem: The standard error of that mean.
@@ -87,7 +87,8 @@ def tradeoff(
 
     Args:
         problem: The problem (its chute rules and scenarios included).
-        current: ``[M]`` the mapping in use today (it may break the chute rules; K = 0 repairs it onto them).
+        current: ``[M]`` the mapping in use today (it may break the chute rules; the re-scoring's baseline is
+            then today's mapping with the changes they force).
         budgets: The change budgets K, each >= 0, listed once.
         method: The optimiser (a :data:`tmo.optim.METHODS` kind; ``"ea"`` for the EA).
         config: Fields of the optimiser's configuration other than ``start`` and ``max_changes`` (its budget,
@@ -107,73 +108,90 @@ def tradeoff(
         ConfigError: If a budget is negative or repeated, no budget is given, a budget is below the changes
             that the chute rules force on ``current``, or the optimiser's configuration is invalid.
     """
-    from tmo.optim import method as optimiser
-
-    ks = [int(k) for k in budgets]
-    if not ks and not full:
-        raise ConfigError("give at least one change budget K (e.g. 0 5 10 25 50)")
-    if any(k < 0 for k in ks) or len(set(ks)) != len(ks):
-        raise ConfigError(f"the change budgets must be distinct integers >= 0, got {ks}")
+    ks = _check_budgets(budgets, full)
     start = tuple(int(x) for x in np.asarray(current, dtype=np.int64))
-    base = dict(config or {})
-    for key in ("start", "max_changes"):
-        base.pop(key, None)
+    base = {k: v for k, v in (config or {}).items() if k not in ("start", "max_changes")}
     base["n_threads"] = n_threads
-    config_cls, run = optimiser(method).load()
+    baseline = _repaired(problem, start, base)
     folder = None if out is None else Path(out)
-    runs: list[tuple[int | None, Mapping, Path | None]] = []
-    k: int | None
-    for k in ks:
-        if k == 0:
-            space = SearchSpace.of(
-                problem, delta=base.get("delta", 1.5), n_threads=n_threads, start=start, max_changes=0
-            )
-            first = space.first()
-            assert first is not None
-            runs.append((0, Mapping(first, problem), None))
-            continue
-        cfg = config_cls(**base, start=start, max_changes=k)
-        sub = None if folder is None else folder / f"k{k:03d}"
-        res = run(problem, cfg, out=sub, progress=progress)
-        runs.append((k, res.best, res.run_dir))
-    if full:
-        cfg = config_cls(**base, start=start)
-        res = run(problem, cfg, out=None if folder is None else folder / "full", progress=progress)
-        runs.append((None, res.best, res.run_dir))
-    objective = str(base.get("objective", "mean"))
-    current_theta = np.asarray(start, dtype=np.int64)
-    baseline = runs[0][1].theta if runs[0][0] == 0 else _repaired(problem, current_theta, base)
+    runs = _runs(problem, start, ks, full, method, base, folder, progress, baseline)
     cmp = compare(
         [baseline, *[m.theta for _, m, _ in runs]],
         problem,
         n_sims=rescore_sims,
         seed=rescore_seed,
         n_threads=n_threads,
-        objective=objective,
+        objective=str(base.get("objective", "mean")),
     )
-    points = []
-    for j, (k, m, run_dir) in enumerate(runs, start=1):
-        r = cmp.results[j]
-        points.append(
-            TradeoffPoint(
-                k,
-                m,
-                int((m.theta != current_theta).sum()),
-                float(r.mean()[0]),
-                float(r.sem()[0]),
-                cmp.diff_mean[j],
-                cmp.diff_low[j],
-                cmp.diff_high[j],
-                run_dir,
-            )
+    current_theta = np.asarray(start, dtype=np.int64)
+    return [
+        TradeoffPoint(
+            k,
+            m,
+            int((m.theta != current_theta).sum()),
+            float(cmp.results[j].mean()[0]),
+            float(cmp.results[j].sem()[0]),
+            cmp.diff_mean[j],
+            cmp.diff_low[j],
+            cmp.diff_high[j],
+            run_dir,
         )
-    return points
+        for j, (k, m, run_dir) in enumerate(runs, start=1)
+    ]
 
 
-def _repaired(problem: Problem, current: np.ndarray[Any, Any], base: dict[str, Any]) -> np.ndarray[Any, Any]:
+def _check_budgets(budgets: Sequence[int], full: bool) -> list[int]:
+    ks = [int(k) for k in budgets]
+    if not ks and not full:
+        raise ConfigError("give at least one change budget K (e.g. 0 5 10 25 50)")
+    if any(k < 0 for k in ks) or len(set(ks)) != len(ks):
+        raise ConfigError(f"the change budgets must be distinct integers >= 0, got {ks}")
+    return ks
+
+
+def _runs(
+    problem: Problem,
+    start: tuple[int, ...],
+    ks: list[int],
+    full: bool,
+    method: str,
+    base: dict[str, Any],
+    folder: Path | None,
+    progress: bool,
+    baseline: np.ndarray[Any, Any],
+) -> list[tuple[int | None, Mapping, Path | None]]:
+    """One run per budget (K = 0: today's mapping), then the full run if asked."""
+    from tmo.optim import method as optimiser
+
+    config_cls, run = optimiser(method).load()
+    runs: list[tuple[int | None, Mapping, Path | None]] = []
+    for k in ks:
+        if k == 0:  # today's mapping; refused, as every budget, if the rules force changes on it
+            SearchSpace.of(problem, delta=base.get("delta", 1.5), n_threads=None, start=start, max_changes=0)
+            runs.append((0, Mapping(baseline, problem), None))
+            continue
+        res = run(
+            problem,
+            config_cls(**base, start=start, max_changes=k),
+            out=None if folder is None else folder / f"k{k:03d}",
+            progress=progress,
+        )
+        runs.append((k, res.best, res.run_dir))
+    if full:
+        res = run(
+            problem,
+            config_cls(**base, start=start),
+            out=None if folder is None else folder / "full",
+            progress=progress,
+        )
+        runs.append((None, res.best, res.run_dir))
+    return runs
+
+
+def _repaired(problem: Problem, start: tuple[int, ...], base: dict[str, Any]) -> np.ndarray[Any, Any]:
     """Today's mapping repaired onto the chute rules (the baseline of the re-scoring)."""
     space = SearchSpace.of(
-        problem, delta=base.get("delta", 1.5), n_threads=None, start=tuple(current.tolist()), max_changes=None
+        problem, delta=base.get("delta", 1.5), n_threads=None, start=start, max_changes=None
     )
     first = space.first()
     assert first is not None
