@@ -2,10 +2,10 @@
 
 For each budget ``K`` the optimiser runs from the mapping in use today with ``max_changes = K`` (``K = 0`` is
 today's mapping itself; a budget below the changes that the chute rules force on it is refused); optionally a
-run without a budget shows what a full re-optimisation reaches. Every resulting mapping is then re-scored on common random numbers
-against today's (:func:`tmo.compare.compare`, a master seed no optimiser run uses), so the points differ only
-by their mappings: each has its throughput, the paired gain over today's mapping with a 95% t-interval, and
-the number of chutes it changes.
+run without a budget shows what a full re-optimisation reaches. Every resulting mapping is then re-scored on
+common random numbers against today's (:func:`tmo.compare.compare`, a master seed no optimiser run uses), so
+the points differ only by their mappings: each has its throughput, the paired gain over today's mapping with a
+95% t-interval, and the number of chutes it changes.
 """
 
 from __future__ import annotations
