@@ -143,44 +143,45 @@ def problem_file_given() -> bool:
     return any(key in meta for key in (_PROBLEM_KEY, _WEIGHTS_KEY, *_EXTRA_KEYS.values()))
 
 
+def _file_option(flag: str, key: str, help_text: str) -> Callable[[F], F]:
+    """An option naming an existing file, kept in the context under ``key`` for :func:`build_problem`."""
+    return click.option(
+        flag,
+        type=click.Path(exists=True, dir_okay=False, path_type=Path),
+        expose_value=False,
+        callback=_remember(key),
+        help=help_text,
+    )
+
+
 def problem_options(f: F) -> F:
     """The options that select a problem (see :func:`build_problem`)."""
     options = [
-        click.option(
+        _file_option(
             "--problem",
-            type=click.Path(exists=True, dir_okay=False, path_type=Path),
-            expose_value=False,
-            callback=_remember(_PROBLEM_KEY),
-            help="A problem file (JSON: floor, volumes, robots, horizon, preset; docs/formats.md).",
+            _PROBLEM_KEY,
+            "A problem file (JSON: floor, volumes, robots, horizon, preset; docs/formats.md).",
         ),
-        click.option(
+        _file_option(
             "--weights",
-            type=click.Path(exists=True, dir_okay=False, path_type=Path),
-            expose_value=False,
-            callback=_remember(_WEIGHTS_KEY),
-            help="Destination volumes, a CSV 'destination,volume' (with --setup, --floor or no floor).",
+            _WEIGHTS_KEY,
+            "Destination volumes, a CSV 'destination,volume' (with --setup, --floor or no floor).",
         ),
-        click.option(
+        _file_option(
             "--disabled",
-            type=click.Path(exists=True, dir_okay=False, path_type=Path),
-            expose_value=False,
-            callback=_remember(_EXTRA_KEYS["disabled"]),
-            help="Chutes out of service, a CSV 'chute' or 'cell' (docs/formats.md): never used.",
+            _EXTRA_KEYS["disabled"],
+            "Chutes out of service, a CSV 'chute' or 'cell' (docs/formats.md): never used.",
         ),
-        click.option(
+        _file_option(
             "--pinned",
-            type=click.Path(exists=True, dir_okay=False, path_type=Path),
-            expose_value=False,
-            callback=_remember(_EXTRA_KEYS["pinned"]),
-            help="Chutes whose destination may not change, a CSV 'chute,destination' or 'cell,destination'.",
+            _EXTRA_KEYS["pinned"],
+            "Chutes whose destination may not change, a CSV 'chute,destination' or 'cell,destination'.",
         ),
-        click.option(
+        _file_option(
             "--scenarios",
-            type=click.Path(exists=True, dir_okay=False, path_type=Path),
-            expose_value=False,
-            callback=_remember(_EXTRA_KEYS["scenarios"]),
-            help="Volume scenarios, a CSV 'destination,<name>,...' (docs/formats.md); mappings are then "
-            "evaluated under each (see --objective).",
+            _EXTRA_KEYS["scenarios"],
+            "Volume scenarios, a CSV 'destination,<name>,...' (docs/formats.md); mappings are then evaluated "
+            "under each (see --objective).",
         ),
         click.option(
             "--setup",
