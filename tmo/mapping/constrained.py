@@ -528,7 +528,7 @@ def _check_budget(rules: Rules, n: int, lo: IntArray, hi: IntArray) -> int | Non
     least = _least_changes(rules.center, n, lo, hi, rules)
     if k < least:
         raise ConfigError(
-            f"max_changes = {k} is below the {least} changes from the current mapping (rules.center) that "
+            f"max_changes = {k} is below the {least} changes from the current mapping that "
             "the pinned and disabled chutes and the volume bounds force; allow at least "
             f"{least} changes"
         )
