@@ -1,7 +1,8 @@
 """Robust to volumes: a mapping optimised for one volume profile against one optimised for three.
 
 For a study setup, three profiles: ``base`` (the setup's 7:2:1 volumes) and two in which the heaviest tenth of
-the destinations trade volumes among themselves (fixed random permutations, seeds 1 and 2). Two screened-EA
+the destinations trade volumes among themselves (random permutations from seeds 1 and 2, each redrawn until it
+moves at least half of those destinations). Two screened-EA
 runs with the same budget of simulated timesteps:
 
 - *single*: optimised for ``base`` alone;
@@ -35,13 +36,16 @@ RESCORE_SEED = 424_242
 
 
 def profiles(problem: tmo.Problem) -> list[tuple[str, float, list[float]]]:
-    """``base`` and two profiles with the heaviest tenth's volumes permuted (seeds 1, 2)."""
+    """``base`` and two profiles with the heaviest tenth's volumes permuted (seeds 1, 2; see the module docs)."""
     w = np.asarray(problem.weights, dtype=np.float64)
     top = max(2, (problem.n_destinations - 1) // 10)
     out = [("base", 1.0, w.tolist())]
     for seed in (1, 2):
         v = w.copy()
-        perm = np.random.default_rng(seed).permutation(top)
+        rng = np.random.default_rng(seed)
+        perm = rng.permutation(top)
+        while (perm != np.arange(top)).sum() < top / 2:  # redraw until at least half the entries move
+            perm = rng.permutation(top)
         v[:top] = w[:top][perm]
         out.append((f"permuted-{seed}", 1.0, v.tolist()))
     return out
