@@ -36,7 +36,7 @@ RESCORE_SEED = 424_242
 
 
 def profiles(problem: tmo.Problem) -> list[tuple[str, float, list[float]]]:
-    """``base`` and two profiles with the heaviest tenth's volumes permuted (seeds 1, 2; see the module docs)."""
+    """``base`` and two profiles with the heaviest tenth's volumes permuted (module docs)."""
     w = np.asarray(problem.weights, dtype=np.float64)
     top = max(2, (problem.n_destinations - 1) // 10)
     out = [("base", 1.0, w.tolist())]
