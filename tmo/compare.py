@@ -75,6 +75,7 @@ def compare(
     seed: int = 0,
     n_threads: int | None = None,
     objective: str = "mean",
+    progress: bool = False,
 ) -> Comparison:
     """Simulates every mapping on the same streams and compares each with the first.
 
@@ -86,6 +87,7 @@ def compare(
         n_threads: Threads per batch (None: all cores).
         objective: How a problem's volume scenarios combine (``"mean"``, ``"worst"``, ``"cvar:A"``); the
             compared throughput is that objective (ignored without scenarios).
+        progress: Show a progress bar over the mappings (on stderr).
 
     Returns:
         The :class:`Comparison`.
@@ -109,11 +111,13 @@ def compare(
             raise ConfigError("give the problem, or Mapping objects that carry it")
         problem = first.problem
     thetas = [np.asarray(m.theta if isinstance(m, Mapping) else m, dtype=np.int64) for m in mappings]
+    from tqdm import tqdm
+
     results = [
         evaluate_batch(
             t[None, :], problem, n_sims=n_sims, seed=seed, n_threads=n_threads, objective=objective
         )
-        for t in thetas
+        for t in tqdm(thetas, desc="comparing", unit="mapping", disable=not progress, leave=False)
     ]
     base = results[0].throughput[0]
     means, lows, highs, ps = [], [], [], []

@@ -33,7 +33,7 @@ from tmo.cli.common import (
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
 from tmo.floors import bundled_floors
-from tmo.mapping import Mapping, is_valid
+from tmo.mapping import Mapping
 from tmo.optim.config import json_tuples
 
 # --- optimize -----------------------------------------------------------------------------------------------
@@ -233,7 +233,7 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[
             executor=executor,
         )
     _report(result, sims, time.perf_counter() - t0, resumed=resume is not None)
-    return result, _work_order(result, p["work_order_sims"], threads)
+    return result, _work_order(result, p["work_order_sims"], threads, not no_progress)
 
 
 def _operations(problem: Problem, p: dict[str, Any]) -> dict[str, Any]:
@@ -252,7 +252,7 @@ def _operations(problem: Problem, p: dict[str, Any]) -> dict[str, Any]:
     return fields
 
 
-def _work_order(result: Any, n_sims: int, threads: int | None) -> list[Any] | None:
+def _work_order(result: Any, n_sims: int, threads: int | None, progress: bool) -> list[Any] | None:
     """With a start mapping: the work order, estimated, written to the run folder and summarised."""
     from tmo.operations.work_order import work_order, write_work_order
     from tmo.optim.folder import RunFolder
@@ -260,9 +260,7 @@ def _work_order(result: Any, n_sims: int, threads: int | None) -> list[Any] | No
     run = RunFolder.open(result.run_dir).config["config"]
     if run.get("start") is None:
         return None
-    problem = result.best.problem
-    theta = np.asarray(run["start"], dtype=np.int64)
-    current = Mapping(theta, problem if is_valid(theta, problem) else problem.replace(disabled=[], pinned={}))
+    current = np.asarray(run["start"], dtype=np.int64)
     click.echo(f"estimating the gain of each change ({n_sims} simulations per comparison)...")
     order = work_order(
         current,
@@ -271,6 +269,7 @@ def _work_order(result: Any, n_sims: int, threads: int | None) -> list[Any] | No
         seed=run["seed"],
         n_threads=threads,
         objective=run.get("objective", "mean"),
+        progress=progress,
     )
     path = Path(result.run_dir) / "work_order.csv"
     write_work_order(order, path)

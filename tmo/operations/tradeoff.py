@@ -122,6 +122,7 @@ def tradeoff(
         seed=rescore_seed,
         n_threads=n_threads,
         objective=str(base.get("objective", "mean")),
+        progress=progress,
     )
     current_theta = np.asarray(start, dtype=np.int64)
     return [

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from tmo.atomic import atomic_write
 from tmo.compare import compare
@@ -86,19 +87,33 @@ class Change:
         }
 
 
-def changed_chutes(current: Mapping, new: Mapping) -> list[Change]:
+def changed_chutes(current: Mapping | npt.ArrayLike, new: Mapping) -> list[Change]:
     """The chutes whose destination differs between two mappings of one floor, ascending, without gains.
 
+    Args:
+        current: Today's mapping: a :class:`tmo.Mapping`, or ``[M]`` destinations of ``new``'s floor (which
+            may break the chute rules of ``new``'s problem, e.g. give a chute disabled since a destination).
+        new: The new mapping.
+
     Raises:
-        ConfigError: If the mappings belong to different floors.
+        ConfigError: If the mappings belong to different floors (or ``current`` has the wrong length).
     """
-    if current.problem.floor != new.problem.floor:
-        raise ConfigError(
-            "the mappings belong to different floors "
-            f"({current.problem.floor.name}, {new.problem.floor.name})"
-        )
-    cells = current.problem.floor.chutes
-    old, nw = current.theta, new.theta
+    if isinstance(current, Mapping):
+        if current.problem.floor != new.problem.floor:
+            raise ConfigError(
+                "the mappings belong to different floors "
+                f"({current.problem.floor.name}, {new.problem.floor.name})"
+            )
+        old = current.theta
+    else:
+        old = np.asarray(current, dtype=np.int64)
+        if old.shape != new.theta.shape:
+            raise ConfigError(
+                f"today's mapping has {old.size} entries but floor {new.problem.floor.name} has "
+                f"{new.theta.size} chutes"
+            )
+    cells = new.problem.floor.chutes
+    nw = new.theta
     ruled = set(new.problem.disabled) | set(new.problem.pinned)
     return [
         Change(int(i), int(cells[i]), int(old[i]), int(nw[i]), forced=int(i) in ruled)
@@ -107,23 +122,26 @@ def changed_chutes(current: Mapping, new: Mapping) -> list[Change]:
 
 
 def work_order(
-    current: Mapping,
+    current: Mapping | npt.ArrayLike,
     new: Mapping,
     *,
     n_sims: int = 10,
     seed: int = 0,
     n_threads: int | None = None,
     objective: str = "mean",
+    progress: bool = False,
 ) -> list[Change]:
     """The changes from ``current`` to ``new``, with their estimated gains, best first (module docs).
 
     Args:
-        current: The mapping in use today.
+        current: The mapping in use today (a :class:`tmo.Mapping` or ``[M]`` destinations; see
+            :func:`changed_chutes`).
         new: The re-optimised mapping (of ``new.problem``, which is used to simulate).
         n_sims: Simulations per mapping of each leave-one-out comparison (at least 2).
         seed: Master seed of the comparisons.
         n_threads: Threads per batch (None: all cores).
         objective: The objective over the problem's volume scenarios (ignored without scenarios).
+        progress: Show a progress bar over the comparisons (on stderr).
 
     Returns:
         The changes: estimated ones in descending gain, then the others in chute order.
@@ -146,7 +164,13 @@ def work_order(
     if not reverts:
         return forced + [c for c in lines if not c.forced]
     cmp = compare(
-        [new.theta, *reverts], problem, n_sims=n_sims, seed=seed, n_threads=n_threads, objective=objective
+        [new.theta, *reverts],
+        problem,
+        n_sims=n_sims,
+        seed=seed,
+        n_threads=n_threads,
+        objective=objective,
+        progress=progress,
     )
     estimated = []
     for j, k in enumerate(which, start=1):
