@@ -15,6 +15,7 @@ from tmo._core import Problem
 
 __all__ = [
     "CELL_COLORS",
+    "DISABLED_COLOR",
     "RECIRCULATION_COLOR",
     "ROBOT_EDGE",
     "ROBOT_EMPTY",
@@ -34,6 +35,8 @@ CELL_COLORS = {
 }
 #: Colour of recirculation chutes (drawn with a white cross on top).
 RECIRCULATION_COLOR = "#000000"
+#: Colour of chutes out of service (disabled; mapping entry -1).
+DISABLED_COLOR = "#f2b8b5"
 #: Distinct colours of the top destinations: matplotlib's tab10 with its grey (which would read as "other
 #: destination") replaced by a dark plum.
 TOP_COLORS_HEX = (

@@ -30,6 +30,7 @@ import numpy as np
 
 from tmo.viz.colors import (
     CELL_COLORS,
+    DISABLED_COLOR,
     RECIRCULATION_COLOR,
     ROBOT_EDGE,
     ROBOT_EMPTY,
@@ -69,6 +70,8 @@ def page_data(tr: Trace, *, top: int = 10) -> dict[str, Any]:
     if n - 1 > len(tops):
         legend.append({"color": colors[next(d for d in range(n - 1) if d not in tops)], "label": "other"})
     legend.append({"color": RECIRCULATION_COLOR, "label": f"recirculation (destination {n - 1})"})
+    if problem.disabled:
+        legend.append({"color": DISABLED_COLOR, "label": "out of service"})
     carrying = np.where(tr.carrying < 0, 65535, tr.carrying).astype("<u2")
     return {
         "name": floor.name,
@@ -78,6 +81,7 @@ def page_data(tr: Trace, *, top: int = 10) -> dict[str, Any]:
         "cellColors": CELL_COLORS,
         "chutes": floor.chutes.tolist(),
         "theta": np.asarray(tr.mapping.theta).tolist(),
+        "disabledColor": DISABLED_COLOR,
         "destColors": colors,
         "recirculation": n - 1,
         "robotEmpty": ROBOT_EMPTY,
@@ -173,7 +177,7 @@ canvas { border: 1px solid #ccc; image-rendering: pixelated; }
     g.moveTo(c * px + 2, r * px + 2); g.lineTo(c * px + px - 2, r * px + px - 2);
     g.moveTo(c * px + px - 2, r * px + 2); g.lineTo(c * px + 2, r * px + px - 2); g.stroke(); };
   D.chutes.forEach((cell, i) => { const r = Math.floor(cell / D.cols), c = cell % D.cols, d = D.theta[i];
-    b.fillStyle = D.destColors[d]; b.fillRect(c * px, r * px, px, px);
+    b.fillStyle = d < 0 ? D.disabledColor : D.destColors[d]; b.fillRect(c * px, r * px, px, px);
     if (d === D.recirculation) cross(b, r, c, "#ffffff", Math.max(1, px / 8)); });
   // legend
   const lg = document.getElementById("legend");

@@ -23,7 +23,7 @@ from typing import Any
 
 from tmo.errors import TmoIOError
 from tmo.extras import require
-from tmo.viz.colors import CELL_COLORS, RECIRCULATION_COLOR, TOP_COLORS_HEX, top_destinations
+from tmo.viz.colors import CELL_COLORS, DISABLED_COLOR, RECIRCULATION_COLOR, TOP_COLORS_HEX, top_destinations
 from tmo.viz.colors import GREYS as _GREYS
 
 try:
@@ -64,7 +64,7 @@ def chute_colors(mapping: Mapping, *, top: int = 10) -> RGBA:
 
     Chutes of the ``top`` heaviest destinations get one distinct colour per destination (tab10 for up to
     10, a wider qualitative map beyond), chutes of other package destinations a grey (by destination index),
-    recirculation chutes black.
+    recirculation chutes black, chutes out of service (entry -1) a pale red.
 
     Args:
         mapping: The mapping.
@@ -77,13 +77,14 @@ def chute_colors(mapping: Mapping, *, top: int = 10) -> RGBA:
     n = problem.n_destinations
     tops = top_destinations(problem, top)
     palette = TOP_COLORS if tops.size <= len(TOP_COLORS) else _wide_palette(tops.size)
-    by_dest = np.empty((n, 4))
+    by_dest = np.empty((n + 1, 4))  # row n: out of service (theta = -1 indexes the last row)
     for d in range(n - 1):
         g = _GREYS[d % _GREYS.size]
         by_dest[d] = (g, g, g, 1.0)
     for rank, d in enumerate(tops):
         by_dest[d] = palette[rank]
     by_dest[n - 1] = to_rgba(RECIRCULATION_COLOR)
+    by_dest[n] = to_rgba(DISABLED_COLOR)
     return np.asarray(by_dest[mapping.theta], dtype=np.float64)
 
 
@@ -192,6 +193,8 @@ def plot_mapping(mapping: Mapping, *, ax: Axes | None = None, top: int = 10, leg
         ]
         if problem.n_destinations - 1 > tops.size:
             handles.append(Patch(facecolor=str(_GREYS[2]), label="other destinations"))
+        if problem.disabled:
+            handles.append(Patch(facecolor=DISABLED_COLOR, label="out of service"))
         square = Line2D([], [], marker="s", markersize=8, color=RECIRCULATION_COLOR, linestyle="none")
         cross = Line2D([], [], marker="x", markersize=5, color="white", linestyle="none")
         handles += [
