@@ -318,7 +318,8 @@ def repair_cmd(
               "method": method, "delta": delta, "changed": changed, "out": str(out),
               "theta": [int(x) for x in fixed.theta]})  # fmt: skip
         return
-    click.echo(f"{mapping} was {state}: {changed} of {problem.n_chutes} chutes changed ({method} repair)")
+    how = "exact repair keeping the chute rules" if problem.disabled or problem.pinned else f"{method} repair"
+    click.echo(f"{mapping} was {state}: {changed} of {problem.n_chutes} chutes changed ({how})")
     click.echo(f"wrote {out}")
 
 
