@@ -11,9 +11,9 @@
 //! is read from a 256-entry table indexed by the robot's [`cand_index`], so the kernel never sorts.
 //!
 //! Cell and robot ids are `u16` and every per-cell or per-robot table has 2^16 slots, so indexing needs no bounds
-//! checks (the floor has at most [`crate::grid::MAX_CELLS`] cells). An empty cell holds the robot id `n_agents`,
-//! whose `q_to` slot is a sentinel that is neither a cell nor [`NO_CELL`]: the kernel has no "is there a robot"
-//! branches.
+//! checks (the floor has at most [`crate::grid::MAX_CELLS`] cells). An empty cell holds the robot id [`EMPTY`]
+//! (a constant, so the kernel compares with an immediate), whose `q_to` slot is a sentinel that is neither a cell
+//! nor [`NO_CELL`]: the kernel has no "is there a robot" branches.
 
 use crate::dist::DistTables;
 
@@ -22,6 +22,8 @@ pub const NO_CELL: u16 = u16::MAX;
 /// `q_to` of the "no robot" slot: never equal to a cell (so no swap is detected) nor to [`NO_CELL`] (so it is never
 /// recursed into).
 const SENTINEL_TO: u16 = u16::MAX - 1;
+/// The robot id of an empty cell in `occ_now` / `occ_next` (robot ids are below it).
+const EMPTY: u16 = u16::MAX;
 /// Slots of every table: one per possible `u16` id.
 const SLOTS: usize = 1 << 16;
 
@@ -46,6 +48,14 @@ struct CandOrder {
     /// Moves in order; the distance change is -1 for the closer ones, 0 for "stay", +1 for the farther ones. Eight
     /// slots (the last three unused) so that a position masked to 3 bits needs no bounds check.
     cands: [(u8, i8); 8],
+}
+
+/// A [`CandOrder`] for one grid width: the cell offset of each candidate (wrapping `u16`) instead of its move code.
+#[derive(Debug, Clone, Copy, Default)]
+struct CellOrder {
+    n: u8,
+    delta: [i8; 8],
+    offset: [u16; 8],
 }
 
 /// The candidate orders of all 256 (closer mask, traversable mask) pairs, built at compile time.
@@ -97,7 +107,8 @@ pub fn cand_index(tables: &DistTables, t: u32, cell: u32) -> u8 {
 
 /// Planner state, allocated once per simulation and reset by [`Pibt::apply`] after each step.
 pub struct Pibt {
-    offsets: [i32; 8],
+    /// [`CAND_TABLE`] with the cell offsets of a grid of this width.
+    orders: Box<[CellOrder; 256]>,
     n_agents: u16,
     q_from: Table<u16>,
     q_to: Table<u16>,
@@ -130,7 +141,7 @@ impl Pibt {
     /// If there are 2^16 - 1 robots or more, or a cell id does not fit in `u16` (floors are checked for both).
     pub fn new(cols: usize, q_from: &[u32]) -> Self {
         let mut p = Pibt {
-            offsets: [0; 8],
+            orders: Box::new([CellOrder::default(); 256]),
             n_agents: 0,
             q_from: table(0),
             q_to: table(NO_CELL),
@@ -159,13 +170,20 @@ impl Pibt {
             .filter(|&n| n < u16::MAX)
             .expect("at most 65534 robots");
         let c = cols as i32;
-        self.offsets = [-1, 1, c, -c, 0, 0, 0, 0];
+        let offsets = [-1, 1, c, -c, 0];
+        for (o, co) in self.orders.iter_mut().zip(&CAND_TABLE) {
+            o.n = co.n;
+            for (k, &(mv, d)) in co.cands.iter().enumerate() {
+                o.delta[k] = d;
+                o.offset[k] = offsets[mv as usize] as u16;
+            }
+        }
         self.n_agents = n_agents;
         self.q_to.fill(NO_CELL);
         self.delta.fill(0);
-        self.occ_now.fill(n_agents);
-        self.occ_next.fill(n_agents);
-        self.q_to[n_agents as usize] = SENTINEL_TO;
+        self.occ_now.fill(EMPTY);
+        self.occ_next.fill(EMPTY);
+        self.q_to[EMPTY as usize] = SENTINEL_TO;
         for (i, &v) in q_from.iter().enumerate() {
             let v = u16::try_from(v)
                 .ok()
@@ -213,19 +231,18 @@ impl Pibt {
     /// version returns `true` all the way up), so the stack is dropped; when it fails it stays, and the robot below
     /// it on the stack goes on with its next candidate.
     fn func_pibt(&mut self, i: u16) {
-        let n = self.n_agents;
         let mut depth: u16 = 0;
         let mut cur = i;
         let mut k: u8 = 0;
         'robot: loop {
             let cu = cur as usize;
             let v = self.q_from[cu];
-            let order = &CAND_TABLE[self.cand[cu] as usize];
+            let order = &self.orders[self.cand[cu] as usize];
             while k < order.n {
-                let (mv, d) = order.cands[(k & 7) as usize];
+                let c = (k & 7) as usize;
                 k += 1;
-                let u = (v as i32 + self.offsets[(mv & 7) as usize]) as u16;
-                if self.occ_next[u as usize] != n {
+                let u = v.wrapping_add(order.offset[c]);
+                if self.occ_next[u as usize] != EMPTY {
                     continue;
                 }
                 let j = self.occ_now[u as usize];
@@ -235,7 +252,7 @@ impl Pibt {
                 }
                 self.occ_next[u as usize] = cur;
                 self.q_to[cu] = u;
-                self.delta[cu] = d;
+                self.delta[cu] = order.delta[c];
                 // q_to[cur] is set now, so staying (j == cur) never descends; the empty slot is never NO_CELL
                 if self.q_to[j as usize] == NO_CELL {
                     let p = self.pos_of[j as usize];
@@ -286,7 +303,7 @@ impl Pibt {
             let iu = i as usize;
             let v = self.q_from[iu];
             let u = self.q_to[iu];
-            self.occ_now[v as usize] = self.n_agents;
+            self.occ_now[v as usize] = EMPTY;
             // branch-free: a robot that stays has delta 0 and keeps its candidate order
             self.q_from[iu] = u;
             *p = u as u32;
