@@ -41,7 +41,10 @@ fn a_disabled_chute_never_receives_a_package_and_never_closes() {
     let res = evaluate_batch(&p, &theta, &opts).unwrap();
     for o in &res.outcomes {
         let u = o.usage.as_ref().unwrap();
-        assert!(o.sorted > 0 && o.closures > 0, "the run must exercise drops and closures");
+        assert!(
+            o.sorted > 0 && o.closures > 0,
+            "the run must exercise drops and closures"
+        );
         for c in [0, 5] {
             assert_eq!(u.chute_drops[c], 0, "chute {c}");
             assert_eq!(u.chute_closed_steps[c], 0, "chute {c}");
