@@ -24,12 +24,11 @@ pub struct Fleet {
     pub pos: Vec<u32>,
     /// Goal target of each robot.
     pub goal: Vec<u32>,
-    /// Path length from each robot's cell to its goal.
-    pub dist: Vec<u16>,
     /// Task of each robot.
     pub task: Vec<Task>,
-    /// The fixed part of each robot's priority key (see [`key_base`]).
-    pub key_fixed: Vec<u64>,
+    /// Each robot's priority key: [`key_base`] with the path length from its cell to its goal in bits 24..40 (see
+    /// [`Fleet::dist`]), kept up to date as it moves.
+    pub key: Vec<u64>,
 }
 
 impl Fleet {
@@ -39,9 +38,8 @@ impl Fleet {
         Fleet {
             pos,
             goal: vec![0; n],
-            dist: vec![0; n],
             task: vec![Task::Pickup; n],
-            key_fixed: vec![0; n],
+            key: vec![0; n],
         }
     }
 
@@ -55,11 +53,10 @@ impl Fleet {
         self.pos.is_empty()
     }
 
-    /// Robot `i`'s full priority key: assignment step, then distance to goal, then inverted tie-breaker; smaller
-    /// keys are planned first.
+    /// Path length from robot `i`'s cell to its goal (bits 24..40 of its key).
     #[inline]
-    pub fn key(&self, i: usize) -> u64 {
-        self.key_fixed[i] | ((self.dist[i] as u64) << 24)
+    pub fn dist(&self, i: usize) -> u16 {
+        key_dist(self.key[i])
     }
 
     /// Gives robot `i` a drop task toward candidate `c` for a package of `dest`.
@@ -73,11 +70,23 @@ impl Fleet {
     }
 }
 
-/// Packs the fixed part of a PIBT priority key: assignment step (earlier first) and inverted tie-breaker (larger
-/// first). The distance to goal goes in bits 24..40 at sort time.
+/// Packs a PIBT priority key: assignment step (earlier first), then path length to goal (shorter first), then
+/// inverted tie-breaker (larger first); smaller keys are planned first.
 #[inline]
-pub fn key_base(t_assign: u32, tiebreak24: u32) -> u64 {
-    ((t_assign as u64) << 40) | (0xFF_FFFF - tiebreak24) as u64
+pub fn key_base(t_assign: u32, dist: u16, tiebreak24: u32) -> u64 {
+    ((t_assign as u64) << 40) | ((dist as u64) << 24) | (0xFF_FFFF - tiebreak24) as u64
+}
+
+/// The path length to goal held in a key of [`key_base`].
+#[inline]
+pub fn key_dist(key: u64) -> u16 {
+    (key >> 24) as u16
+}
+
+/// A key of [`key_base`] after a move that changed the path length to goal by `delta` (-1, 0 or +1).
+#[inline]
+pub fn key_moved(key: u64, delta: i8) -> u64 {
+    key.wrapping_add(((delta as i64) << 24) as u64)
 }
 
 /// The priority order of the robots, kept from step to step.
@@ -97,7 +106,7 @@ impl Priority {
     pub fn new(fleet: &Fleet) -> Self {
         let n = fleet.len();
         let mut order: Vec<u32> = (0..n as u32).collect();
-        order.sort_by_key(|&i| fleet.key(i as usize));
+        order.sort_by_key(|&i| fleet.key[i as usize]);
         Priority {
             order,
             keys: vec![0; n],
@@ -112,10 +121,7 @@ impl Priority {
 
     /// Re-sorts the order by the robots' current keys.
     pub fn sort(&mut self, fleet: &Fleet) {
-        for (k, &i) in self.keys.iter_mut().zip(&self.order) {
-            *k = fleet.key(i as usize);
-        }
-        insertion_sort(&mut self.order, &mut self.keys);
+        gather_sort(&mut self.order, &mut self.keys, &fleet.key);
     }
 
     /// Moves the robots of `renewed` (which just got new tasks, in index order) to the end of the order, sorted by
@@ -132,19 +138,25 @@ impl Priority {
         for &i in renewed.iter() {
             self.reassigned[i as usize] = false;
         }
-        renewed.sort_by_key(|&i| fleet.key(i as usize));
+        renewed.sort_by_key(|&i| fleet.key[i as usize]);
         self.order.extend_from_slice(renewed);
     }
 }
 
-/// Sorts `order` by `keys` (`keys[p]` is the key of robot `order[p]`) with insertion sort, stably.
-fn insertion_sort(order: &mut [u32], keys: &mut [u64]) {
+/// Sorts `order` by the robots' keys `key` with insertion sort, stably, reading each robot's key once (`keys` is
+/// scratch of the same length: `keys[p]` ends as the key of robot `order[p]`).
+fn gather_sort(order: &mut [u32], keys: &mut [u64], key: &[u64]) {
     // one length for both, so the indexing below needs no bounds checks
     let n = order.len().min(keys.len());
     let (order, keys) = (&mut order[..n], &mut keys[..n]);
-    for i in 1..n {
-        let (a, ka) = (order[i], keys[i]);
-        if keys[i - 1] <= ka {
+    // the largest key of the sorted prefix (the key of its last robot)
+    let mut last = 0;
+    for i in 0..n {
+        let a = order[i];
+        let ka = key[a as usize];
+        if last <= ka {
+            keys[i] = ka;
+            last = ka;
             continue;
         }
         let mut j = i;

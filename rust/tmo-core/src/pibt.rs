@@ -16,6 +16,7 @@
 //! nor [`NO_CELL`]: the kernel has no "is there a robot" branches.
 
 use crate::dist::DistTables;
+use crate::fleet::{key_dist, key_moved};
 
 /// A robot not yet planned this step.
 pub const NO_CELL: u16 = u16::MAX;
@@ -285,19 +286,19 @@ impl Pibt {
     }
 
     /// Executes the plan: moves every robot (also in `pos`), updates its distance to its goal target `goal[i]` in
-    /// `dist` and its candidate order, appends the robots now on their goal to `arrived` (in index order), and
-    /// resets the planner for the next step.
+    /// its priority key `key[i]` (see [`crate::fleet::key_base`]) and its candidate order, appends the robots now on
+    /// their goal to `arrived` (in index order), and resets the planner for the next step.
     pub fn apply(
         &mut self,
         pos: &mut [u32],
-        dist: &mut [u16],
+        key: &mut [u64],
         goal: &[u32],
         tables: &DistTables,
         arrived: &mut Vec<u32>,
     ) {
-        for (((i, p), d), &g) in (0..self.n_agents)
+        for (((i, p), k), &g) in (0..self.n_agents)
             .zip(pos.iter_mut())
-            .zip(dist.iter_mut())
+            .zip(key.iter_mut())
             .zip(goal)
         {
             let iu = i as usize;
@@ -307,10 +308,10 @@ impl Pibt {
             // branch-free: a robot that stays has delta 0 and keeps its candidate order
             self.q_from[iu] = u;
             *p = u as u32;
-            *d = (*d as i32 + self.delta[iu] as i32) as u16;
+            *k = key_moved(*k, self.delta[iu]);
             self.cand[iu] = cand_index(tables, g, u as u32);
             self.q_to[iu] = NO_CELL;
-            if *d == 0 {
+            if key_dist(*k) == 0 {
                 arrived.push(i as u32);
             }
         }
@@ -340,12 +341,16 @@ mod tests {
 
     #[test]
     fn two_robots_in_a_corridor_never_swap() {
+        use crate::fleet::key_base;
         use crate::floor::Floor;
         let f = Floor::from_rows("c", &["w....e@"]).unwrap();
         let tables = f.tables();
         // robot 0 at cell 1 heading east to the endpoint (cell 5), robot 1 at cell 2 heading west to the workstation
         let mut pos = vec![1u32, 2];
-        let mut dist = vec![tables.dist(1, 1), tables.dist(0, 2)];
+        let mut key = vec![
+            key_base(0, tables.dist(1, 1), 0),
+            key_base(0, tables.dist(0, 2), 0),
+        ];
         let mut p = Pibt::new(f.cols(), &pos);
         p.set_cand(0, cand_index(tables, 1, 1));
         p.set_cand(1, cand_index(tables, 0, 2));
@@ -356,9 +361,9 @@ mod tests {
             "robot 1 is pushed back east"
         );
         let mut arrived = Vec::new();
-        p.apply(&mut pos, &mut dist, &[1, 0], tables, &mut arrived);
+        p.apply(&mut pos, &mut key, &[1, 0], tables, &mut arrived);
         assert!(arrived.is_empty());
         assert_eq!(pos, vec![2, 3]);
-        assert_eq!(dist, vec![3, 3]);
+        assert_eq!(key.iter().map(|&k| key_dist(k)).collect::<Vec<_>>(), [3, 3]);
     }
 }

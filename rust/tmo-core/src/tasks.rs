@@ -144,10 +144,10 @@ impl<'a> Tasks<'a> {
             ctx.fleet.goal[i] = self.assigner.workstation(self.tables, v, n_ws);
         }
         let g = ctx.fleet.goal[i];
-        ctx.fleet.dist[i] = self.tables.dist(g, v);
+        let dist = self.tables.dist(g, v);
         ctx.planner.set_cand(i, cand_index(self.tables, g, v));
         let tb = ctx.rng.next_u32() >> 8;
-        ctx.fleet.key_fixed[i] = key_base(t_assign, tb);
+        ctx.fleet.key[i] = key_base(t_assign, dist, tb);
     }
 
     /// The endpoint a package of `d` picked up at cell `v` (a workstation) is carried to: the best among the open

@@ -161,7 +161,7 @@ pub fn trace(problem: &Problem, plan: &MappingPlan, mut rng: SimRng) -> Result<T
         let tables = floor.tables();
         planner.apply(
             &mut fleet.pos,
-            &mut fleet.dist,
+            &mut fleet.key,
             &fleet.goal,
             tables,
             &mut arrived,
