@@ -9,6 +9,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use rand::seq::SliceRandom;
 use rand::RngExt;
 use tmo_core::batch::{evaluate_batch, BatchOptions};
+use tmo_core::fleet::{key_base, key_dist};
 use tmo_core::mapping::MappingPlan;
 use tmo_core::pibt::{cand_index, Pibt};
 use tmo_core::repair::{repair, repair_batch, volume_bounds};
@@ -47,7 +48,9 @@ fn bench_pibt_step(c: &mut Criterion) {
     let mut pos: Vec<u32> = cells[..n_a].to_vec();
     let n_t = floor.targets().len() as u32;
     let mut goal: Vec<u32> = (0..n_a).map(|_| rng.random_range(0..n_t)).collect();
-    let mut dist: Vec<u16> = (0..n_a).map(|i| tables.dist(goal[i], pos[i])).collect();
+    let mut key: Vec<u64> = (0..n_a)
+        .map(|i| key_base(0, tables.dist(goal[i], pos[i]), 0))
+        .collect();
     let mut order: Vec<u32> = (0..n_a as u32).collect();
     order.shuffle(&mut rng);
     let mut pibt = Pibt::new(floor.cols(), &pos);
@@ -60,13 +63,13 @@ fn bench_pibt_step(c: &mut Criterion) {
     g.bench_function("step_setup1_600_robots", |b| {
         b.iter(|| {
             pibt.plan(black_box(&order));
-            pibt.apply(&mut pos, &mut dist, &goal, tables, &mut arrived);
+            pibt.apply(&mut pos, &mut key, &goal, tables, &mut arrived);
             arrived.clear();
             // robots that arrived get a new random goal, so the floor stays busy
             for i in 0..n_a {
-                if dist[i] == 0 {
+                if key_dist(key[i]) == 0 {
                     goal[i] = rng.random_range(0..n_t);
-                    dist[i] = tables.dist(goal[i], pos[i]);
+                    key[i] = key_base(0, tables.dist(goal[i], pos[i]), 0);
                     pibt.set_cand(i, cand_index(tables, goal[i], pos[i]));
                 }
             }

@@ -7,6 +7,7 @@ mod common;
 use std::collections::VecDeque;
 
 use proptest::prelude::*;
+use tmo_core::fleet::{key_base, key_dist};
 use tmo_core::floor::NONE;
 use tmo_core::generator::small_spec;
 use tmo_core::pibt::{cand_index, Pibt};
@@ -67,12 +68,14 @@ fn step_with(p: &mut Pibt, floor: &Floor, pos: &mut [u32], goals: &[u32], order:
     let order_us: Vec<usize> = order.iter().map(|&i| i as usize).collect();
     let reference = ref_pibt(grid, pos, &order_us, &|i, u| dists[i][u as usize]);
     assert_eq!(planned, reference, "kernel and reference PIBT differ");
-    let mut dist: Vec<u16> = (0..n).map(|i| tables.dist(goal_t[i], pos[i])).collect();
-    p.apply(pos, &mut dist, &goal_t, tables, &mut Vec::new());
+    let mut key: Vec<u64> = (0..n)
+        .map(|i| key_base(0, tables.dist(goal_t[i], pos[i]), 0))
+        .collect();
+    p.apply(pos, &mut key, &goal_t, tables, &mut Vec::new());
     assert_eq!(pos, &planned[..]);
     for i in 0..n {
         assert_eq!(
-            dist[i],
+            key_dist(key[i]),
             tables.dist(goal_t[i], pos[i]),
             "distance of robot {i}"
         );
