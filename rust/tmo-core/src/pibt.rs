@@ -52,7 +52,9 @@ struct CandOrder {
 }
 
 /// A [`CandOrder`] for one grid width: the cell offset of each candidate (wrapping `u16`) instead of its move code.
+/// Aligned to 32 bytes so that an entry's address is a shift of its index.
 #[derive(Debug, Clone, Copy, Default)]
+#[repr(align(32))]
 struct CellOrder {
     n: u8,
     delta: [i8; 8],
@@ -234,13 +236,15 @@ impl Pibt {
     fn func_pibt(&mut self, i: u16) {
         let mut depth: u16 = 0;
         let mut cur = i;
-        let mut k: u8 = 0;
+        let mut k: usize = 0;
         'robot: loop {
             let cu = cur as usize;
             let v = self.q_from[cu];
             let order = &self.orders[self.cand[cu] as usize];
-            while k < order.n {
-                let c = (k & 7) as usize;
+            // n <= 5, so masking keeps it and the indexing below needs no bounds checks
+            let n = (order.n & 7) as usize;
+            while k < n {
+                let c = k;
                 k += 1;
                 let u = v.wrapping_add(order.offset[c]);
                 if self.occ_next[u as usize] != EMPTY {
@@ -260,7 +264,7 @@ impl Pibt {
                     let (a, b) = (self.prev[p as usize], self.next[p as usize]);
                     self.next[a as usize] = b;
                     self.prev[b as usize] = a;
-                    self.stack[depth as usize] = (cur, k);
+                    self.stack[depth as usize] = (cur, k as u8);
                     depth += 1;
                     cur = j;
                     k = 0;
@@ -275,7 +279,8 @@ impl Pibt {
                 return;
             }
             depth -= 1;
-            (cur, k) = self.stack[depth as usize];
+            let (below, next_k) = self.stack[depth as usize];
+            (cur, k) = (below, next_k as usize);
         }
     }
 
