@@ -108,25 +108,54 @@ pub fn cand_index(tables: &DistTables, t: u32, cell: u32) -> u8 {
     tables.closer_mask(t, cell) | (tables.trav_mask(cell) << 4)
 }
 
+/// What the planner keeps of one robot, together in 8 bytes: the kernel and [`Pibt::apply`] read a robot's fields
+/// from one base address and one cache line.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(8))]
+struct Robot {
+    /// `q_from`: its cell now.
+    from: u16,
+    /// `q_to`: its cell at the next step, [`NO_CELL`] while unplanned.
+    to: u16,
+    /// Its position in the plan loop's list of unplanned robots.
+    pos: u16,
+    /// Its [`cand_index`].
+    cand: u8,
+    /// The change of its distance to goal of the planned move.
+    delta: i8,
+}
+
+const UNPLANNED: Robot = Robot {
+    from: 0,
+    to: NO_CELL,
+    pos: 0,
+    cand: 0,
+    delta: 0,
+};
+
+/// One position of the plan loop's list of unplanned robots: the robot there and the previous and next positions
+/// still in the list.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(8))]
+struct Slot {
+    robot: u16,
+    prev: u16,
+    next: u16,
+}
+
 /// Planner state, allocated once per simulation and reset by [`Pibt::apply`] after each step.
 pub struct Pibt {
     /// [`CAND_TABLE`] with the cell offsets of a grid of this width.
     orders: Box<[CellOrder; 256]>,
     n_agents: u16,
-    q_from: Table<u16>,
-    q_to: Table<u16>,
-    delta: Table<i8>,
-    cand: Table<u8>,
+    /// Per robot; the slot [`EMPTY`] is the "no robot" sentinel.
+    robots: Table<Robot>,
     occ_now: Table<u16>,
     occ_next: Table<u16>,
     /// `func_pibt`'s stack: robots waiting for the robot above them, with the position of their next candidate.
     stack: Table<(u16, u8)>,
-    /// The plan loop's list of unplanned robots: the robot at each position of the priority order (from 1), each
-    /// robot's position, and the next and previous positions still in the list.
-    robot_at: Table<u16>,
-    pos_of: Table<u16>,
-    next: Table<u16>,
-    prev: Table<u16>,
+    /// The plan loop's list of unplanned robots, by position in the priority order (from 1).
+    slots: Table<Slot>,
 }
 
 impl std::fmt::Debug for Pibt {
@@ -146,17 +175,11 @@ impl Pibt {
         let mut p = Pibt {
             orders: Box::new([CellOrder::default(); 256]),
             n_agents: 0,
-            q_from: table(0),
-            q_to: table(NO_CELL),
-            delta: table(0),
-            cand: table(0),
+            robots: table(UNPLANNED),
             occ_now: table(0),
             occ_next: table(0),
             stack: table((0, 0)),
-            robot_at: table(0),
-            pos_of: table(0),
-            next: table(0),
-            prev: table(0),
+            slots: table(Slot::default()),
         };
         p.reset(cols, q_from);
         p
@@ -182,17 +205,16 @@ impl Pibt {
             }
         }
         self.n_agents = n_agents;
-        self.q_to.fill(NO_CELL);
-        self.delta.fill(0);
+        self.robots.fill(UNPLANNED);
         self.occ_now.fill(EMPTY);
         self.occ_next.fill(EMPTY);
-        self.q_to[EMPTY as usize] = SENTINEL_TO;
+        self.robots[EMPTY as usize].to = SENTINEL_TO;
         for (i, &v) in q_from.iter().enumerate() {
             let v = u16::try_from(v)
                 .ok()
                 .filter(|&v| v < SENTINEL_TO)
                 .expect("cell ids fit in u16");
-            self.q_from[i] = v;
+            self.robots[i].from = v;
             self.occ_now[v as usize] = i as u16;
         }
     }
@@ -200,7 +222,7 @@ impl Pibt {
     /// Sets robot `i`'s candidate order ([`cand_index`] of its cell and goal).
     #[inline]
     pub fn set_cand(&mut self, i: usize, cand: u8) {
-        self.cand[i as u16 as usize] = cand;
+        self.robots[i as u16 as usize].cand = cand;
     }
 
     /// Plans one step: robots in `order` (highest priority first); each robot not yet planned (by priority
@@ -209,21 +231,21 @@ impl Pibt {
         // the robots not yet planned, as a doubly linked list of positions 1..=len in priority order between the
         // sentinels 0 and len + 1: a robot planned by inheritance is unlinked, so the loop never visits it
         let len = order.len().min(self.n_agents as usize);
+        self.slots[0].next = 1;
         for (p, &i) in order[..len].iter().enumerate() {
             let p = p as u16 + 1;
-            self.robot_at[p as usize] = i as u16;
-            self.pos_of[i as u16 as usize] = p;
+            self.slots[p as usize] = Slot {
+                robot: i as u16,
+                prev: p - 1,
+                next: p + 1,
+            };
+            self.robots[i as u16 as usize].pos = p;
         }
-        for (p, x) in self.next[..=len].iter_mut().enumerate() {
-            *x = p as u16 + 1;
-        }
-        for (p, x) in self.prev[1..=len + 1].iter_mut().enumerate() {
-            *x = p as u16;
-        }
-        let mut p = self.next[0];
+        self.slots[len + 1].prev = len as u16;
+        let mut p = self.slots[0].next;
         while p as usize <= len {
-            self.func_pibt(self.robot_at[p as usize]);
-            p = self.next[p as usize];
+            self.func_pibt(self.slots[p as usize].robot);
+            p = self.slots[p as usize].next;
         }
     }
 
@@ -239,8 +261,8 @@ impl Pibt {
         let mut k: usize = 0;
         'robot: loop {
             let cu = cur as usize;
-            let v = self.q_from[cu];
-            let order = &self.orders[self.cand[cu] as usize];
+            let v = self.robots[cu].from;
+            let order = &self.orders[self.robots[cu].cand as usize];
             // n <= 5, so masking keeps it and the indexing below needs no bounds checks
             let n = (order.n & 7) as usize;
             while k < n {
@@ -252,18 +274,20 @@ impl Pibt {
                 }
                 let j = self.occ_now[u as usize];
                 // avoid swapping with the robot standing on u (the empty slot's sentinel never matches a cell)
-                if self.q_to[j as usize] == v {
+                if self.robots[j as usize].to == v {
                     continue;
                 }
                 self.occ_next[u as usize] = cur;
-                self.q_to[cu] = u;
-                self.delta[cu] = order.delta[c];
+                self.robots[cu].to = u;
+                self.robots[cu].delta = order.delta[c];
                 // q_to[cur] is set now, so staying (j == cur) never descends; the empty slot is never NO_CELL
-                if self.q_to[j as usize] == NO_CELL {
-                    let p = self.pos_of[j as usize];
-                    let (a, b) = (self.prev[p as usize], self.next[p as usize]);
-                    self.next[a as usize] = b;
-                    self.prev[b as usize] = a;
+                if self.robots[j as usize].to == NO_CELL {
+                    let p = self.robots[j as usize].pos;
+                    let Slot {
+                        prev: a, next: b, ..
+                    } = self.slots[p as usize];
+                    self.slots[a as usize].next = b;
+                    self.slots[b as usize].prev = a;
                     self.stack[depth as usize] = (cur, k as u8);
                     depth += 1;
                     cur = j;
@@ -273,8 +297,8 @@ impl Pibt {
                 return;
             }
             self.occ_next[v as usize] = cur;
-            self.q_to[cu] = v;
-            self.delta[cu] = 0;
+            self.robots[cu].to = v;
+            self.robots[cu].delta = 0;
             if depth == 0 {
                 return;
             }
@@ -286,7 +310,7 @@ impl Pibt {
 
     /// Robot `i`'s planned next cell, if it has been planned this step.
     pub fn planned(&self, i: usize) -> Option<u32> {
-        let u = self.q_to[i as u16 as usize];
+        let u = self.robots[i as u16 as usize].to;
         (u != NO_CELL).then_some(u as u32)
     }
 
@@ -306,16 +330,15 @@ impl Pibt {
             .zip(key.iter_mut())
             .zip(goal)
         {
-            let iu = i as usize;
-            let v = self.q_from[iu];
-            let u = self.q_to[iu];
-            self.occ_now[v as usize] = EMPTY;
+            let r = &mut self.robots[i as usize];
+            let (v, u) = (r.from, r.to);
             // branch-free: a robot that stays has delta 0 and keeps its candidate order
-            self.q_from[iu] = u;
+            r.from = u;
+            r.to = NO_CELL;
+            r.cand = cand_index(tables, g, u as u32);
+            *k = key_moved(*k, r.delta);
             *p = u as u32;
-            *k = key_moved(*k, self.delta[iu]);
-            self.cand[iu] = cand_index(tables, g, u as u32);
-            self.q_to[iu] = NO_CELL;
+            self.occ_now[v as usize] = EMPTY;
             if key_dist(*k) == 0 {
                 arrived.push(i as u32);
             }
