@@ -11,7 +11,7 @@ use rand::RngExt;
 use tmo_core::batch::{evaluate_batch, BatchOptions};
 use tmo_core::fleet::{key_base, key_dist};
 use tmo_core::mapping::MappingPlan;
-use tmo_core::pibt::{cand_index, Pibt};
+use tmo_core::pibt::Pibt;
 use tmo_core::repair::{repair, repair_batch, volume_bounds};
 use tmo_core::rng::sim_rng;
 use tmo_core::sim::{simulate, SimOptions};
@@ -55,7 +55,7 @@ fn bench_pibt_step(c: &mut Criterion) {
     order.shuffle(&mut rng);
     let mut pibt = Pibt::new(floor.cols(), &pos);
     for i in 0..n_a {
-        pibt.set_cand(i, cand_index(tables, goal[i], pos[i]));
+        pibt.set_goal(i, tables, goal[i], pos[i]);
     }
     let mut arrived = Vec::new();
     let mut g = c.benchmark_group("pibt");
@@ -63,14 +63,14 @@ fn bench_pibt_step(c: &mut Criterion) {
     g.bench_function("step_setup1_600_robots", |b| {
         b.iter(|| {
             pibt.plan(black_box(&order));
-            pibt.apply(&mut pos, &mut key, &goal, tables, &mut arrived);
+            pibt.apply(&mut pos, &mut key, tables, &mut arrived);
             arrived.clear();
             // robots that arrived get a new random goal, so the floor stays busy
             for i in 0..n_a {
                 if key_dist(key[i]) == 0 {
                     goal[i] = rng.random_range(0..n_t);
                     key[i] = key_base(0, tables.dist(goal[i], pos[i]), 0);
-                    pibt.set_cand(i, cand_index(tables, goal[i], pos[i]));
+                    pibt.set_goal(i, tables, goal[i], pos[i]);
                 }
             }
         })

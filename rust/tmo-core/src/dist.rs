@@ -25,7 +25,8 @@ pub struct DistTables {
     n_targets: usize,
     by_cell: Vec<u16>,
     closer: Vec<u8>,
-    trav_mask: Vec<u8>,
+    /// Indexed by the `u16` cell id, so no bounds checks.
+    trav_mask: Box<[u8; 1 << 16]>,
 }
 
 /// Breadth-first distances from `source` over the traversable cells of `grid`.
@@ -51,8 +52,11 @@ impl DistTables {
     pub fn build(grid: &Grid, targets: &[u32]) -> Self {
         let n_cells = grid.len();
         let n_targets = targets.len();
-        let mut trav_mask = vec![0u8; n_cells];
-        for (v, m) in trav_mask.iter_mut().enumerate() {
+        let mut trav_mask: Box<[u8; 1 << 16]> = vec![0u8; 1 << 16]
+            .into_boxed_slice()
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("the vector has 2^16 entries"));
+        for (v, m) in trav_mask[..n_cells].iter_mut().enumerate() {
             for (bit, &d) in PIBT_DIRS.iter().enumerate() {
                 if grid
                     .step(v as u32, d)
@@ -120,18 +124,30 @@ impl DistTables {
     /// Mask of the neighbours of `cell` one step closer to target `t` (bit 0 W, 1 E, 2 S, 3 N).
     #[inline]
     pub fn closer_mask(&self, t: u32, cell: u32) -> u8 {
-        (self.closer[t as usize * self.half + cell as usize / 2] >> ((cell & 1) * 4)) & 0xF
+        self.closer_at(self.closer_row(t), cell)
+    }
+
+    /// Where target `t`'s half-byte masks start in the closer-mask table (for [`DistTables::closer_at`]).
+    #[inline]
+    pub fn closer_row(&self, t: u32) -> usize {
+        t as usize * self.half
+    }
+
+    /// [`DistTables::closer_mask`] of `cell` and the target whose [`DistTables::closer_row`] is `row`.
+    #[inline]
+    pub fn closer_at(&self, row: usize, cell: u32) -> u8 {
+        (self.closer[row + cell as usize / 2] >> ((cell & 1) * 4)) & 0xF
     }
 
     /// Mask of the traversable neighbours of `cell` (same bit order).
     #[inline]
     pub fn trav_mask(&self, cell: u32) -> u8 {
-        self.trav_mask[cell as usize]
+        self.trav_mask[cell as u16 as usize]
     }
 
-    /// Bytes held by the tables.
+    /// Bytes held by the tables (the traversable masks counted at one byte per cell).
     pub fn memory_bytes(&self) -> usize {
-        self.by_cell.len() * 2 + self.closer.len() + self.trav_mask.len()
+        self.by_cell.len() * 2 + self.closer.len() + self.n_cells
     }
 }
 

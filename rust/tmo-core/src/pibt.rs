@@ -150,6 +150,8 @@ pub struct Pibt {
     n_agents: u16,
     /// Per robot; the slot [`EMPTY`] is the "no robot" sentinel.
     robots: Table<Robot>,
+    /// Per robot: the [`DistTables::closer_row`] of its goal target.
+    goal_row: Table<usize>,
     occ_now: Table<u16>,
     occ_next: Table<u16>,
     /// `func_pibt`'s stack: robots waiting for the robot above them, with the position of their next candidate.
@@ -176,6 +178,7 @@ impl Pibt {
             orders: Box::new([CellOrder::default(); 256]),
             n_agents: 0,
             robots: table(UNPLANNED),
+            goal_row: table(0),
             occ_now: table(0),
             occ_next: table(0),
             stack: table((0, 0)),
@@ -219,10 +222,13 @@ impl Pibt {
         }
     }
 
-    /// Sets robot `i`'s candidate order ([`cand_index`] of its cell and goal).
+    /// Sets robot `i`'s goal target `t` (it stands on `cell`): its candidate order ([`cand_index`]) now and after
+    /// its moves.
     #[inline]
-    pub fn set_cand(&mut self, i: usize, cand: u8) {
-        self.robots[i as u16 as usize].cand = cand;
+    pub fn set_goal(&mut self, i: usize, tables: &DistTables, t: u32, cell: u32) {
+        let i = i as u16 as usize;
+        self.goal_row[i] = tables.closer_row(t);
+        self.robots[i].cand = cand_index(tables, t, cell);
     }
 
     /// Plans one step: robots in `order` (highest priority first); each robot not yet planned (by priority
@@ -314,28 +320,24 @@ impl Pibt {
         (u != NO_CELL).then_some(u as u32)
     }
 
-    /// Executes the plan: moves every robot (also in `pos`), updates its distance to its goal target `goal[i]` in
-    /// its priority key `key[i]` (see [`crate::fleet::key_base`]) and its candidate order, appends the robots now on
-    /// their goal to `arrived` (in index order), and resets the planner for the next step.
+    /// Executes the plan: moves every robot (also in `pos`), updates its distance to its goal (set by
+    /// [`Pibt::set_goal`]) in its priority key `key[i]` (see [`crate::fleet::key_base`]) and its candidate order,
+    /// appends the robots now on their goal to `arrived` (in index order), and resets the planner for the next step.
     pub fn apply(
         &mut self,
         pos: &mut [u32],
         key: &mut [u64],
-        goal: &[u32],
         tables: &DistTables,
         arrived: &mut Vec<u32>,
     ) {
-        for (((i, p), k), &g) in (0..self.n_agents)
-            .zip(pos.iter_mut())
-            .zip(key.iter_mut())
-            .zip(goal)
-        {
+        for ((i, p), k) in (0..self.n_agents).zip(pos.iter_mut()).zip(key.iter_mut()) {
+            let row = self.goal_row[i as usize];
             let r = &mut self.robots[i as usize];
             let (v, u) = (r.from, r.to);
             // branch-free: a robot that stays has delta 0 and keeps its candidate order
             r.from = u;
             r.to = NO_CELL;
-            r.cand = cand_index(tables, g, u as u32);
+            r.cand = tables.closer_at(row, u as u32) | (tables.trav_mask(u as u32) << 4);
             *k = key_moved(*k, r.delta);
             *p = u as u32;
             self.occ_now[v as usize] = EMPTY;
@@ -380,8 +382,8 @@ mod tests {
             key_base(0, tables.dist(0, 2), 0),
         ];
         let mut p = Pibt::new(f.cols(), &pos);
-        p.set_cand(0, cand_index(tables, 1, 1));
-        p.set_cand(1, cand_index(tables, 0, 2));
+        p.set_goal(0, tables, 1, 1);
+        p.set_goal(1, tables, 0, 2);
         p.plan(&[0, 1]);
         assert_eq!(
             (p.planned(0), p.planned(1)),
@@ -389,7 +391,7 @@ mod tests {
             "robot 1 is pushed back east"
         );
         let mut arrived = Vec::new();
-        p.apply(&mut pos, &mut key, &[1, 0], tables, &mut arrived);
+        p.apply(&mut pos, &mut key, tables, &mut arrived);
         assert!(arrived.is_empty());
         assert_eq!(pos, vec![2, 3]);
         assert_eq!(key.iter().map(|&k| key_dist(k)).collect::<Vec<_>>(), [3, 3]);

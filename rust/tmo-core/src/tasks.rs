@@ -19,7 +19,7 @@ use crate::dist::DistTables;
 use crate::fleet::{key_base, Fleet, Task};
 use crate::floor::Floor;
 use crate::mapping::{Candidate, MappingPlan};
-use crate::pibt::{cand_index, Pibt};
+use crate::pibt::Pibt;
 use crate::problem::Problem;
 use crate::rng::SimRng;
 
@@ -145,7 +145,7 @@ impl<'a> Tasks<'a> {
         }
         let g = ctx.fleet.goal[i];
         let dist = self.tables.dist(g, v);
-        ctx.planner.set_cand(i, cand_index(self.tables, g, v));
+        ctx.planner.set_goal(i, self.tables, g, v);
         let tb = ctx.rng.next_u32() >> 8;
         ctx.fleet.key[i] = key_base(t_assign, dist, tb);
     }

@@ -10,7 +10,7 @@ use proptest::prelude::*;
 use tmo_core::fleet::{key_base, key_dist};
 use tmo_core::floor::NONE;
 use tmo_core::generator::small_spec;
-use tmo_core::pibt::{cand_index, Pibt};
+use tmo_core::pibt::Pibt;
 use tmo_core::validate::PlanValidator;
 use tmo_core::{CellKind, Floor, SimConfig};
 
@@ -33,7 +33,7 @@ fn planner(floor: &Floor, pos: &[u32], goals: &[u32]) -> Pibt {
     let tables = floor.tables();
     let mut p = Pibt::new(floor.cols(), pos);
     for (i, &t) in targets_of(floor, goals).iter().enumerate() {
-        p.set_cand(i, cand_index(tables, t, pos[i]));
+        p.set_goal(i, tables, t, pos[i]);
     }
     p
 }
@@ -71,7 +71,7 @@ fn step_with(p: &mut Pibt, floor: &Floor, pos: &mut [u32], goals: &[u32], order:
     let mut key: Vec<u64> = (0..n)
         .map(|i| key_base(0, tables.dist(goal_t[i], pos[i]), 0))
         .collect();
-    p.apply(pos, &mut key, &goal_t, tables, &mut Vec::new());
+    p.apply(pos, &mut key, tables, &mut Vec::new());
     assert_eq!(pos, &planned[..]);
     for i in 0..n {
         assert_eq!(
