@@ -99,6 +99,8 @@ pub struct Priority {
     order: Vec<u32>,
     keys: Vec<u64>,
     reassigned: Vec<bool>,
+    /// [`Priority::requeue`]'s positions of the renewed robots.
+    at: Vec<usize>,
 }
 
 impl Priority {
@@ -111,6 +113,7 @@ impl Priority {
             order,
             keys: vec![0; n],
             reassigned: vec![false; n],
+            at: Vec::new(),
         }
     }
 
@@ -125,11 +128,46 @@ impl Priority {
     }
 
     /// Moves the robots of `renewed` (which just got new tasks, in index order) to the end of the order, sorted by
-    /// their keys.
-    pub fn requeue(&mut self, renewed: &mut [u32], fleet: &Fleet) {
+    /// their keys. `position(i)` is where robot i is expected in the order (the planner's
+    /// [`crate::pibt::Pibt::position`], since the order has not changed since it planned); each is checked, and if
+    /// one is wrong the robots are found by a scan instead.
+    pub fn requeue(&mut self, renewed: &mut [u32], fleet: &Fleet, position: impl Fn(u32) -> usize) {
         if renewed.is_empty() {
             return;
         }
+        if !self.remove_at(renewed, position) {
+            self.remove_by_scan(renewed);
+        }
+        renewed.sort_by_key(|&i| fleet.key[i as usize]);
+        self.order.extend_from_slice(renewed);
+    }
+
+    /// Removes the robots of `renewed` from the order at their positions `position(i)`, keeping the order of the
+    /// rest (the runs between them move down in one copy each); false, changing nothing, if a position is wrong.
+    fn remove_at(&mut self, renewed: &[u32], position: impl Fn(u32) -> usize) -> bool {
+        self.at.clear();
+        for &i in renewed {
+            let p = position(i);
+            if self.order.get(p) != Some(&i) {
+                return false;
+            }
+            self.at.push(p);
+        }
+        // distinct robots at checked positions: distinct positions
+        self.at.sort_unstable();
+        let n = self.order.len();
+        let mut w = self.at[0];
+        for (k, &p) in self.at.iter().enumerate() {
+            let end = self.at.get(k + 1).copied().unwrap_or(n);
+            self.order.copy_within(p + 1..end, w);
+            w += end - p - 1;
+        }
+        self.order.truncate(w);
+        true
+    }
+
+    /// Removes the robots of `renewed` from the order by a scan of the whole order.
+    fn remove_by_scan(&mut self, renewed: &[u32]) {
         for &i in renewed.iter() {
             self.reassigned[i as usize] = true;
         }
@@ -138,8 +176,6 @@ impl Priority {
         for &i in renewed.iter() {
             self.reassigned[i as usize] = false;
         }
-        renewed.sort_by_key(|&i| fleet.key[i as usize]);
-        self.order.extend_from_slice(renewed);
     }
 }
 
@@ -167,5 +203,31 @@ fn gather_sort(order: &mut [u32], keys: &mut [u64], key: &[u64]) {
         }
         order[j] = a;
         keys[j] = ka;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requeue_at_positions_or_by_scan_gives_the_same_order() {
+        let mut fleet = Fleet::new(vec![0; 8]);
+        for (i, k) in fleet.key.iter_mut().enumerate() {
+            *k = key_base(0, (8 - i) as u16, 0);
+        }
+        let base = Priority::new(&fleet);
+        assert_eq!(base.order(), [7, 6, 5, 4, 3, 2, 1, 0]);
+        // robots 1, 4 and 6 get new tasks, robot 4 with the earliest key among them
+        for (i, d) in [(1, 9), (4, 2), (6, 5)] {
+            fleet.key[i] = key_base(1, d, 0);
+        }
+        let at = |i: u32| 7 - i as usize;
+        let mut by_position = base.clone();
+        by_position.requeue(&mut [1, 4, 6], &fleet, at);
+        let mut by_scan = base.clone();
+        by_scan.requeue(&mut [1, 4, 6], &fleet, |i| at(i) ^ 1);
+        assert_eq!(by_position.order(), [7, 5, 3, 2, 0, 4, 6, 1]);
+        assert_eq!(by_scan.order(), by_position.order());
     }
 }

@@ -314,6 +314,12 @@ impl Pibt {
         }
     }
 
+    /// Robot `i`'s position (from 0) in the order of the last [`Pibt::plan`] (meaningless, possibly `usize::MAX`,
+    /// for a robot not in it).
+    pub fn position(&self, i: usize) -> usize {
+        (self.robots[i as u16 as usize].pos as usize).wrapping_sub(1)
+    }
+
     /// Robot `i`'s planned next cell, if it has been planned this step.
     pub fn planned(&self, i: usize) -> Option<u32> {
         let u = self.robots[i as u16 as usize].to;

@@ -184,7 +184,10 @@ impl<'a> Simulation<'a> {
             rng,
         };
         self.tasks.renew(&self.arrived, t + 1, &mut ctx);
-        self.priority.requeue(&mut self.arrived, &self.fleet);
+        let planner = &*self.planner;
+        self.priority.requeue(&mut self.arrived, &self.fleet, |i| {
+            planner.position(i as usize)
+        });
         Ok(())
     }
 

@@ -178,7 +178,7 @@ pub fn trace(problem: &Problem, plan: &MappingPlan, mut rng: SimRng) -> Result<T
             current[i as usize] = records.len();
             records.push(record(problem, ctx.fleet, i as usize, t + 1));
         }
-        priority.requeue(&mut arrived, &fleet);
+        priority.requeue(&mut arrived, &fleet, |i| planner.position(i as usize));
     }
     let finished = tasks.finished;
     let outcome = SimOutcome {
