@@ -133,12 +133,11 @@ const UNPLANNED: Robot = Robot {
     delta: 0,
 };
 
-/// One position of the plan loop's list of unplanned robots: the robot there and the previous and next positions
-/// still in the list.
+/// The links of one position of the plan loop's list of unplanned robots: the previous and next positions still in
+/// the list.
 #[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(8))]
-struct Slot {
-    robot: u16,
+#[repr(C, align(4))]
+struct Link {
     prev: u16,
     next: u16,
 }
@@ -146,7 +145,7 @@ struct Slot {
 /// Planner state, allocated once per simulation and reset by [`Pibt::apply`] after each step.
 pub struct Pibt {
     /// [`CAND_TABLE`] with the cell offsets of a grid of this width.
-    orders: Box<[CellOrder; 256]>,
+    orders: [CellOrder; 256],
     n_agents: u16,
     /// Per robot; the slot [`EMPTY`] is the "no robot" sentinel.
     robots: Table<Robot>,
@@ -156,8 +155,11 @@ pub struct Pibt {
     occ_next: Table<u16>,
     /// `func_pibt`'s stack: robots waiting for the robot above them, with the position of their next candidate.
     stack: Table<(u16, u8)>,
-    /// The plan loop's list of unplanned robots, by position in the priority order (from 1).
-    slots: Table<Slot>,
+    /// The plan loop's list of unplanned robots, by position in the priority order (from 1): the robot at each
+    /// position and the links, which start each step as a copy of `link_init` (every position linked).
+    robot_at: Table<u16>,
+    links: Table<Link>,
+    link_init: Vec<Link>,
 }
 
 impl std::fmt::Debug for Pibt {
@@ -175,14 +177,16 @@ impl Pibt {
     /// If there are 2^16 - 1 robots or more, or a cell id does not fit in `u16` (floors are checked for both).
     pub fn new(cols: usize, q_from: &[u32]) -> Self {
         let mut p = Pibt {
-            orders: Box::new([CellOrder::default(); 256]),
+            orders: [CellOrder::default(); 256],
             n_agents: 0,
             robots: table(UNPLANNED),
             goal_row: table(0),
             occ_now: table(0),
             occ_next: table(0),
             stack: table((0, 0)),
-            slots: table(Slot::default()),
+            robot_at: table(0),
+            links: table(Link::default()),
+            link_init: Vec::new(),
         };
         p.reset(cols, q_from);
         p
@@ -208,6 +212,13 @@ impl Pibt {
             }
         }
         self.n_agents = n_agents;
+        // positions 0 to n_agents + 1, the two ends being sentinels
+        self.link_init.clear();
+        self.link_init
+            .extend((0..=n_agents as usize + 1).map(|p| Link {
+                prev: p.saturating_sub(1) as u16,
+                next: p as u16 + 1,
+            }));
         self.robots.fill(UNPLANNED);
         self.occ_now.fill(EMPTY);
         self.occ_next.fill(EMPTY);
@@ -237,21 +248,17 @@ impl Pibt {
         // the robots not yet planned, as a doubly linked list of positions 1..=len in priority order between the
         // sentinels 0 and len + 1: a robot planned by inheritance is unlinked, so the loop never visits it
         let len = order.len().min(self.n_agents as usize);
-        self.slots[0].next = 1;
-        for (p, &i) in order[..len].iter().enumerate() {
-            let p = p as u16 + 1;
-            self.slots[p as usize] = Slot {
-                robot: i as u16,
-                prev: p - 1,
-                next: p + 1,
-            };
-            self.robots[i as u16 as usize].pos = p;
+        for (r, &i) in self.robot_at[1..=len].iter_mut().zip(&order[..len]) {
+            *r = i as u16;
         }
-        self.slots[len + 1].prev = len as u16;
-        let mut p = self.slots[0].next;
+        self.links[..len + 2].copy_from_slice(&self.link_init[..len + 2]);
+        for (p, &i) in order[..len].iter().enumerate() {
+            self.robots[i as u16 as usize].pos = p as u16 + 1;
+        }
+        let mut p = self.links[0].next;
         while p as usize <= len {
-            self.func_pibt(self.slots[p as usize].robot);
-            p = self.slots[p as usize].next;
+            self.func_pibt(self.robot_at[p as usize]);
+            p = self.links[p as usize].next;
         }
     }
 
@@ -289,11 +296,9 @@ impl Pibt {
                 // q_to[cur] is set now, so staying (j == cur) never descends; the empty slot is never NO_CELL
                 if self.robots[j as usize].to == NO_CELL {
                     let p = self.robots[j as usize].pos;
-                    let Slot {
-                        prev: a, next: b, ..
-                    } = self.slots[p as usize];
-                    self.slots[a as usize].next = b;
-                    self.slots[b as usize].prev = a;
+                    let Link { prev: a, next: b } = self.links[p as usize];
+                    self.links[a as usize].next = b;
+                    self.links[b as usize].prev = a;
                     self.stack[depth as usize] = (cur, k as u8);
                     depth += 1;
                     cur = j;
