@@ -27,8 +27,9 @@ pub struct Fleet {
     /// Task of each robot.
     pub task: Vec<Task>,
     /// Each robot's priority key: [`key_base`] with the path length from its cell to its goal in bits 24..40 (see
-    /// [`Fleet::dist`]), kept up to date as it moves.
-    pub key: Vec<u64>,
+    /// [`Fleet::dist`]), kept up to date as it moves. 2^16 slots indexed by the `u16` robot id (so the priority sort
+    /// needs no bounds checks); the first [`Fleet::len`] are the robots'.
+    pub key: Box<[u64; 1 << 16]>,
 }
 
 impl Fleet {
@@ -39,7 +40,10 @@ impl Fleet {
             pos,
             goal: vec![0; n],
             task: vec![Task::Pickup; n],
-            key: vec![0; n],
+            key: vec![0; 1 << 16]
+                .into_boxed_slice()
+                .try_into()
+                .unwrap_or_else(|_| unreachable!("the vector has 2^16 entries")),
         }
     }
 
@@ -97,7 +101,6 @@ pub fn key_moved(key: u64, delta: i8) -> u64 {
 #[derive(Debug, Clone)]
 pub struct Priority {
     order: Vec<u32>,
-    keys: Vec<u64>,
     reassigned: Vec<bool>,
     /// [`Priority::requeue`]'s positions of the renewed robots.
     at: Vec<usize>,
@@ -111,7 +114,6 @@ impl Priority {
         order.sort_by_key(|&i| fleet.key[i as usize]);
         Priority {
             order,
-            keys: vec![0; n],
             reassigned: vec![false; n],
             at: Vec::new(),
         }
@@ -124,7 +126,7 @@ impl Priority {
 
     /// Re-sorts the order by the robots' current keys.
     pub fn sort(&mut self, fleet: &Fleet) {
-        gather_sort(&mut self.order, &mut self.keys, &fleet.key);
+        gather_sort(&mut self.order, &fleet.key);
     }
 
     /// Moves the robots of `renewed` (which just got new tasks, in index order) to the end of the order, sorted by
@@ -179,30 +181,25 @@ impl Priority {
     }
 }
 
-/// Sorts `order` by the robots' keys `key` with insertion sort, stably, reading each robot's key once (`keys` is
-/// scratch of the same length: `keys[p]` ends as the key of robot `order[p]`).
-fn gather_sort(order: &mut [u32], keys: &mut [u64], key: &[u64]) {
-    // one length for both, so the indexing below needs no bounds checks
-    let n = order.len().min(keys.len());
-    let (order, keys) = (&mut order[..n], &mut keys[..n]);
+/// Sorts `order` by the robots' keys `key` with insertion sort, stably, reading the keys from `key` (robot ids are
+/// `u16`, so no bounds checks).
+fn gather_sort(order: &mut [u32], key: &[u64; 1 << 16]) {
+    let k = |i: u32| key[i as u16 as usize];
     // the largest key of the sorted prefix (the key of its last robot)
     let mut last = 0;
-    for i in 0..n {
+    for i in 0..order.len() {
         let a = order[i];
-        let ka = key[a as usize];
+        let ka = k(a);
         if last <= ka {
-            keys[i] = ka;
             last = ka;
             continue;
         }
         let mut j = i;
-        while j > 0 && keys[j - 1] > ka {
+        while j > 0 && k(order[j - 1]) > ka {
             order[j] = order[j - 1];
-            keys[j] = keys[j - 1];
             j -= 1;
         }
         order[j] = a;
-        keys[j] = ka;
     }
 }
 
@@ -213,7 +210,7 @@ mod tests {
     #[test]
     fn requeue_at_positions_or_by_scan_gives_the_same_order() {
         let mut fleet = Fleet::new(vec![0; 8]);
-        for (i, k) in fleet.key.iter_mut().enumerate() {
+        for (i, k) in fleet.key[..8].iter_mut().enumerate() {
             *k = key_base(0, (8 - i) as u16, 0);
         }
         let base = Priority::new(&fleet);

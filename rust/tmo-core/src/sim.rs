@@ -172,7 +172,7 @@ impl<'a> Simulation<'a> {
         let f = &mut self.fleet;
         let tables = self.problem.floor().tables();
         self.planner
-            .apply(&mut f.pos, &mut f.key, tables, &mut self.arrived);
+            .apply(&mut f.pos, &mut f.key[..], tables, &mut self.arrived);
         self.recorder.after_move(self.problem, t, &self.fleet.pos)?;
         self.tasks
             .complete(&self.arrived, &self.fleet, &mut self.chutes);

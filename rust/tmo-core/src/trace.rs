@@ -159,7 +159,7 @@ pub fn trace(problem: &Problem, plan: &MappingPlan, mut rng: SimRng) -> Result<T
         planner.plan(priority.order());
         arrived.clear();
         let tables = floor.tables();
-        planner.apply(&mut fleet.pos, &mut fleet.key, tables, &mut arrived);
+        planner.apply(&mut fleet.pos, &mut fleet.key[..], tables, &mut arrived);
         positions.extend_from_slice(&fleet.pos);
         tasks.complete(&arrived, &fleet, &mut chutes);
         chutes.update(t, horizon, &mut rng);
