@@ -11,9 +11,10 @@
 //! is read from a 256-entry table indexed by the robot's [`cand_index`], so the kernel never sorts.
 //!
 //! Cell and robot ids are `u16` and every per-cell or per-robot table has 2^16 slots, so indexing needs no bounds
-//! checks (the floor has at most [`crate::grid::MAX_CELLS`] cells). An empty cell holds the robot id [`EMPTY`]
-//! (a constant, so the kernel compares with an immediate), whose `q_to` slot is a sentinel that is neither a cell
-//! nor [`NO_CELL`]: the kernel has no "is there a robot" branches.
+//! checks (the floor has at most [`crate::grid::MAX_CELLS`] cells). A robot's fields (`q_from`, `q_to`, its
+//! candidate order, ...) share one 8-byte entry. An empty cell holds the robot id `u16::MAX` (a constant, so the
+//! kernel compares with an immediate), whose `q_to` slot is a sentinel that is neither a cell nor [`NO_CELL`]: the
+//! kernel has no "is there a robot" branches.
 
 use crate::dist::DistTables;
 use crate::fleet::{key_dist, key_moved};
