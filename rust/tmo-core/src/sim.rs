@@ -172,7 +172,7 @@ impl<'a> Simulation<'a> {
         let f = &mut self.fleet;
         let tables = self.problem.floor().tables();
         self.planner
-            .apply(&mut f.pos, &mut f.dist, &f.goal, tables, &mut self.arrived);
+            .apply(&mut f.pos, &mut f.key[..], tables, &mut self.arrived);
         self.recorder.after_move(self.problem, t, &self.fleet.pos)?;
         self.tasks
             .complete(&self.arrived, &self.fleet, &mut self.chutes);
@@ -184,7 +184,10 @@ impl<'a> Simulation<'a> {
             rng,
         };
         self.tasks.renew(&self.arrived, t + 1, &mut ctx);
-        self.priority.requeue(&mut self.arrived, &self.fleet);
+        let planner = &*self.planner;
+        self.priority.requeue(&mut self.arrived, &self.fleet, |i| {
+            planner.position(i as usize)
+        });
         Ok(())
     }
 

@@ -159,13 +159,7 @@ pub fn trace(problem: &Problem, plan: &MappingPlan, mut rng: SimRng) -> Result<T
         planner.plan(priority.order());
         arrived.clear();
         let tables = floor.tables();
-        planner.apply(
-            &mut fleet.pos,
-            &mut fleet.dist,
-            &fleet.goal,
-            tables,
-            &mut arrived,
-        );
+        planner.apply(&mut fleet.pos, &mut fleet.key[..], tables, &mut arrived);
         positions.extend_from_slice(&fleet.pos);
         tasks.complete(&arrived, &fleet, &mut chutes);
         chutes.update(t, horizon, &mut rng);
@@ -184,7 +178,7 @@ pub fn trace(problem: &Problem, plan: &MappingPlan, mut rng: SimRng) -> Result<T
             current[i as usize] = records.len();
             records.push(record(problem, ctx.fleet, i as usize, t + 1));
         }
-        priority.requeue(&mut arrived, &fleet);
+        priority.requeue(&mut arrived, &fleet, |i| planner.position(i as usize));
     }
     let finished = tasks.finished;
     let outcome = SimOutcome {
