@@ -23,7 +23,7 @@ from tmo.cli.common import (
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
-from tmo.operations.tradeoff import RESCORE_SEED, TradeoffPoint
+from tmo.operations.tradeoff import RESCORE_SEED
 from tmo.operations.tradeoff import tradeoff as run_tradeoff
 
 
@@ -138,7 +138,7 @@ def tradeoff(**o: Any) -> None:
             n_threads=o["threads"],
         )
     if o["plot"] is not None:
-        _plot(points, o["plot"])
+        plot_tradeoff([p.fields() for p in points], o["plot"])
     if o["as_json"]:
         emit(
             {
@@ -164,20 +164,26 @@ def tradeoff(**o: Any) -> None:
         click.echo(f"wrote {o['plot']}")
 
 
-def _plot(points: list[TradeoffPoint], path: Path) -> None:
-    """Throughput (with 95% intervals of the gain) against the chutes changed."""
+def plot_tradeoff(points: list[dict[str, Any]], path: Path) -> None:
+    """Draws a trade-off from the ``points`` of ``tmo tradeoff --json``.
+
+    Throughput, with the 95% interval of the gain, against the chutes changed; today's mapping as a line.
+    """
     plt, _ = matplotlib_and_plots()
     _fig, ax = plt.subplots(figsize=(6, 4))
-    xs = [p.changed for p in points]
-    ys = [p.throughput for p in points]
-    base = points[0].throughput - points[0].gain
-    err = [[p.gain - p.gain_low for p in points], [p.gain_high - p.gain for p in points]]
+    xs = [p["changed_chutes"] for p in points]
+    ys = [p["throughput"] for p in points]
+    base = points[0]["throughput"] - points[0]["gain"]
+    err = [[p["gain"] - p["gain_low"] for p in points], [p["gain_high"] - p["gain"] for p in points]]
     ax.errorbar(xs, ys, yerr=err, fmt="o-", capsize=3, label="re-optimised (95% interval of the gain)")
     ax.axhline(base, color="grey", ls="--", lw=1, label="today's mapping")
-    for p in points:
-        ax.annotate("full" if p.max_changes is None else f"K={p.max_changes}", (p.changed, p.throughput),
-                    textcoords="offset points", xytext=(4, -12), fontsize=8)  # fmt: skip
+    right = max(xs)
+    for p, x, y in zip(points, xs, ys, strict=True):
+        label = "full" if p["max_changes"] is None else f"K={p['max_changes']}"
+        last = x == right and x > 0
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(-4 if last else 4, -12),
+                    ha="right" if last else "left", fontsize=8)  # fmt: skip
     ax.set_xlabel("chutes changed from today's mapping")
     ax.set_ylabel("throughput (tasks per step)")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center right")
     save_figure(plt, ax, path)
