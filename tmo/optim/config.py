@@ -136,7 +136,10 @@ class OptimConfig:
     def to_dict(self) -> dict[str, Any]:
         """The configuration as JSON-ready values (as stored in the run folder's ``config.json``)."""
         out = dataclasses.asdict(self)  # type: ignore[call-overload]
-        return {k: _lists(v) for k, v in out.items()}
+        # the optimiser's own fields first, the day-to-day ones (if the class has them) last
+        own = [k for k in out if k not in OPERATIONS_DEFAULTS]
+        order = own + [k for k in out if k in OPERATIONS_DEFAULTS]
+        return {k: _lists(out[k]) for k in order}
 
     @classmethod
     def from_dict(cls: type[_C], data: MappingABC[str, Any]) -> _C:
