@@ -1,4 +1,4 @@
-"""Benchmark of repair: the Rust flow repair against the PuLP + CBC MILP (SPEC section 5).
+"""Benchmark of repair: the Rust flow repair against the PuLP + CBC MILP.
 
     .venv/bin/python benches/bench_repair.py [--flow-runs 5] [--batch 100] [--no-milp]
 
