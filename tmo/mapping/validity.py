@@ -146,14 +146,19 @@ def violations(
     off = np.zeros(m, dtype=bool)
     off[problem.disabled] = True
     bad = ((arr < 0) | (arr >= n)) & ~off
-    pins = problem.pinned
-    for i in range(m):
+    pin = np.full(m, NO_DESTINATION, dtype=np.int64)
+    for c, d in problem.pinned.items():
+        pin[c] = d
+    assigned = off & (arr != NO_DESTINATION)
+    moved = ~bad & (pin >= 0) & (arr != pin)
+    for i in np.flatnonzero(bad | assigned | moved):
+        chute, dest = int(i), int(arr[i])
         if bad[i]:
-            found.append(Violation("out_of_range", chute=i, destination=int(arr[i])))
-        elif off[i] and arr[i] != NO_DESTINATION:
-            found.append(Violation("disabled_assigned", chute=i, destination=int(arr[i])))
-        elif i in pins and arr[i] != pins[i]:
-            found.append(Violation("pin_moved", chute=i, destination=int(arr[i]), bound=pins[i]))
+            found.append(Violation("out_of_range", chute=chute, destination=dest))
+        elif assigned[i]:
+            found.append(Violation("disabled_assigned", chute=chute, destination=dest))
+        else:
+            found.append(Violation("pin_moved", chute=chute, destination=dest, bound=int(pin[i])))
     counts = np.bincount(arr[~bad & ~off], minlength=n) if m else np.zeros(n, dtype=np.int64)
     for j in range(n):
         c = int(counts[j])
