@@ -126,9 +126,8 @@ class EAConfig(OptimConfig, OperationsFields):
 class _EA:
     """The EA's state between iterations: the incumbent, the generator and the evaluations so far."""
 
-    def __init__(self, problem: Problem, config: EAConfig, session: Session) -> None:
-        self.problem, self.config, self.session = problem, config, session
-        self.space = SearchSpace.for_config(problem, config)
+    def __init__(self, problem: Problem, config: EAConfig, session: Session, space: SearchSpace) -> None:
+        self.problem, self.config, self.session, self.space = problem, config, session, space
         self.rng = np.random.default_rng(config.seed)
         self.done, self.best_tp = 0, -math.inf
         self.best_theta: IntArray = np.zeros(problem.n_chutes, dtype=np.int64)
@@ -237,13 +236,11 @@ def run_ea(
         TmoIOError: If the run folder cannot be read or written.
     """
     config = resume_config(config, resume, kind=KIND)
-    SearchSpace.for_config(
-        problem, config
-    )  # refuses an infeasible problem or budget before any folder exists
+    space = SearchSpace.for_config(problem, config)  # refuses an infeasible budget before any folder exists
     with Session.start(
         KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor
     ) as session:
-        ea = _EA(problem, config, session)
+        ea = _EA(problem, config, session, space)
         desc = "EA" + (" (greedy init)" if config.greedy_init else "")
         with session.progress(config.n_evals, ea.done, unit="eval", desc=desc, enabled=progress) as bar:
             while ea.done < config.n_evals:

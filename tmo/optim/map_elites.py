@@ -300,10 +300,16 @@ class StudyEmitter(EmitterBase):
         config: The run's parameters.
         rng: The emitter's generator (initialisation and mutation); the archive's own generator chooses
             parents.
+        space: The run's search space (None: the one of ``problem`` and ``config``).
     """
 
     def __init__(
-        self, archive: GridArchive, problem: Problem, config: MapElitesConfig, rng: np.random.Generator
+        self,
+        archive: GridArchive,
+        problem: Problem,
+        config: MapElitesConfig,
+        rng: np.random.Generator,
+        space: SearchSpace | None = None,
     ) -> None:
         m = problem.n_chutes
         super().__init__(
@@ -315,7 +321,7 @@ class StudyEmitter(EmitterBase):
         )
         self.problem = problem
         self.config = config
-        self.space = SearchSpace.for_config(problem, config)
+        self.space = SearchSpace.for_config(problem, config) if space is None else space
         self.rng = rng
         self.initialised = False
         #: Solutions the next ask returns (the run cuts the last batch to the remaining budget).
@@ -344,7 +350,9 @@ class StudyEmitter(EmitterBase):
         return self.space.repair(children)
 
 
-def _make_scheduler(problem: Problem, config: MapElitesConfig, ranges: Ranges) -> Scheduler:
+def _make_scheduler(
+    problem: Problem, config: MapElitesConfig, ranges: Ranges, space: SearchSpace | None = None
+) -> Scheduler:
     archive_seq, emitter_seq = np.random.SeedSequence(config.seed).spawn(2)
     archive = GridArchive(
         solution_dim=problem.n_chutes,
@@ -355,7 +363,7 @@ def _make_scheduler(problem: Problem, config: MapElitesConfig, ranges: Ranges) -
         objective_dtype=np.float64,
         measures_dtype=np.float64,
     )
-    emitter = StudyEmitter(archive, problem, config, np.random.default_rng(emitter_seq))
+    emitter = StudyEmitter(archive, problem, config, np.random.default_rng(emitter_seq), space)
     return Scheduler(archive, [emitter])
 
 
@@ -391,10 +399,12 @@ def _write_heatmap(folder: RunFolder) -> None:
     os.replace(tmp, folder.path / "archive.png")
 
 
-def _restore(session: Session, problem: Problem, config: MapElitesConfig) -> tuple[Scheduler, int]:
+def _restore(
+    session: Session, problem: Problem, config: MapElitesConfig, space: SearchSpace
+) -> tuple[Scheduler, int]:
     """The scheduler and evaluation count to continue from: rebuilt from the checkpoint, or new ones."""
     assert config.ranges is not None
-    scheduler = _make_scheduler(problem, config, config.ranges)
+    scheduler = _make_scheduler(problem, config, config.ranges, space)
     state = session.state
     if state is None:
         return scheduler, 0
@@ -491,13 +501,11 @@ def run_map_elites(
         TmoIOError: If the run folder cannot be read or written, or its checkpoint is not a MAP-Elites one.
     """
     config = resume_config(config, resume, kind=KIND).resolved(problem)
-    SearchSpace.for_config(
-        problem, config
-    )  # refuses an infeasible problem or budget before any folder exists
+    space = SearchSpace.for_config(problem, config)  # refuses an infeasible budget before any folder exists
     with Session.start(
         KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor
     ) as session:
-        scheduler, done = _restore(session, problem, config)
+        scheduler, done = _restore(session, problem, config, space)
         archive = cast(GridArchive, scheduler.archive)
         with session.progress(config.n_evals, done, unit="eval", desc="map-elites", enabled=progress) as bar:
             while done < config.n_evals:

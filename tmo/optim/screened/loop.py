@@ -168,9 +168,10 @@ def _incumbents_csv(incumbents: list[tuple[int, int, IntArray]]) -> str:
 class _Search:
     """The screened EA's state between iterations, and one method per step of the module docstring."""
 
-    def __init__(self, problem: Problem, config: ScreenedEAConfig, session: Session) -> None:
-        self.problem, self.config, self.session = problem, config, session
-        self.space = SearchSpace.for_config(problem, config)
+    def __init__(
+        self, problem: Problem, config: ScreenedEAConfig, session: Session, space: SearchSpace
+    ) -> None:
+        self.problem, self.config, self.session, self.space = problem, config, session, space
         self.ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation, free=self.space.free)
         self.rng = np.random.default_rng(config.seed)
         self.sims = _Sims(problem, config, session)
@@ -342,14 +343,12 @@ def run_screened_ea(
         TmoIOError: If the run folder cannot be read or written.
     """
     config = resume_config(config, resume, kind=KIND)
-    SearchSpace.for_config(
-        problem, config
-    )  # refuses an infeasible problem or budget before any folder exists
+    space = SearchSpace.for_config(problem, config)  # refuses an infeasible budget before any folder exists
     _check_budget(problem, config)
     with Session.start(
         KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor
     ) as session:
-        search = _Search(problem, config, session)
+        search = _Search(problem, config, session, space)
         folder = session.folder
         total, spent = config.budget, search.sims.timesteps
         with session.progress(total, spent, unit="step", desc="screened EA", enabled=progress) as bar:
