@@ -18,7 +18,7 @@ import pytest
 
 import tmo
 from tests.helpers import REPO
-from tmo.cli.common import build_problem
+from tmo.cli.common import ProblemChoice
 from tmo.optim.ea import EAConfig, run_ea
 
 distributed = pytest.importorskip("distributed")
@@ -221,7 +221,7 @@ def test_a_dead_scheduler_stops_the_run_which_resumes(tmp_path: Path) -> None:
     assert 10 <= int(state.state["n_evals"]) < EVALS
     resumed = _tmo("optimize", "--resume", str(run), "--no-progress")
     assert resumed.returncode == 0, resumed.stderr
-    problem = build_problem(None, None, "paper", 30, 400, 8)
+    problem = ProblemChoice(None, None, "paper", 30, 400, 8).build()
     config = EAConfig(lam=10, n_evals=EVALS, n_sims=2, seed=4, greedy_init=True)
     reference = run_ea(problem, config, out=tmp_path / "reference", progress=False)
     assert f"best throughput {reference.best_throughput:.4f}" in resumed.stdout

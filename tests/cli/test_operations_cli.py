@@ -118,6 +118,7 @@ def test_operations_usage_errors(files: dict[str, Path], tmp_path: Path) -> None
             "worst",
             *SMALL,
         ): "--objective combines volume scenarios",
+        ("evaluate", "--objective", "worst", *SMALL): "--objective combines volume scenarios: give",
         ("tradeoff", "--from", today, "--changes", "1,x", *SMALL): "'x' is not a whole number",
         ("tradeoff", "--changes", "1", *SMALL): "Missing option '--from'",
     }
@@ -187,6 +188,32 @@ def test_compare_on_a_scenario_problem(files: dict[str, Path], tmp_path: Path) -
     assert text.returncode == 0, text.stderr
     mean = compare([START, other.theta], problem, n_sims=3, seed=0, objective="mean")
     assert mean.diff_mean[1] != want.diff_mean[1]
+
+
+def test_evaluate_with_an_objective_over_scenarios(files: dict[str, Path], tmp_path: Path) -> None:
+    problem = BARE.replace(scenarios=[("weekday", 3, [5, 3, 2, 1]), ("peak", 1, [1, 1, 6, 1])])
+    today = tmp_path / "today.json"
+    tmo.Mapping(START, BARE).save(today)
+    got = {}
+    for objective in ("mean", "worst"):
+        out = tmo_cli(
+            tmp_path, "evaluate", str(today), "--scenarios", str(files["scenarios"]),
+            "--objective", objective, "--sims", "3", "--seed", "2", "--json", *SMALL,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        got[objective] = json.loads(out.stdout)
+        want = tmo.evaluate_batch([START], problem, n_sims=3, seed=2, objective=objective)
+        assert got[objective]["objective"] == objective
+        assert got[objective]["throughput"]["mean"] == pytest.approx(float(want.mean()[0]), abs=1e-12)
+    # the worst scenario of each simulation is below the scenarios' mean
+    assert got["worst"]["throughput"]["mean"] < got["mean"]["throughput"]["mean"]
+    assert got["worst"]["scenarios"] == got["mean"]["scenarios"]
+    text = tmo_cli(tmp_path, "evaluate", str(today), "--scenarios", str(files["scenarios"]), "--objective",
+                   "worst", "--sims", "3", *SMALL)  # fmt: skip
+    assert text.returncode == 0, text.stderr
+    assert "objective (worst over scenarios)" in text.stdout
+    assert "weekday" in text.stdout
+    assert "peak" in text.stdout
 
 
 def test_resume_a_run_folder_written_before_the_operations_fields(tmp_path: Path) -> None:

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from collections.abc import Callable
+from collections.abc import Mapping as Mapping_
 from concurrent.futures import Executor
 from contextlib import ExitStack
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import click
 import numpy as np
@@ -46,78 +49,102 @@ GREEDY = ("min-dist", "cluster", "sampled")
 # --- problems -----------------------------------------------------------------------------------------------
 
 
-def build_problem(
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
-) -> Problem:
-    """Builds the problem selected by the common options.
+#: The options of :func:`problem_options` that a command receives together, as one :class:`ProblemChoice`.
+PROBLEM_PARAMS = ("setup", "floor", "preset", "agents", "horizon", "destinations")
 
-    ``--problem``, ``--weights``, ``--disabled``, ``--pinned`` and ``--scenarios`` included.
+
+@dataclass(frozen=True)
+class ProblemChoice:
+    """What the problem options of a command selected (:func:`problem_options`); :meth:`build` makes it.
+
+    Attributes:
+        setup: ``--setup``: a study setup (1-4), or None.
+        floor: ``--floor``: a floor file, or None.
+        preset: ``--preset``: the simulator preset.
+        agents: ``--agents``: robots, or None for the default.
+        horizon: ``--horizon``: timesteps, or None for the default.
+        destinations: ``--destinations``: N including recirculation, or None for the default.
     """
-    problem = _base_problem(setup, floor, preset, agents, horizon, destinations)
-    meta = click.get_current_context().meta if click.get_current_context(silent=True) else {}
-    extras = {key: str(meta[flag]) for key, flag in _EXTRA_KEYS.items() if flag in meta}
-    return with_extras(problem, extras) if extras else problem
 
+    setup: int | None = None
+    floor: Path | None = None
+    preset: str = "paper"
+    agents: int | None = None
+    horizon: int | None = None
+    destinations: int | None = None
 
-def _base_problem(
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
-) -> Problem:
-    """The problem of the common options before chute rules and scenarios."""
-    meta = click.get_current_context().meta if click.get_current_context(silent=True) else {}
-    problem_file: Path | None = meta.get(_PROBLEM_KEY)
-    volumes_file: Path | None = meta.get(_WEIGHTS_KEY)
-    if problem_file is not None:
+    @classmethod
+    def of(cls, params: Mapping_[str, Any]) -> ProblemChoice:
+        """The choice held in a command's parameters (``click.Context.params``)."""
+        return cls(**{name: params[name] for name in PROBLEM_PARAMS})
+
+    @property
+    def small(self) -> bool:
+        """Whether the bundled small floor is meant (neither ``--setup`` nor ``--floor``)."""
+        return self.setup is None and self.floor is None
+
+    def build(self) -> Problem:
+        """The problem, with ``--problem``, ``--weights``, ``--disabled``, ``--pinned`` and ``--scenarios``.
+
+        Raises:
+            click.UsageError: If the options contradict each other (e.g. ``--setup`` with ``--floor``).
+        """
+        problem = self._base()
+        meta = click.get_current_context().meta if click.get_current_context(silent=True) else {}
+        extras = {key: str(meta[flag]) for key, flag in _EXTRA_KEYS.items() if flag in meta}
+        return with_extras(problem, extras) if extras else problem
+
+    def _base(self) -> Problem:
+        """The problem before chute rules and scenarios."""
+        meta = click.get_current_context().meta if click.get_current_context(silent=True) else {}
+        problem_file: Path | None = meta.get(_PROBLEM_KEY)
+        volumes_file: Path | None = meta.get(_WEIGHTS_KEY)
+        if problem_file is not None:
+            return self._from_file(problem_file, volumes_file is not None)
+        if self.setup is not None and self.floor is not None:
+            raise click.UsageError("give --setup or --floor, not both")
+        if self.setup is not None:
+            return self._setup(volumes_file)
+        fl = load_floor(self.floor) if self.floor is not None else Floor.small()
+        destinations = self.destinations
+        weights: list[float] | None = None
+        if volumes_file is not None:
+            weights = read_volumes(volumes_file, destinations)
+            destinations = len(weights)
+        return Problem(
+            fl,
+            destinations if destinations is not None else max(2, fl.n_chutes // 3),
+            self.agents if self.agents is not None else max(1, fl.n_traversable // 6),
+            self.horizon if self.horizon is not None else 1000,
+            weights=weights,
+            config=SimConfig.preset(self.preset),
+        )
+
+    def _from_file(self, problem_file: Path, with_weights: bool) -> Problem:
+        """``--problem FILE``, which fixes everything but the robots and the horizon."""
         ctx = click.get_current_context()
-        extra = [
-            f"--{n}" for n, v in (("setup", setup), ("floor", floor), ("destinations", destinations)) if v
-        ]
+        given = (("setup", self.setup), ("floor", self.floor), ("destinations", self.destinations))
+        extra = [f"--{n}" for n, v in given if v]
         if ctx.get_parameter_source("preset") == click.core.ParameterSource.COMMANDLINE:
             extra.append("--preset")
-        if volumes_file is not None:
+        if with_weights:
             extra.append("--weights")
         if extra:
             raise click.UsageError(f"--problem fixes the problem; drop {', '.join(extra)}")
-        return load_problem(problem_file).replace(n_agents=agents, horizon=horizon)
-    if setup is not None and floor is not None:
-        raise click.UsageError("give --setup or --floor, not both")
-    if floor is not None:
-        fl = load_floor(floor)
-    elif setup is not None:
-        if destinations is not None:
+        return load_problem(problem_file).replace(n_agents=self.agents, horizon=self.horizon)
+
+    def _setup(self, volumes_file: Path | None) -> Problem:
+        """``--setup K``, with ``--weights`` if given."""
+        assert self.setup is not None
+        if self.destinations is not None:
             raise click.UsageError(
                 "--destinations is fixed by --setup; use it with --floor or the small floor"
             )
-        prob = Problem.setup(setup, preset).replace(n_agents=agents, horizon=horizon)
+        prob = Problem.setup(self.setup, self.preset).replace(n_agents=self.agents, horizon=self.horizon)
         if volumes_file is None:
             return prob
         volumes = read_volumes(volumes_file, prob.n_destinations)
         return Problem(prob.floor, prob.n_destinations, prob.n_agents, prob.horizon, volumes, prob.config)
-    else:
-        fl = Floor.small()
-    weights: list[float] | None = None
-    if volumes_file is not None:
-        weights = read_volumes(volumes_file, destinations)
-        destinations = len(weights)
-    n_dest = destinations if destinations is not None else max(2, fl.n_chutes // 3)
-    n_agents = agents if agents is not None else max(1, fl.n_traversable // 6)
-    return Problem(
-        fl,
-        n_dest,
-        n_agents,
-        horizon if horizon is not None else 1000,
-        weights=weights,
-        config=SimConfig.preset(preset),
-    )
 
 
 _PROBLEM_KEY, _WEIGHTS_KEY = "tmo.problem_file", "tmo.weights_file"
@@ -144,7 +171,7 @@ def problem_file_given() -> bool:
 
 
 def _file_option(flag: str, key: str, help_text: str) -> Callable[[F], F]:
-    """An option naming an existing file, kept in the context under ``key`` for :func:`build_problem`."""
+    """An option naming an existing file, kept in the context under ``key`` (:meth:`ProblemChoice.build`)."""
     return click.option(
         flag,
         type=click.Path(exists=True, dir_okay=False, path_type=Path),
@@ -155,7 +182,17 @@ def _file_option(flag: str, key: str, help_text: str) -> Callable[[F], F]:
 
 
 def problem_options(f: F) -> F:
-    """The options that select a problem (see :func:`build_problem`)."""
+    """The options that select a problem, given to the command as one ``choice`` (:class:`ProblemChoice`).
+
+    ``--problem``, ``--weights``, ``--disabled``, ``--pinned`` and ``--scenarios`` are kept in the context,
+    where :meth:`ProblemChoice.build` reads them.
+    """
+
+    @functools.wraps(f)
+    def with_choice(*args: Any, **kwargs: Any) -> Any:
+        choice = ProblemChoice(**{name: kwargs.pop(name) for name in PROBLEM_PARAMS})
+        return f(*args, choice=choice, **kwargs)
+
     options = [
         _file_option(
             "--problem",
@@ -206,9 +243,10 @@ def problem_options(f: F) -> F:
             help="N incl. recirculation (default for floors: a third of the chutes; setups fix it).",
         ),
     ]
+    wrapped: Any = with_choice
     for option in reversed(options):
-        f = option(f)
-    return f
+        wrapped = option(wrapped)
+    return cast(F, wrapped)
 
 
 def load_current(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
@@ -245,11 +283,21 @@ def floor_named(name: str) -> Floor:
 
 
 def evaluate_and_print(
-    m: Mapping, sims: int, seed: int, threads: int | None, check_plan: bool = False
+    m: Mapping,
+    sims: int,
+    seed: int,
+    threads: int | None,
+    check_plan: bool = False,
+    objective: str = "mean",
 ) -> None:
-    """Simulates ``m`` and prints mean ± standard error of throughput and recirculation."""
+    """Simulates ``m`` and prints mean ± standard error of throughput and recirculation.
+
+    With volume scenarios the throughput is ``objective`` over them, and each scenario's mean is printed too.
+    """
     t0 = time.perf_counter()
-    res = evaluate_batch([m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan)
+    res = evaluate_batch(
+        [m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan, objective=objective
+    )
     dt = time.perf_counter() - t0
     click.echo(res.summary())
     click.echo(f"{sims} simulations in {dt:.2f} s ({dt / sims:.3f} s each)")

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from tmo.cli.common import (
-    build_problem,
+    ProblemChoice,
     matplotlib_and_plots,
     problem_options,
     save_figure,
@@ -43,12 +43,7 @@ from tmo.mapping import Mapping
 @json_option
 def compare(
     mappings: tuple[Path, ...],
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
+    choice: ProblemChoice,
     sims: int,
     seed: int,
     threads: int | None,
@@ -64,7 +59,7 @@ def compare(
     """
     if len(mappings) < 2:
         raise click.UsageError("give at least two mappings (the first is the baseline)")
-    problem = build_problem(setup, floor, preset, agents, horizon, destinations)
+    problem = choice.build()
     loaded = [Mapping.load(p, problem) for p in mappings]
     result = compare_mappings(loaded, problem, n_sims=sims, seed=seed, n_threads=threads, objective=objective)
     rows = result.rows()

@@ -36,7 +36,12 @@ def problem_fields(problem: Problem) -> dict[str, Any]:
 
 
 def evaluation(
-    m: Mapping, sims: int, seed: int, threads: int | None, check_plan: bool = False
+    m: Mapping,
+    sims: int,
+    seed: int,
+    threads: int | None,
+    check_plan: bool = False,
+    objective: str = "mean",
 ) -> dict[str, Any]:
     """Simulates ``m`` and returns its evaluation as JSON fields.
 
@@ -46,6 +51,7 @@ def evaluation(
         seed: Master seed.
         threads: Worker threads.
         check_plan: Check every step with the plan validator.
+        objective: How a problem's volume scenarios combine (``mean``, ``worst`` or ``cvar:A``).
 
     Returns:
         ``{"n_sims", "seed", "seconds", "throughput": {"mean", "sem", "per_sim"},
@@ -54,7 +60,9 @@ def evaluation(
         weighted means, floats).
     """
     t0 = time.perf_counter()
-    res = evaluate_batch([m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan)
+    res = evaluate_batch(
+        [m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan, objective=objective
+    )
     out: dict[str, Any] = {"n_sims": sims, "seed": seed, "seconds": time.perf_counter() - t0}
     for metric in ("throughput", "recirculation_rate"):
         out[metric] = {

@@ -19,7 +19,7 @@ import numpy.typing as npt
 from tmo._core import Floor, Problem
 from tmo.cli.common import (
     GREEDY,
-    build_problem,
+    ProblemChoice,
     evaluate_and_print,
     floor_named,
     matplotlib_and_plots,
@@ -127,36 +127,42 @@ def _plot_floor(fl: Floor, out: Path, *, bare: bool = False) -> None:
 @click.option(
     "--check-plan", is_flag=True, help="Check every step with the plan validator (slower; for debugging)."
 )
+@click.option(
+    "--objective",
+    help="With --scenarios: mean, worst or cvar:A (0 < A <= 1) over the volume scenarios.  [default: mean]",
+)
 @json_option
 def evaluate(
     mapping: Path | None,
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
+    choice: ProblemChoice,
     sims: int,
     seed: int,
     threads: int | None,
     check_plan: bool,
+    objective: str | None,
     as_json: bool = False,
 ) -> None:
     """Simulate MAPPING (JSON or .npy; default: a random valid mapping) and print its throughput.
 
-    Prints the mean ± standard error of throughput and recirculation rate over --sims simulations.
+    Prints the mean ± standard error of throughput and recirculation rate over --sims simulations; with
+    volume scenarios, the objective over them (--objective) and each scenario's mean throughput.
     """
-    problem = build_problem(setup, floor, preset, agents, horizon, destinations)
+    problem = choice.build()
+    if objective is not None and not problem.scenarios:
+        raise click.UsageError(
+            "--objective combines volume scenarios: give --scenarios (or a problem with them)"
+        )
+    objective = objective or "mean"
     m = Mapping.load(mapping, problem) if mapping is not None else random_valid(problem, seed=seed)
     what = str(mapping) if mapping is not None else f"a random valid mapping (seed {seed})"
     if as_json:
         emit(
             {"problem": problem_fields(problem), "mapping": what}
-            | evaluation(m, sims, seed, threads, check_plan)
+            | evaluation(m, sims, seed, threads, check_plan, objective)
         )
         return
     click.echo(f"{problem!r}\nevaluating {what} with {sims} simulations ...")
-    evaluate_and_print(m, sims, seed, threads, check_plan)
+    evaluate_and_print(m, sims, seed, threads, check_plan, objective)
 
 
 @cli.command()
@@ -177,12 +183,7 @@ def evaluate(
 @json_option
 def greedy(
     method: str,
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
+    choice: ProblemChoice,
     out: Path,
     no_eval: bool,
     sims: int,
@@ -194,7 +195,7 @@ def greedy(
 
     --seed seeds both the sampled mapping's draws and the evaluation.
     """
-    problem = build_problem(setup, floor, preset, agents, horizon, destinations)
+    problem = choice.build()
     if method == "min-dist":
         m = min_dist(problem)
     elif method == "cluster":
@@ -290,12 +291,7 @@ def _load_theta(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
 @json_option
 def repair_cmd(
     mapping: Path,
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
+    choice: ProblemChoice,
     method: str,
     delta: float,
     out: Path,
@@ -305,7 +301,7 @@ def repair_cmd(
     """Repair MAPPING (JSON or .npy, possibly invalid) to the nearest valid mapping; write it to --out."""
     if out.exists() and out.resolve() == mapping.resolve() and not force:
         raise click.UsageError(f"--out {out} is the input mapping: add --force to overwrite it")
-    problem = build_problem(setup, floor, preset, agents, horizon, destinations)
+    problem = choice.build()
     theta = _load_theta(mapping, problem)
     was_valid = is_valid(theta, problem, delta=delta)
     fixed = repair(theta, problem, method="milp" if method == "milp" else "flow", delta=delta)

@@ -21,7 +21,7 @@ from tmo.cli.common import (
     DEMO_SIMS,
     METHODS,
     STUDY,
-    build_problem,
+    ProblemChoice,
     load_current,
     matplotlib_and_plots,
     open_executor,
@@ -165,8 +165,7 @@ def _result_fields(result: Any) -> dict[str, Any]:
 def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[Any] | None]:
     """The body of :func:`optimize`, with the options in ``ctx.params``: the result and its work order."""
     p = ctx.params
-    method, setup, floor, preset = p["method"], p["setup"], p["floor"], p["preset"]
-    agents, horizon, destinations = p["agents"], p["horizon"], p["destinations"]
+    method, choice = p["method"], ProblemChoice.of(p)
     evals, lam, sims, dims, seed, threads = (
         p["evals"],
         p["lam"],
@@ -195,16 +194,18 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[
             for name in (*RUN_OPTIONS, "seed", "dims")
             if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE
         }
-        result, sims = _resume(resume, given, floor, threads, progress=not no_progress, executor=executor)
+        result, sims = _resume(
+            resume, given, choice.floor, threads, progress=not no_progress, executor=executor
+        )
     else:
-        small = setup is None and floor is None
+        small = choice.small
         method = method if method is not None else DEFAULT_METHOD
         study_lam, study_evals, study_sims = STUDY[method]
         if lam is None:  # the screened EA keeps its own lambda on the small floor too
             lam = DEMO_LAM if small and method != "screened-ea" else study_lam
         evals = evals if evals is not None else (DEMO_EVALS if small else study_evals)
         sims = sims if sims is not None else (DEMO_SIMS if small else study_sims)
-        problem = build_problem(setup, floor, preset, agents, horizon, destinations)
+        problem = choice.build()
         if method != "map-elites" and dims is not None:
             raise click.UsageError("--dims is for --method map-elites")
         operations = _operations(problem, p)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from tmo.cli.common import build_problem, problem_options, seed_option
+from tmo.cli.common import ProblemChoice, problem_options, seed_option
 from tmo.mapping import Mapping, min_dist
 
 
@@ -42,12 +42,7 @@ from tmo.mapping import Mapping, min_dist
 )
 def replay(
     mapping: Path | None,
-    setup: int | None,
-    floor: Path | None,
-    preset: str,
-    agents: int | None,
-    horizon: int | None,
-    destinations: int | None,
+    choice: ProblemChoice,
     seed: int,
     out: Path | None,
     gif: bool,
@@ -66,7 +61,7 @@ def replay(
     """
     from tmo.viz.trace import trace
 
-    problem = build_problem(setup, floor, preset, agents, horizon, destinations)
+    problem = choice.build()
     m = Mapping.load(mapping, problem) if mapping is not None else min_dist(problem)
     tr = trace(m, seed=seed)
     if gif:

@@ -15,7 +15,7 @@ from tmo.cli.common import (
     DEMO_SIMS,
     METHODS,
     STUDY,
-    build_problem,
+    ProblemChoice,
     load_current,
     matplotlib_and_plots,
     problem_options,
@@ -103,10 +103,11 @@ def tradeoff(**o: Any) -> None:
     then re-score every result and today's mapping together on the same random streams: a table (or --json)
     of throughput, the gain over today's mapping with its 95% interval, and the chutes changed.
     """
-    problem = build_problem(o["setup"], o["floor"], o["preset"], o["agents"], o["horizon"], o["destinations"])
+    choice: ProblemChoice = o["choice"]
+    problem = choice.build()
     current = load_current(o["start_file"], problem)
     method = o["method"] or DEFAULT_METHOD
-    small = o["setup"] is None and o["floor"] is None
+    small = choice.small
     _, study_evals, study_sims = STUDY[method]
     evals = o["evals"] if o["evals"] is not None else (DEMO_EVALS if small else study_evals)
     sims = o["sims"] if o["sims"] is not None else (DEMO_SIMS if small else study_sims)
