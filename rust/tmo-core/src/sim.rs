@@ -109,22 +109,28 @@ impl Recorder {
     }
 }
 
-/// One simulation in progress.
-struct Simulation<'a> {
+/// One simulation in progress: [`Simulation::start`], then [`Simulation::advance`] and [`Simulation::renew`] for
+/// every timestep, then [`Simulation::finish`]. [`crate::trace`] drives it too, reading its state between the
+/// phases.
+pub(crate) struct Simulation<'a> {
     problem: &'a Problem,
-    fleet: Fleet,
+    /// The robots.
+    pub(crate) fleet: Fleet,
     priority: Priority,
     planner: &'a mut Pibt,
-    tasks: Tasks<'a>,
-    chutes: Chutes,
+    /// The task manager.
+    pub(crate) tasks: Tasks<'a>,
+    /// The chutes.
+    pub(crate) chutes: Chutes,
     recorder: Recorder,
-    /// Robots that reached their goals in the current step, in index order.
-    arrived: Vec<u32>,
+    /// Robots that reached their goals in the current step, in index order (set by [`Simulation::advance`]; after
+    /// [`Simulation::renew`], the robots with new tasks).
+    pub(crate) arrived: Vec<u32>,
 }
 
 impl<'a> Simulation<'a> {
     /// Places the robots (draw 1 of the module docs) and gives each its first task (draws 2 and 3).
-    fn start(
+    pub(crate) fn start(
         problem: &'a Problem,
         plan: &'a MappingPlan,
         rng: &mut SimRng,
@@ -163,8 +169,16 @@ impl<'a> Simulation<'a> {
         }
     }
 
-    /// Timestep `t`: plan, move, finish tasks, update the chutes, give new tasks.
+    /// Timestep `t`: [`Simulation::advance`], then [`Simulation::renew`].
     fn step(&mut self, t: u32, rng: &mut SimRng) -> Result<()> {
+        self.advance(t, rng)?;
+        self.renew(t, rng);
+        Ok(())
+    }
+
+    /// The first half of timestep `t`: plan, move, finish the tasks of the robots that arrived (now in
+    /// [`Simulation::arrived`]) and update the chutes.
+    pub(crate) fn advance(&mut self, t: u32, rng: &mut SimRng) -> Result<()> {
         self.priority.sort(&self.fleet);
         self.planner.plan(self.priority.order());
         self.recorder.before_move(&self.fleet.pos);
@@ -177,6 +191,12 @@ impl<'a> Simulation<'a> {
         self.tasks
             .complete(&self.arrived, &self.fleet, &mut self.chutes);
         self.chutes.update(t, self.problem.horizon(), rng);
+        Ok(())
+    }
+
+    /// The second half of timestep `t`: new tasks for the robots that arrived, and their places in the priority
+    /// order.
+    pub(crate) fn renew(&mut self, t: u32, rng: &mut SimRng) {
         let mut ctx = Assignment {
             fleet: &mut self.fleet,
             chutes: &mut self.chutes,
@@ -188,11 +208,10 @@ impl<'a> Simulation<'a> {
         self.priority.requeue(&mut self.arrived, &self.fleet, |i| {
             planner.position(i as usize)
         });
-        Ok(())
     }
 
     /// The outcome.
-    fn finish(self) -> SimOutcome {
+    pub(crate) fn finish(self) -> SimOutcome {
         let finished = self.tasks.finished;
         let chutes = self.chutes;
         let usage = match (self.tasks.dest_recirculated, self.tasks.chute_drops) {

@@ -2,27 +2,22 @@
 //! out: every robot's cell, every task (who, what, where, when assigned and finished) and every chute's open or
 //! closed state at every step.
 //!
-//! [`trace`] drives the same components in the same order as the simulator (`sim.rs`): PIBT plans and moves,
-//! finished tasks are counted, chutes are updated, new tasks are given, with the same random draws. It is a
-//! separate loop so that recording a replay costs the simulator nothing; a test checks that it gives the
-//! simulator's positions and counts bit for bit, so the two cannot drift apart unnoticed.
+//! [`trace`] runs the simulator's own [`crate::sim`] steps and reads their state between the two halves of every
+//! step (after the robots moved and the chutes were updated, and after the new tasks were given), so it is the
+//! simulator's run by construction; a test checks its positions and counts against [`crate::sim::simulate`].
 //!
 //! Rows: row 0 is the start, row `t + 1` the state after step `t` (as in recorded positions). A task assigned
 //! at the start has `assigned = 0`; one given after step `t` has `assigned = t + 1`; a task finished in step
 //! `t` has `finished = t + 1` (the row on which its robot stands on the goal). At row `r` a robot holds the task
 //! with `assigned <= r < finished`.
 
-use crate::chute::Chutes;
 use crate::error::{Error, Result};
-use crate::fleet::{Fleet, Priority, Task};
-use crate::grid::CellKind;
+use crate::fleet::{Fleet, Task};
 use crate::mapping::MappingPlan;
 use crate::metrics::SimOutcome;
-use crate::pibt::Pibt;
 use crate::problem::Problem;
 use crate::rng::SimRng;
-use crate::tasks::{Assignment, Tasks};
-use rand::seq::SliceRandom;
+use crate::sim::{Scratch, SimOptions, Simulation};
 
 /// Robots times steps above which [`trace`] refuses (about 1.6 GB of recorded rows).
 pub const MAX_TRACE_CELLS: usize = 200_000_000;
@@ -90,28 +85,14 @@ fn record(problem: &Problem, fleet: &Fleet, i: usize, row: u32) -> TaskRecord {
     }
 }
 
-/// The chutes of a simulation of `plan` (as the simulator builds them).
-fn chutes_of(problem: &Problem, plan: &MappingPlan) -> Chutes {
-    let cfg = problem.config();
-    let recirc_dest = (problem.n_destinations() - 1) as u32;
-    let recirc = plan
-        .dest_of_chute
-        .iter()
-        .map(|&d| d == recirc_dest)
-        .collect();
-    let base_time = crate::mapping::base_closed_times(plan, cfg.closed_coef, cfg.closed_base);
-    Chutes::new(recirc, base_time, cfg.chute_capacity, cfg.closed_noise_mean)
-}
-
 /// Runs one simulation of `plan` on `problem` with stream `rng` and records its [`Trace`].
 ///
 /// # Errors
 /// [`Error::BadParameter`] if `(T + 1) * N_a` exceeds [`MAX_TRACE_CELLS`].
 pub fn trace(problem: &Problem, plan: &MappingPlan, mut rng: SimRng) -> Result<Trace> {
-    let floor = problem.floor();
     let horizon = problem.horizon();
     let n_a = problem.n_agents();
-    let m = floor.n_chutes();
+    let m = problem.floor().n_chutes();
     let rows = horizon as usize + 1;
     if rows.saturating_mul(n_a.max(m)) > MAX_TRACE_CELLS {
         return Err(Error::BadParameter {
@@ -122,76 +103,35 @@ pub fn trace(problem: &Problem, plan: &MappingPlan, mut rng: SimRng) -> Result<T
             ),
         });
     }
-    // start: the simulator's `Simulation::start`
-    let mut cells = floor.traversable().to_vec();
-    cells.shuffle(&mut rng);
-    cells.truncate(n_a);
-    let mut fleet = Fleet::new(cells);
-    let mut planner = Pibt::new(floor.cols(), &fleet.pos);
-    let mut chutes = chutes_of(problem, plan);
-    let mut tasks = Tasks::new(problem, plan, false);
-    let mut positions = Vec::with_capacity(rows * n_a);
-    positions.extend_from_slice(&fleet.pos);
+    let opts = SimOptions {
+        record_positions: true,
+        ..SimOptions::default()
+    };
+    let mut scratch = Scratch::new();
+    let mut sim = Simulation::start(problem, plan, &mut rng, opts, &mut scratch);
     let mut chute_open = Vec::with_capacity(rows * m);
-    chute_open.extend((0..m as u32).map(|c| chutes.is_open(c)));
-    let mut records = Vec::new();
-    let mut current = vec![0usize; n_a];
-    tasks.start_pass(&mut rng);
-    {
-        let mut ctx = Assignment {
-            fleet: &mut fleet,
-            chutes: &mut chutes,
-            planner: &mut planner,
-            rng: &mut rng,
-        };
-        for (i, cur) in current.iter_mut().enumerate() {
-            let on_ws = floor.grid().kind(ctx.fleet.pos[i]) == CellKind::Workstation;
-            tasks.assign(i, on_ws, 0, &mut ctx);
-            *cur = records.len();
-            records.push(record(problem, ctx.fleet, i, 0));
-        }
-    }
-    let mut priority = Priority::new(&fleet);
-    let mut arrived: Vec<u32> = Vec::new();
-    // steps: the simulator's `Simulation::step`
+    chute_open.extend((0..m as u32).map(|c| sim.chutes.is_open(c)));
+    let mut records: Vec<TaskRecord> = (0..n_a)
+        .map(|i| record(problem, &sim.fleet, i, 0))
+        .collect();
+    // each robot's current task: its index in `records`
+    let mut current: Vec<usize> = (0..n_a).collect();
+    let mut renewed = Vec::new();
     for t in 0..horizon {
-        priority.sort(&fleet);
-        planner.plan(priority.order());
-        arrived.clear();
-        let tables = floor.tables();
-        planner.apply(&mut fleet.pos, &mut fleet.key[..], tables, &mut arrived);
-        positions.extend_from_slice(&fleet.pos);
-        tasks.complete(&arrived, &fleet, &mut chutes);
-        chutes.update(t, horizon, &mut rng);
-        chute_open.extend((0..m as u32).map(|c| chutes.is_open(c)));
-        for &i in &arrived {
+        sim.advance(t, &mut rng)?;
+        chute_open.extend((0..m as u32).map(|c| sim.chutes.is_open(c)));
+        renewed.clone_from(&sim.arrived); // in index order, the order the new tasks are given in
+        for &i in &renewed {
             records[current[i as usize]].finished = Some(t + 1);
         }
-        let mut ctx = Assignment {
-            fleet: &mut fleet,
-            chutes: &mut chutes,
-            planner: &mut planner,
-            rng: &mut rng,
-        };
-        tasks.renew(&arrived, t + 1, &mut ctx);
-        for &i in &arrived {
+        sim.renew(t, &mut rng);
+        for &i in &renewed {
             current[i as usize] = records.len();
-            records.push(record(problem, ctx.fleet, i as usize, t + 1));
+            records.push(record(problem, &sim.fleet, i as usize, t + 1));
         }
-        priority.requeue(&mut arrived, &fleet, |i| planner.position(i as usize));
     }
-    let finished = tasks.finished;
-    let outcome = SimOutcome {
-        horizon,
-        pickups: finished.pickups,
-        sorted: finished.sorted,
-        recirculated: finished.recirculated,
-        closures: chutes.closures,
-        closed_chute_steps: chutes.closed_steps,
-        visits: None,
-        positions: None,
-        usage: None,
-    };
+    let mut outcome = sim.finish();
+    let positions = outcome.positions.take().unwrap_or_default();
     Ok(Trace {
         positions,
         chute_open,
@@ -205,6 +145,7 @@ mod tests {
     use super::*;
     use crate::config::SimConfig;
     use crate::generator::small_spec;
+    use crate::grid::CellKind;
     use crate::rng::sim_rng;
     use crate::sim::{simulate, SimOptions};
     use std::sync::Arc;
