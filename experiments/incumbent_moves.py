@@ -9,6 +9,9 @@ Given a run folder (its ``best.npy``), this script simulates, with fresh master 
   chutes alone.
 - ``directed``: one chute of the largest three destinations (the one with the fewest drops) given to each of
   the six destinations that send the most packages to recirculation (``record_usage``), 30 simulations each.
+- ``crossover`` (with ``--partners``): children of the incumbent and other runs' incumbents that take the
+  chutes on one side of a row or column cut (at the 25%, 50% and 75% quantiles of the chutes) from one parent
+  and the rest from the other, repaired; 20 simulations each, the parents 40.
 - ``gather``: the chutes of the largest three destinations pulled together (the chute farthest from their
   centroid swaps destinations with the nearest chute of a smaller destination, 1, 3 or 6 times), 20
   simulations each. The closed time of a chute grows with the square of its destination's spread.
@@ -150,19 +153,44 @@ def gather(problem: tmo.Problem, space: SearchSpace, parent: IntArray) -> dict[s
     }
 
 
+def crossover(problem: tmo.Problem, space: SearchSpace, parents: list[IntArray]) -> dict[str, Any]:
+    fl = problem.floor
+    pos = np.array([fl.coords(int(c)) for c in fl.chutes], dtype=np.float64)
+    rows, names = [], []
+    for a, pa in enumerate(parents):
+        for b, pb in enumerate(parents):
+            if a == b:
+                continue
+            for axis, coord in (("col", pos[:, 1]), ("row", pos[:, 0])):
+                for q in (0.25, 0.5, 0.75):
+                    child = np.where(coord <= np.quantile(coord, q), pa, pb)
+                    rows.append(space.repair(child[None, :])[0])
+                    names.append(f"{a}|{b} {axis} <= q{q}")
+    base = np.asarray(simulate(problem, np.stack(parents), 40, 0).throughput).mean(axis=1)
+    tp = np.asarray(simulate(problem, np.stack(rows), 20, len(parents)).throughput).mean(axis=1)
+    return {
+        "parents": [float(x) for x in base],
+        "children_minus_best_parent": {k: float(t - base.max()) for k, t in zip(names, tp, strict=True)},
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--setup", type=int, required=True)
     ap.add_argument("--preset", default="published")
     ap.add_argument("--run", type=Path, required=True, help="a run folder with best.npy")
     ap.add_argument("--checks", nargs="+", default=["children", "directed", "gather"])
+    ap.add_argument("--partners", type=Path, nargs="*", default=[], help="run folders for ``crossover``")
     ap.add_argument("--out", type=Path, help="also write the results here (JSON)")
     args = ap.parse_args(argv)
     problem = tmo.Problem.setup(args.setup, args.preset)
     space = SearchSpace.of(problem, delta=1.5, n_threads=None, start=None, max_changes=None)
     parent = np.load(args.run / "best.npy").astype(np.int64)
     checks = {"children": children, "directed": directed, "gather": gather}
-    results = {name: checks[name](problem, space, parent) for name in args.checks}
+    results = {name: checks[name](problem, space, parent) for name in args.checks if name in checks}
+    if "crossover" in args.checks:
+        partners = [np.load(run / "best.npy").astype(np.int64) for run in args.partners]
+        results["crossover"] = crossover(problem, space, [parent, *partners])
     text = json.dumps(results, indent=2)
     print(text)
     if args.out is not None:
