@@ -3,7 +3,7 @@
 //! Integral alpha takes an integer fast path with identical results.
 
 use crate::dist::DistTables;
-use crate::mapping::{Candidate, WsCandidate};
+use crate::mapping::Candidate;
 
 /// Per-target counters and the cost function.
 #[derive(Debug, Clone)]
@@ -87,45 +87,45 @@ impl Assigner {
         Some(c)
     }
 
-    /// The same choice as [`Assigner::drop`] for a robot on a workstation, scanning the candidates in `order`
-    /// (ascending distance from it, see [`crate::mapping::MappingPlan::by_ws`]) and stopping as soon as the
-    /// distance alone exceeds the best cost found, since the congestion term is never negative. Ties still go to
-    /// the first candidate in candidate order.
+    /// The same choice as [`Assigner::drop`], scanning the candidates in `order` (ascending distance from `cell`,
+    /// see [`crate::mapping::MappingPlan::by_ws`]) and stopping as soon as the distance alone exceeds the best cost
+    /// found, since the congestion term is never negative. Ties still go to the first candidate in candidate order.
     pub fn drop_sorted(
         &mut self,
+        tables: &DistTables,
+        cell: u32,
         cands: &[Candidate],
-        order: &[WsCandidate],
+        order: &[u32],
         open: impl Fn(u32) -> bool,
     ) -> Option<Candidate> {
-        let mut best_k = u16::MAX;
+        let row = tables.row(cell);
+        let mut best_k = u32::MAX;
         if let Some(a) = self.alpha_int {
             let mut best_cost = u64::MAX;
-            for e in order {
-                let l = e.dist as u64;
+            for &k in order {
+                let c = cands[k as usize];
+                let l = row[c.target as usize] as u64;
                 if l > best_cost {
                     break;
                 }
-                let cost = l + a * self.n_r[e.target as usize] as u64;
-                if (cost < best_cost || (cost == best_cost && e.k < best_k))
-                    && open(cands[e.k as usize].chute)
-                {
+                let cost = l + a * self.n_r[c.target as usize] as u64;
+                if (cost < best_cost || (cost == best_cost && k < best_k)) && open(c.chute) {
                     best_cost = cost;
-                    best_k = e.k;
+                    best_k = k;
                 }
             }
         } else {
             let mut best_cost = f64::INFINITY;
-            for e in order {
-                let l = e.dist as f64;
+            for &k in order {
+                let c = cands[k as usize];
+                let l = row[c.target as usize] as f64;
                 if l > best_cost {
                     break;
                 }
-                let cost = l + self.alpha * self.n_r[e.target as usize] as f64;
-                if (cost < best_cost || (cost == best_cost && e.k < best_k))
-                    && open(cands[e.k as usize].chute)
-                {
+                let cost = l + self.alpha * self.n_r[c.target as usize] as f64;
+                if (cost < best_cost || (cost == best_cost && k < best_k)) && open(c.chute) {
                     best_cost = cost;
-                    best_k = e.k;
+                    best_k = k;
                 }
             }
         }

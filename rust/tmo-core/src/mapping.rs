@@ -185,19 +185,6 @@ pub struct Candidate {
     pub chute: u32,
 }
 
-/// One drop candidate seen from a workstation: its path length from there, its index among its destination's
-/// candidates, and its target (so that a drop's scan reads one entry per candidate, in order).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(C, align(8))]
-pub struct WsCandidate {
-    /// Path length from the workstation to the candidate's endpoint.
-    pub dist: u16,
-    /// Index of the candidate within its destination's candidates.
-    pub k: u16,
-    /// Target index of the endpoint.
-    pub target: u32,
-}
-
 /// The tables the simulator derives from one valid mapping.
 #[derive(Debug, Clone)]
 pub struct MappingPlan {
@@ -210,11 +197,11 @@ pub struct MappingPlan {
     pub cand_start: Vec<u32>,
     /// Spread x_d of each destination: mean Euclidean distance of its chutes from their centroid.
     pub spread: Vec<f64>,
-    /// For each workstation w, every destination's candidates sorted by the path length from w (stable, so ties
-    /// keep candidate order): `by_ws[w * candidates.len() + cand_start[d] + k]` is the k-th nearest candidate of
-    /// destination d. Drops are always assigned at a workstation, so target assignment can stop scanning once the
-    /// distance alone exceeds the best cost found.
-    pub by_ws: Vec<WsCandidate>,
+    /// For each workstation w, a permutation of every destination's candidates sorted by the path length from w
+    /// (stable, so ties keep candidate order): `by_ws[w * candidates.len() + cand_start[d] + k]` is the index
+    /// (within destination d's candidates) of the k-th nearest one. Drops are always assigned at a workstation,
+    /// so target assignment can stop scanning once the distance alone exceeds the best cost found.
+    pub by_ws: Vec<u32>,
 }
 
 impl MappingPlan {
@@ -243,20 +230,9 @@ impl MappingPlan {
         for &w in floor.workstations() {
             for seg in cand_start.windows(2) {
                 let own = &candidates[seg[0] as usize..seg[1] as usize];
-                let mut seen: Vec<WsCandidate> = own
-                    .iter()
-                    .enumerate()
-                    .map(|(k, c)| WsCandidate {
-                        dist: tables.dist(c.target, w),
-                        k: u16::try_from(k)
-                            .ok()
-                            .filter(|&k| k < u16::MAX)
-                            .expect("fewer than 2^16 - 1 candidates per destination"),
-                        target: c.target,
-                    })
-                    .collect();
-                seen.sort_by_key(|e| e.dist);
-                by_ws.extend_from_slice(&seen);
+                let mut idx: Vec<u32> = (0..own.len() as u32).collect();
+                idx.sort_by_key(|&k| tables.dist(own[k as usize].target, w));
+                by_ws.extend_from_slice(&idx);
             }
         }
         MappingPlan {
@@ -276,11 +252,7 @@ impl MappingPlan {
 
     /// Destination `d`'s candidates and their order by distance from workstation number `w` (see `by_ws`).
     #[inline]
-    pub fn candidates_from_workstation(
-        &self,
-        d: usize,
-        w: usize,
-    ) -> (&[Candidate], &[WsCandidate]) {
+    pub fn candidates_from_workstation(&self, d: usize, w: usize) -> (&[Candidate], &[u32]) {
         let (a, b) = (self.cand_start[d] as usize, self.cand_start[d + 1] as usize);
         let base = w * self.candidates.len();
         (&self.candidates[a..b], &self.by_ws[base + a..base + b])

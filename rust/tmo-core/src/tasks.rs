@@ -161,7 +161,7 @@ impl<'a> Tasks<'a> {
         let (cands, by_dist) = self.plan.candidates_from_workstation(d as usize, ws);
         if let Some(c) = self
             .assigner
-            .drop_sorted(cands, by_dist, |c| chutes.is_open(c))
+            .drop_sorted(self.tables, v, cands, by_dist, |c| chutes.is_open(c))
         {
             return c;
         }
@@ -172,7 +172,7 @@ impl<'a> Tasks<'a> {
             .plan
             .candidates_from_workstation(self.recirc_dest as usize, ws);
         self.assigner
-            .drop_sorted(cands, by_dist, |_| true)
+            .drop_sorted(self.tables, v, cands, by_dist, |_| true)
             .expect("a valid mapping gives recirculation a chute")
     }
 
