@@ -19,7 +19,7 @@ import numpy.typing as npt
 
 from tmo._core import Floor, Problem, SimConfig, load_floor
 from tmo.errors import Interrupted, MappingError, TmoError, TmoIOError
-from tmo.evaluate import evaluate_batch
+from tmo.evaluate import BatchResult, evaluate_batch
 from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
 from tmo.parallel import dask_executor
@@ -282,25 +282,29 @@ def floor_named(name: str) -> Floor:
     )
 
 
-def evaluate_and_print(
+def timed_evaluation(
     m: Mapping,
     sims: int,
     seed: int,
     threads: int | None,
     check_plan: bool = False,
     objective: str = "mean",
-) -> None:
-    """Simulates ``m`` and prints mean ± standard error of throughput and recirculation.
+) -> tuple[BatchResult, float]:
+    """Simulates ``m`` ``sims`` times; returns the result and the seconds it took.
 
-    With volume scenarios the throughput is ``objective`` over them, and each scenario's mean is printed too.
+    With volume scenarios the throughput is ``objective`` over them (``mean``, ``worst`` or ``cvar:A``).
     """
     t0 = time.perf_counter()
     res = evaluate_batch(
         [m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan, objective=objective
     )
-    dt = time.perf_counter() - t0
+    return res, time.perf_counter() - t0
+
+
+def print_evaluation(res: BatchResult, seconds: float) -> None:
+    """Prints mean ± standard error of throughput and recirculation (with scenarios, each one's mean too)."""
     click.echo(res.summary())
-    click.echo(f"{sims} simulations in {dt:.2f} s ({dt / sims:.3f} s each)")
+    click.echo(f"{res.n_sims} simulations in {seconds:.2f} s ({seconds / res.n_sims:.3f} s each)")
 
 
 def sims_option(default: int = 5) -> Callable[[F], F]:

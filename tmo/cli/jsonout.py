@@ -7,15 +7,13 @@ left out), so that ``tmo evaluate --json | jq .throughput.mean`` works. The fiel
 from __future__ import annotations
 
 import json
-import time
 from typing import Any
 
 import click
 import numpy as np
 
 from tmo._core import Problem
-from tmo.evaluate import evaluate_batch
-from tmo.mapping import Mapping
+from tmo.evaluate import BatchResult
 
 __all__ = ["emit", "evaluation", "json_option", "problem_fields"]
 
@@ -35,23 +33,8 @@ def problem_fields(problem: Problem) -> dict[str, Any]:
     }
 
 
-def evaluation(
-    m: Mapping,
-    sims: int,
-    seed: int,
-    threads: int | None,
-    check_plan: bool = False,
-    objective: str = "mean",
-) -> dict[str, Any]:
-    """Simulates ``m`` and returns its evaluation as JSON fields.
-
-    Args:
-        m: The mapping.
-        sims: Simulations.
-        seed: Master seed.
-        threads: Worker threads.
-        check_plan: Check every step with the plan validator.
-        objective: How a problem's volume scenarios combine (``mean``, ``worst`` or ``cvar:A``).
+def evaluation(res: BatchResult, seconds: float) -> dict[str, Any]:
+    """The evaluation of one mapping (``res`` of a batch of one) as JSON fields.
 
     Returns:
         ``{"n_sims", "seed", "seconds", "throughput": {"mean", "sem", "per_sim"},
@@ -59,11 +42,7 @@ def evaluation(
         ``"objective"`` and ``"scenarios": {name: mean throughput}`` (the counts are then the objective's
         weighted means, floats).
     """
-    t0 = time.perf_counter()
-    res = evaluate_batch(
-        [m], n_sims=sims, seed=seed, n_threads=threads, check_plan=check_plan, objective=objective
-    )
-    out: dict[str, Any] = {"n_sims": sims, "seed": seed, "seconds": time.perf_counter() - t0}
+    out: dict[str, Any] = {"n_sims": res.n_sims, "seed": res.seed, "seconds": seconds}
     for metric in ("throughput", "recirculation_rate"):
         out[metric] = {
             "mean": float(res.mean(metric)[0]),

@@ -20,15 +20,16 @@ from tmo._core import Floor, Problem
 from tmo.cli.common import (
     GREEDY,
     ProblemChoice,
-    evaluate_and_print,
     floor_named,
     matplotlib_and_plots,
+    print_evaluation,
     problem_options,
     run_command,
     save_figure,
     seed_option,
     sims_option,
     threads_option,
+    timed_evaluation,
 )
 from tmo.cli.compare import compare
 from tmo.cli.jsonout import emit, evaluation, json_option, problem_fields
@@ -155,14 +156,13 @@ def evaluate(
     objective = objective or "mean"
     m = Mapping.load(mapping, problem) if mapping is not None else random_valid(problem, seed=seed)
     what = str(mapping) if mapping is not None else f"a random valid mapping (seed {seed})"
+    if not as_json:
+        click.echo(f"{problem!r}\nevaluating {what} with {sims} simulations ...")
+    res, seconds = timed_evaluation(m, sims, seed, threads, check_plan, objective)
     if as_json:
-        emit(
-            {"problem": problem_fields(problem), "mapping": what}
-            | evaluation(m, sims, seed, threads, check_plan, objective)
-        )
-        return
-    click.echo(f"{problem!r}\nevaluating {what} with {sims} simulations ...")
-    evaluate_and_print(m, sims, seed, threads, check_plan, objective)
+        emit({"problem": problem_fields(problem), "mapping": what} | evaluation(res, seconds))
+    else:
+        print_evaluation(res, seconds)
 
 
 @cli.command()
@@ -206,11 +206,11 @@ def greedy(
     if as_json:
         payload: dict[str, object] = {"problem": problem_fields(problem), "method": method, "out": str(out)}
         payload["theta"] = [int(x) for x in m.theta]
-        emit(payload if no_eval else payload | evaluation(m, sims, seed, threads))
+        emit(payload if no_eval else payload | evaluation(*timed_evaluation(m, sims, seed, threads)))
         return
     click.echo(f"{problem!r}\nwrote the {method} mapping to {out}")
     if not no_eval:
-        evaluate_and_print(m, sims, seed, threads)
+        print_evaluation(*timed_evaluation(m, sims, seed, threads))
 
 
 def _load_theta(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
