@@ -247,44 +247,43 @@ def evaluate_batch(
     """
     thetas, prob = _as_thetas(mappings, problem)
     _check_options(n_sims, n_threads, seed, index_offset)
-    if prob.scenarios:
-        return _evaluate_scenarios(
-            thetas,
-            prob,
-            objective if isinstance(objective, Objective) else Objective.parse(objective),
-            n_sims=n_sims,
-            seed=seed,
-            n_threads=n_threads,
-            index_offset=index_offset,
-            check_plan=check_plan,
-            record_usage=record_usage,
-            executor=executor,
-            chunk_size=chunk_size,
-            recorded=record_visits or record_positions,
-        )
     flags = {
         "record_visits": record_visits,
         "record_positions": record_positions,
         "check_plan": check_plan,
         "record_usage": record_usage,
     }
-    if executor is not None:
-        raw = run_chunks(
-            executor,
-            prob,
-            thetas,
-            n_sims=n_sims,
-            seed=seed,
-            index_offset=index_offset,
-            n_threads=n_threads,
-            flags=flags,
-            chunk_size=chunk_size,
+
+    def simulate(p: Problem) -> BatchResult:
+        """The batch on one volume profile."""
+        if executor is not None:
+            raw = run_chunks(
+                executor,
+                p,
+                thetas,
+                n_sims=n_sims,
+                seed=seed,
+                index_offset=index_offset,
+                n_threads=n_threads,
+                flags=flags,
+                chunk_size=chunk_size,
+            )
+        else:
+            raw = _core.evaluate_batch(
+                p, thetas, n_sims=n_sims, seed=seed, n_threads=n_threads, index_offset=index_offset, **flags
+            )
+        return BatchResult(**raw, horizon=p.horizon, seed=seed)  # type: ignore[arg-type]
+
+    if not prob.scenarios:
+        return simulate(prob)
+    combine = objective if isinstance(objective, Objective) else Objective.parse(objective)
+    if record_visits or record_positions:
+        raise ConfigError(
+            "visits and positions are recorded for one volume profile at a time; evaluate "
+            "problem.scenario_problem(k) for scenario k"
         )
-    else:
-        raw = _core.evaluate_batch(
-            prob, thetas, n_sims=n_sims, seed=seed, n_threads=n_threads, index_offset=index_offset, **flags
-        )
-    return BatchResult(**raw, horizon=prob.horizon, seed=seed)  # type: ignore[arg-type]
+    parts = tuple(simulate(prob.scenario_problem(k)) for k in range(len(prob.scenarios)))
+    return _combine_scenarios(prob, combine, parts)
 
 
 _COMBINED = (
@@ -310,18 +309,8 @@ def _check_options(n_sims: int, n_threads: int | None, seed: int, index_offset: 
             raise ConfigError(f"invalid parameter {name} = {value}: use an integer in 0 <= {name} < 2**64")
 
 
-def _evaluate_scenarios(
-    thetas: IntArray, prob: Problem, objective: Objective, *, recorded: bool, **options: Any
-) -> BatchResult:
-    """Every scenario on the same streams, combined by ``objective`` (see :class:`BatchResult`)."""
-    if recorded:
-        raise ConfigError(
-            "visits and positions are recorded for one volume profile at a time; evaluate "
-            "problem.scenario_problem(k) for scenario k"
-        )
-    parts = tuple(
-        evaluate_batch(thetas, prob.scenario_problem(k), **options) for k in range(len(prob.scenarios))
-    )
+def _combine_scenarios(prob: Problem, objective: Objective, parts: tuple[BatchResult, ...]) -> BatchResult:
+    """The results of every scenario (same streams) combined by ``objective`` (see :class:`BatchResult`)."""
     names = tuple(name for name, _, _ in prob.scenarios)
     p = np.array([q for _, q, _ in prob.scenarios], dtype=np.float64)
     x = np.stack([r.throughput for r in parts], axis=1)
