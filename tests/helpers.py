@@ -31,6 +31,17 @@ FOUR = ["T@@T", "@ee@", "TwTT"]
 #: Three chutes with dead-end endpoints 1 (chute 0), 5 (chute 1) and 10 (chute 2); workstation 3.
 DEAD_END = ["@e.w.e@", "TTTeTTT", "TTT@TTT"]
 
+#: The operations tests' case: the small floor with N = 4 destinations, 20 robots and T = 100, chutes 0 and 5
+#: out of service and chutes 10 and 30 pinned to destinations 2 and 1 (``RULES_PROBLEM``; ``RULES_BARE``
+#: without the rules). Today's mapping ``RULES_START`` is the bare problem's min-dist mapping: the rules force
+#: 4 changes on it.
+RULES_N = 4
+RULES_DISABLED = [0, 5]
+RULES_PINNED = {10: 2, 30: 1}
+RULES_BARE = tmo.Problem(tmo.Floor.small(), RULES_N, 20, 100)
+RULES_PROBLEM = RULES_BARE.replace(disabled=RULES_DISABLED, pinned=RULES_PINNED)
+RULES_START = tmo.mapping.min_dist(RULES_BARE).theta
+
 
 def sim(mappings: Any, problem: tmo.Problem | None = None, **kwargs: Any) -> tmo.BatchResult:
     """`tmo.evaluate_batch` with the plan validator on every step (every simulated test goes through here)."""

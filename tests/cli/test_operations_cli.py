@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 
 import tmo
+from tests.helpers import RULES_BARE as BARE
+from tests.helpers import RULES_DISABLED as DISABLED
+from tests.helpers import RULES_N as N
+from tests.helpers import RULES_PINNED as PINNED
+from tests.helpers import RULES_PROBLEM as RULES
+from tests.helpers import RULES_START as START
 from tmo.compare import compare
 from tmo.operations.work_order import COLUMNS
 
-N = 4
-DISABLED = [0, 5]
-PINNED = {10: 2, 30: 1}
-BARE = tmo.Problem(tmo.Floor.small(), N, 20, 100)
-RULES = BARE.replace(disabled=DISABLED, pinned=PINNED)
-START = tmo.mapping.min_dist(BARE).theta
 #: The problem options of every command here (the small floor).
 SMALL = ("--destinations", str(N), "--agents", "20", "--horizon", "100", "--threads", "2")
 SCENARIOS = "destination,weekday,peak\nprobability,3,1\n0,5,1\n1,3,1\n2,2,6\n3,1,1\n"

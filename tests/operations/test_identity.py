@@ -12,15 +12,14 @@ import numpy as np
 import pytest
 
 import tmo
+from tests.helpers import RULES_BARE as BARE
+from tests.helpers import RULES_PROBLEM, RULES_START
 from tmo.optim.checkpoint import RESULT_NEUTRAL, identity_hash, run_identity
 from tmo.optim.config import OPERATIONS_DEFAULTS
 from tmo.optim.session import Session
 
-BARE = tmo.Problem(tmo.Floor.small(), 4, 20, 100)
-RULES = BARE.replace(
-    disabled=[0, 5], pinned={10: 2, 30: 1}, scenarios=[("a", 1, [3, 2, 1, 1]), ("b", 1, [1, 1, 3, 1])]
-)
-START = tuple(int(x) for x in tmo.mapping.min_dist(BARE).theta)
+RULES = RULES_PROBLEM.replace(scenarios=[("a", 1, [3, 2, 1, 1]), ("b", 1, [1, 1, 3, 1])])
+START = tuple(int(x) for x in RULES_START)
 TINY = {"lam": 4, "n_start": 4, "n_promote": 1, "n_sims": 1, "seed": 5}
 OPS = ("start", "max_changes", "objective")
 #: Of the runs with rules (their two scenarios double the cost of every simulation).

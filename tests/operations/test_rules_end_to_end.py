@@ -14,19 +14,18 @@ import numpy as np
 import pytest
 
 import tmo
+from tests.helpers import RULES_DISABLED as DISABLED
+from tests.helpers import RULES_N as N
+from tests.helpers import RULES_PINNED as PINNED
+from tests.helpers import RULES_PROBLEM as PROBLEM
+from tests.helpers import RULES_START as START
 from tmo.optim.session import Session
 from tmo.optim.space import SearchSpace
 
-N = 4
-DISABLED = [0, 5]
-PINNED = {10: 2, 30: 1}
 #: The changes the rules force on START: both disabled chutes and both pins.
 FORCED = 4
 K = FORCED + 3
 
-BARE = tmo.Problem(tmo.Floor.small(), N, 20, 100)
-PROBLEM = BARE.replace(disabled=DISABLED, pinned=PINNED)
-START = tmo.mapping.min_dist(BARE).theta
 START_T = tuple(int(x) for x in START)
 
 

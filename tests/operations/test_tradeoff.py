@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 import tmo
+from tests.helpers import RULES_PROBLEM as PROBLEM
+from tests.helpers import RULES_START as START
 from tmo.operations.tradeoff import RESCORE_SEED, TradeoffPoint, tradeoff
 
-BARE = tmo.Problem(tmo.Floor.small(), 4, 20, 100)
-PROBLEM = BARE.replace(disabled=[0, 5], pinned={10: 2, 30: 1})
-START = tmo.mapping.min_dist(BARE).theta
 #: Today's mapping, already meeting the rules.
 TODAY = tmo.mapping.repair_array(START, PROBLEM, center=START, max_changes=4)
 TINY = {"budget": 3000, "lam": 4, "n_start": 4, "n_promote": 1, "n_sims": 1, "seed": 1}

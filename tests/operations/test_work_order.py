@@ -9,14 +9,13 @@ import numpy as np
 import pytest
 
 import tmo
+from tests.helpers import RULES_BARE as BARE
+from tests.helpers import RULES_DISABLED as DISABLED
+from tests.helpers import RULES_PINNED as PINNED
+from tests.helpers import RULES_PROBLEM as PROBLEM
+from tests.helpers import RULES_START as START
 from tmo.operations.work_order import COLUMNS, Change, changed_chutes, work_order, write_work_order
 
-N = 4
-DISABLED = [0, 5]
-PINNED = {10: 2, 30: 1}
-BARE = tmo.Problem(tmo.Floor.small(), N, 20, 100)
-PROBLEM = BARE.replace(disabled=DISABLED, pinned=PINNED)
-START = tmo.mapping.min_dist(BARE).theta
 #: START repaired onto the rules: only the 4 forced changes.
 FIRST = tmo.mapping.repair_array(START, PROBLEM, center=START, max_changes=4)
 
