@@ -25,6 +25,8 @@ from tmo.operations.work_order import COLUMNS
 #: The problem options of every command here (the small floor).
 SMALL = ("--destinations", str(N), "--agents", "20", "--horizon", "100", "--threads", "2")
 SCENARIOS = "destination,weekday,peak\nprobability,3,1\n0,5,1\n1,3,1\n2,2,6\n3,1,1\n"
+#: The problem that --scenarios SCENARIOS gives on the small floor.
+SCENARIO_PROBLEM = BARE.replace(scenarios=[("weekday", 3, [5, 3, 2, 1]), ("peak", 1, [1, 1, 6, 1])])
 
 
 def tmo_cli(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
@@ -168,7 +170,6 @@ def test_tradeoff_json(files: dict[str, Path], tmp_path: Path) -> None:
 
 
 def test_compare_on_a_scenario_problem(files: dict[str, Path], tmp_path: Path) -> None:
-    problem = BARE.replace(scenarios=[("weekday", 3, [5, 3, 2, 1]), ("peak", 1, [1, 1, 6, 1])])
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     tmo.Mapping(START, BARE).save(a)
     other = tmo.mapping.random_valid(BARE, seed=3)
@@ -180,18 +181,17 @@ def test_compare_on_a_scenario_problem(files: dict[str, Path], tmp_path: Path) -
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert [m["file"] for m in data["mappings"]] == [str(a), str(b)]
-    want = compare([START, other.theta], problem, n_sims=3, seed=4, objective="worst")
+    want = compare([START, other.theta], SCENARIO_PROBLEM, n_sims=3, seed=4, objective="worst")
     assert data["mappings"][1]["diff_mean"] == pytest.approx(want.diff_mean[1], abs=1e-12)
     # the text table runs too, and the objective changes the numbers
     text = tmo_cli(tmp_path, "compare", str(a), str(b), "--scenarios", str(files["scenarios"]), "--sims", "3",
                    *SMALL)  # fmt: skip
     assert text.returncode == 0, text.stderr
-    mean = compare([START, other.theta], problem, n_sims=3, seed=0, objective="mean")
+    mean = compare([START, other.theta], SCENARIO_PROBLEM, n_sims=3, seed=0, objective="mean")
     assert mean.diff_mean[1] != want.diff_mean[1]
 
 
 def test_evaluate_with_an_objective_over_scenarios(files: dict[str, Path], tmp_path: Path) -> None:
-    problem = BARE.replace(scenarios=[("weekday", 3, [5, 3, 2, 1]), ("peak", 1, [1, 1, 6, 1])])
     today = tmp_path / "today.json"
     tmo.Mapping(START, BARE).save(today)
     got = {}
@@ -202,7 +202,7 @@ def test_evaluate_with_an_objective_over_scenarios(files: dict[str, Path], tmp_p
         )  # fmt: skip
         assert out.returncode == 0, out.stderr
         got[objective] = json.loads(out.stdout)
-        want = tmo.evaluate_batch([START], problem, n_sims=3, seed=2, objective=objective)
+        want = tmo.evaluate_batch([START], SCENARIO_PROBLEM, n_sims=3, seed=2, objective=objective)
         assert got[objective]["objective"] == objective
         assert got[objective]["throughput"]["mean"] == pytest.approx(float(want.mean()[0]), abs=1e-12)
     # the worst scenario of each simulation is below the scenarios' mean
