@@ -314,6 +314,22 @@ def sims_option(default: int = 5) -> Callable[[F], F]:
     )
 
 
+#: ``--objective`` of the commands that optimise or evaluate (not ``compare``, which always has one).
+objective_option = click.option(
+    "--objective",
+    help="With --scenarios: mean, worst or cvar:A (0 < A <= 1) over the volume scenarios.  [default: mean]",
+)
+
+
+def checked_objective(problem: Problem, objective: str | None) -> str | None:
+    """``--objective`` as given; a :class:`click.UsageError` for a problem without volume scenarios."""
+    if objective is not None and not problem.scenarios:
+        raise click.UsageError(
+            "--objective combines volume scenarios: give --scenarios (or a problem with them)"
+        )
+    return objective
+
+
 seed_option = click.option(
     "--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Master seed."
 )

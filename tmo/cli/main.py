@@ -20,8 +20,10 @@ from tmo._core import Floor, Problem
 from tmo.cli.common import (
     GREEDY,
     ProblemChoice,
+    checked_objective,
     floor_named,
     matplotlib_and_plots,
+    objective_option,
     print_evaluation,
     problem_options,
     run_command,
@@ -128,10 +130,7 @@ def _plot_floor(fl: Floor, out: Path, *, bare: bool = False) -> None:
 @click.option(
     "--check-plan", is_flag=True, help="Check every step with the plan validator (slower; for debugging)."
 )
-@click.option(
-    "--objective",
-    help="With --scenarios: mean, worst or cvar:A (0 < A <= 1) over the volume scenarios.  [default: mean]",
-)
+@objective_option
 @json_option
 def evaluate(
     mapping: Path | None,
@@ -149,11 +148,7 @@ def evaluate(
     volume scenarios, the objective over them (--objective) and each scenario's mean throughput.
     """
     problem = choice.build()
-    if objective is not None and not problem.scenarios:
-        raise click.UsageError(
-            "--objective combines volume scenarios: give --scenarios (or a problem with them)"
-        )
-    objective = objective or "mean"
+    objective = checked_objective(problem, objective) or "mean"
     m = Mapping.load(mapping, problem) if mapping is not None else random_valid(problem, seed=seed)
     what = str(mapping) if mapping is not None else f"a random valid mapping (seed {seed})"
     if not as_json:

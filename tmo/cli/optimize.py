@@ -22,8 +22,10 @@ from tmo.cli.common import (
     METHODS,
     STUDY,
     ProblemChoice,
+    checked_objective,
     load_current,
     matplotlib_and_plots,
+    objective_option,
     open_executor,
     problem_file_given,
     problem_options,
@@ -97,10 +99,7 @@ RUN_OPTIONS = (
     type=click.IntRange(min=0),
     help="With --from: every candidate stays within this many changed chutes of today's mapping.",
 )
-@click.option(
-    "--objective",
-    help="With --scenarios: mean, worst or cvar:A (0 < A <= 1) over the volume scenarios.  [default: mean]",
-)
+@objective_option
 @click.option(
     "--work-order-sims",
     default=10,
@@ -240,11 +239,7 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[
 def _operations(problem: Problem, p: dict[str, Any]) -> dict[str, Any]:
     """The config fields of --from, --max-changes and --objective."""
     fields: dict[str, Any] = {}
-    if p["objective"] is not None:
-        if not problem.scenarios:
-            raise click.UsageError(
-                "--objective combines volume scenarios: give --scenarios (or a problem with them)"
-            )
+    if checked_objective(problem, p["objective"]) is not None:
         fields["objective"] = p["objective"]
     if p["start_file"] is not None:
         fields["start"] = tuple(int(x) for x in load_current(p["start_file"], problem))

@@ -16,8 +16,10 @@ from tmo.cli.common import (
     METHODS,
     STUDY,
     ProblemChoice,
+    checked_objective,
     load_current,
     matplotlib_and_plots,
+    objective_option,
     problem_options,
     save_figure,
     threads_option,
@@ -72,7 +74,7 @@ def _budgets(_ctx: click.Context, _param: click.Parameter, value: tuple[str, ...
 )
 @click.option("--sims", type=click.IntRange(min=1), help="Simulations per evaluated mapping (default 3/5).")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Optimiser seed.")
-@click.option("--objective", help="With --scenarios: mean, worst or cvar:A.  [default: mean]")
+@objective_option
 @click.option(
     "--rescore-sims",
     default=20,
@@ -117,9 +119,7 @@ def tradeoff(**o: Any) -> None:
     else:
         config["n_evals"] = evals
         config["greedy_init"] = method == "ea-greedy"
-    if o["objective"] is not None:
-        if not problem.scenarios:
-            raise click.UsageError("--objective combines volume scenarios: give --scenarios")
+    if checked_objective(problem, o["objective"]) is not None:
         config["objective"] = o["objective"]
     kind = "ea" if method == "ea-greedy" else method
     stream = sys.stderr if o["as_json"] else sys.stdout
