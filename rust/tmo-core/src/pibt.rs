@@ -106,7 +106,13 @@ const fn cand_table() -> [CandOrder; 256] {
 /// and traversable-neighbour mask in one byte.
 #[inline]
 pub fn cand_index(tables: &DistTables, t: u32, cell: u32) -> u8 {
-    tables.closer_mask(t, cell) | (tables.trav_mask(cell) << 4)
+    cand_index_at(tables, tables.closer_row(t), cell)
+}
+
+/// [`cand_index`] of the target whose [`DistTables::closer_row`] is `row`.
+#[inline]
+fn cand_index_at(tables: &DistTables, row: usize, cell: u32) -> u8 {
+    tables.closer_at(row, cell) | (tables.trav_mask(cell) << 4)
 }
 
 /// What the planner keeps of one robot, together in 8 bytes: the kernel and [`Pibt::apply`] read a robot's fields
@@ -349,7 +355,7 @@ impl Pibt {
             // branch-free: a robot that stays has delta 0 and keeps its candidate order
             r.from = u;
             r.to = NO_CELL;
-            r.cand = tables.closer_at(row, u as u32) | (tables.trav_mask(u as u32) << 4);
+            r.cand = cand_index_at(tables, row, u as u32);
             *k = key_moved(*k, r.delta);
             *p = u as u32;
             self.occ_now[v as usize] = EMPTY;

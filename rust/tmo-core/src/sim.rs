@@ -118,13 +118,12 @@ pub(crate) struct Simulation<'a> {
     pub(crate) fleet: Fleet,
     priority: Priority,
     planner: &'a mut Pibt,
-    /// The task manager.
-    pub(crate) tasks: Tasks<'a>,
+    tasks: Tasks<'a>,
     /// The chutes.
     pub(crate) chutes: Chutes,
     recorder: Recorder,
-    /// Robots that reached their goals in the current step, in index order (set by [`Simulation::advance`]; after
-    /// [`Simulation::renew`], the robots with new tasks).
+    /// Robots that reached their goals in the current step, in index order (set by [`Simulation::advance`];
+    /// [`Simulation::renew`] gives them new tasks in that order and leaves them sorted by their new keys).
     pub(crate) arrived: Vec<u32>,
 }
 
