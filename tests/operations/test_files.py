@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -17,6 +18,14 @@ def write(tmp_path: Path, text: str, name: str = "f.csv", *, bom: bool = False) 
     path = tmp_path / name
     path.write_bytes((b"\xef\xbb\xbf" if bom else b"") + text.encode())
     return path
+
+
+def assert_refused(read: Callable[[Path], object], path: Path, what: str, message: str) -> None:
+    """``read(path)`` raises a ConfigError that names what was read, the file and ``message``."""
+    with pytest.raises(tmo.ConfigError, match=what) as e:
+        read(path)
+    assert message in str(e.value)
+    assert str(path) in str(e.value)
 
 
 # --- disabled chutes ----------------------------------------------------------------------------------------
@@ -48,11 +57,7 @@ def test_disabled_accepts_a_byte_order_mark(tmp_path: Path) -> None:
     ],
 )
 def test_disabled_errors_name_the_file_and_row(tmp_path: Path, text: str, message: str) -> None:
-    path = write(tmp_path, text)
-    with pytest.raises(tmo.ConfigError, match="disabled chutes") as e:
-        read_disabled(path, FLOOR)
-    assert message in str(e.value)
-    assert str(path) in str(e.value)
+    assert_refused(lambda p: read_disabled(p, FLOOR), write(tmp_path, text), "disabled chutes", message)
 
 
 def test_disabled_chute_listed_twice_is_refused(tmp_path: Path) -> None:
@@ -101,11 +106,7 @@ def test_pinned_by_chute_and_by_cell(tmp_path: Path) -> None:
     ],
 )
 def test_pinned_errors_name_the_file_and_row(tmp_path: Path, text: str, message: str) -> None:
-    path = write(tmp_path, text)
-    with pytest.raises(tmo.ConfigError, match="pinned chutes") as e:
-        read_pinned(path, FLOOR)
-    assert message in str(e.value)
-    assert str(path) in str(e.value)
+    assert_refused(lambda p: read_pinned(p, FLOOR), write(tmp_path, text), "pinned chutes", message)
 
 
 def test_pinned_twice_by_index_and_by_cell(tmp_path: Path) -> None:
@@ -172,11 +173,7 @@ def test_scenarios_without_probability_row_are_equally_likely(tmp_path: Path) ->
     ],
 )
 def test_scenario_errors_name_the_file_and_row(tmp_path: Path, text: str, message: str) -> None:
-    path = write(tmp_path, text)
-    with pytest.raises(tmo.ConfigError, match="volume scenarios") as e:
-        read_scenarios(path, 3)
-    assert message in str(e.value)
-    assert str(path) in str(e.value)
+    assert_refused(lambda p: read_scenarios(p, 3), write(tmp_path, text), "volume scenarios", message)
 
 
 def test_problem_file_reads_the_csv_files_relative_to_it(tmp_path: Path) -> None:
