@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import doctest
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 import tmo
+import tmo.optim.session
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE_MAPS = REPO / "tests" / "data" / "reference_maps"
@@ -54,6 +58,30 @@ def fixed_closure(capacity: int, steps: int, **kwargs: Any) -> tmo.SimConfig:
     return tmo.SimConfig(
         chute_capacity=capacity, closed_base=float(steps), closed_coef=0.0, closed_noise_mean=0.0, **kwargs
     )
+
+
+class CrashError(Exception):
+    """The failure that `fail_after` injects by default."""
+
+
+def fail_after(
+    monkeypatch: pytest.MonkeyPatch, calls: int, error: Callable[[], BaseException] = CrashError
+) -> None:
+    """Makes the optimisers' ``evaluate_batch`` raise ``error()`` on every call after the first ``calls``.
+
+    ``monkeypatch.undo()`` restores it (so that the run can be resumed in the same test).
+    """
+    real = tmo.optim.session.evaluate_batch
+    made = 0
+
+    def failing(*args: Any, **kwargs: Any) -> tmo.BatchResult:
+        nonlocal made
+        made += 1
+        if made > calls:
+            raise error()
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tmo.optim.session, "evaluate_batch", failing)
 
 
 #: Eight chutes in one row (cells 18..25), workstations at (0, 0) and (0, 8).

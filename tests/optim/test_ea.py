@@ -22,7 +22,7 @@ import tmo
 import tmo.optim.ea
 import tmo.optim.folder
 import tmo.optim.mutation
-from tests.helpers import REPO, markdown_doctest, run_doctest
+from tests.helpers import REPO, CrashError, fail_after, markdown_doctest, run_doctest
 from tmo.optim.ea import EAConfig, OptimResult, run_ea
 from tmo.optim.mutation import initial_population
 
@@ -252,26 +252,12 @@ def test_config_dict_round_trip() -> None:
         EAConfig.from_dict({**SMALL.to_dict(), "dims": [2, 2]})
 
 
-class CrashError(Exception):
-    pass
-
-
 def test_resume_after_an_exception_equals_an_uninterrupted_run(
     problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     full = run_ea(problem, SMALL, out=tmp_path / "full", progress=False)
-    real = tmo.optim.session.evaluate_batch
     for crash_at in (1, 4):
-        calls = 0
-
-        def flaky(*args: Any, _at: int = crash_at, **kwargs: Any) -> tmo.BatchResult:
-            nonlocal calls
-            calls += 1
-            if calls > _at:
-                raise CrashError
-            return real(*args, **kwargs)
-
-        monkeypatch.setattr(tmo.optim.session, "evaluate_batch", flaky)
+        fail_after(monkeypatch, crash_at)
         run = tmp_path / f"crash{crash_at}"
         with pytest.raises(CrashError):
             run_ea(problem, SMALL, out=run, progress=False)

@@ -21,7 +21,7 @@ import pytest
 import tmo
 import tmo.optim.folder
 import tmo.optim.map_elites as qd
-from tests.helpers import REPO, markdown_doctest, run_doctest
+from tests.helpers import REPO, fail_after, markdown_doctest, run_doctest
 from tmo.optim.map_elites import MapElitesConfig, QDResult, default_ranges, floor_bounds, run_map_elites
 from tmo.optim.mutation import initial_population
 
@@ -211,19 +211,10 @@ class InterruptError(Exception):
 def test_resume_after_an_interruption_equals_uninterrupted(
     problem: tmo.Problem, full_run: QDResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fail_at: int
 ) -> None:
-    real = tmo.optim.session.evaluate_batch
-    calls = {"n": 0}
-
-    def failing(*args: Any, **kwargs: Any) -> tmo.BatchResult:
-        calls["n"] += 1
-        if calls["n"] == fail_at:
-            raise InterruptError
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(tmo.optim.session, "evaluate_batch", failing)
+    fail_after(monkeypatch, fail_at - 1, InterruptError)
     with pytest.raises(InterruptError):
         run_map_elites(problem, CONFIG, out=tmp_path / "r", progress=False)
-    monkeypatch.setattr(tmo.optim.session, "evaluate_batch", real)
+    monkeypatch.undo()
     # interrupted in the first iteration: no checkpoint yet, the resumed run starts over
     assert (tmp_path / "r" / "checkpoint.npz").exists() == (fail_at > 1)
     if fail_at > 1:
@@ -238,10 +229,7 @@ def test_resume_after_an_interruption_equals_uninterrupted(
 def test_resume_of_a_finished_run_evaluates_nothing(
     problem: tmo.Problem, full_run: QDResult, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    def no_eval(*args: Any, **kwargs: Any) -> tmo.BatchResult:
-        raise AssertionError("a finished run was evaluated again")
-
-    monkeypatch.setattr(tmo.optim.session, "evaluate_batch", no_eval)
+    fail_after(monkeypatch, 0, lambda: AssertionError("a finished run was evaluated again"))
     again = run_map_elites(problem, CONFIG, resume=full_run.run_dir, progress=False)
     assert_same_run(again, full_run)
 

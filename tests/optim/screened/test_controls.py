@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import tmo
+from tests.helpers import fail_after
 from tmo.optim.screened.controls import CONTROLS, MIN_DOF, ControlVariate, noise_controls
 from tmo.optim.screened.loop import ScreenedEAConfig, run_screened_ea
 
@@ -130,17 +131,7 @@ def test_screened_ea_with_control_variates_resumes_exactly(
     state = tmo.optim.folder.RunFolder.open(tmp_path / "full").load_checkpoint()
     assert state is not None
     assert state.state["controls"]["dof"] >= MIN_DOF
-    real = tmo.evaluate_batch
-    calls = 0
-
-    def flaky(*args: object, **kwargs: object) -> tmo.BatchResult:
-        nonlocal calls
-        calls += 1
-        if calls > 20:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)  # type: ignore[arg-type]
-
-    monkeypatch.setattr("tmo.optim.session.evaluate_batch", flaky)
+    fail_after(monkeypatch, 20, KeyboardInterrupt)
     with pytest.raises(KeyboardInterrupt):
         run_screened_ea(closing, config, out=tmp_path / "crash", progress=False)
     monkeypatch.undo()

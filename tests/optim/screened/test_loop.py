@@ -16,6 +16,7 @@ import tmo
 import tmo.optim.folder
 import tmo.optim.screened.loop
 import tmo.optim.session
+from tests.helpers import CrashError, fail_after
 from tests.strategies import problems
 from tmo.optim.screened.loop import ScreenedEAConfig, ScreenedResult, run_screened_ea
 from tmo.optim.screened.operators import OPERATORS, Operators
@@ -193,17 +194,7 @@ def test_an_executor_gives_the_same_result(problem: tmo.Problem, tmp_path: Path)
 def test_a_lost_executor_names_the_run_to_resume(
     problem: tmo.Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    real = tmo.optim.session.evaluate_batch
-    calls = 0
-
-    def lost(*args: Any, **kwargs: Any) -> tmo.BatchResult:
-        nonlocal calls
-        calls += 1
-        if calls > 4:
-            raise tmo.errors.ClusterError("the scheduler is gone")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(tmo.optim.session, "evaluate_batch", lost)
+    fail_after(monkeypatch, 4, lambda: tmo.errors.ClusterError("the scheduler is gone"))
     with pytest.raises(tmo.errors.ClusterError, match=r"the scheduler is gone; .*resume"):
         run_screened_ea(problem, SMALL, out=tmp_path / "run", progress=False)
 
@@ -222,10 +213,6 @@ def test_progress_bar_goes_to_stderr(
 # --- resume -------------------------------------------------------------------------------------------------
 
 
-class CrashError(Exception):
-    pass
-
-
 @pytest.mark.parametrize(
     "changes",
     [
@@ -239,18 +226,8 @@ def test_resume_after_an_exception_equals_an_uninterrupted_run(
 ) -> None:
     config = dataclasses.replace(SMALL, **changes)
     full = run_screened_ea(problem, config, out=tmp_path / "full", progress=False)
-    real = tmo.optim.session.evaluate_batch
     for crash_at in (1, 7, 12):
-        calls = 0
-
-        def flaky(*args: Any, _at: int = crash_at, **kwargs: Any) -> tmo.BatchResult:
-            nonlocal calls
-            calls += 1
-            if calls > _at:
-                raise CrashError
-            return real(*args, **kwargs)
-
-        monkeypatch.setattr(tmo.optim.session, "evaluate_batch", flaky)
+        fail_after(monkeypatch, crash_at)
         run = tmp_path / f"crash{crash_at}"
         with pytest.raises(CrashError):
             run_screened_ea(problem, config, out=run, progress=False)
