@@ -102,6 +102,25 @@ def _finished_run(
     return loaded.state, [dict(row) for row in loaded.history]
 
 
+def _run_record(
+    theta: Any,
+    best: float,
+    n_evals: int,
+    elapsed_s: float,
+    config: dict[str, Any],
+    folder: Path,
+    **extra: float | int,
+) -> dict[str, Any]:
+    """What a task reports of an optimisation run: its best mapping and estimate, size, time and folder."""
+    head = {"theta": [int(x) for x in theta], "best_throughput": float(best), "n_evals": int(n_evals)}
+    return head | extra | {"elapsed_s": float(elapsed_s), "config": config, "run_dir": str(folder)}
+
+
+def _elapsed(res: Any) -> float:
+    """The wall time a finished run's history records (0 for a run with no iteration)."""
+    return float(res.history[-1]["elapsed_s"]) if res.history else 0.0
+
+
 def ea_config(setup: Setup, budget: Budget, *, greedy: bool, threads: int | None) -> EAConfig:
     """The EA's configuration: the budget's lambda, N_e and N_eval (by floor size), seed :data:`OPT_SEED`."""
     return EAConfig(
@@ -147,26 +166,14 @@ def ea_run(
     )
     if done is not None and "best_theta" in done[0]:
         state = done[0]
-        return {
-            "theta": [int(x) for x in state["best_theta"]],
-            "best_throughput": float(state["best_throughput"]),
-            "n_evals": int(state["n_evals"]),
-            "elapsed_s": float(state["elapsed_s"]),
-            "config": cfg,
-            "run_dir": str(folder),
-        }
+        return _run_record(
+            state["best_theta"], state["best_throughput"], state["n_evals"], state["elapsed_s"], cfg, folder
+        )
     resume = folder if (folder / "config.json").exists() else None
     res = run_ea(
         problem, config, out=None if resume else folder, resume=resume, progress=progress, executor=executor
     )
-    return {
-        "theta": [int(x) for x in res.best.theta],
-        "best_throughput": float(res.best_throughput),
-        "n_evals": int(res.n_evals),
-        "elapsed_s": float(res.history[-1]["elapsed_s"]) if res.history else 0.0,
-        "config": cfg,
-        "run_dir": str(folder),
-    }
+    return _run_record(res.best.theta, res.best_throughput, res.n_evals, _elapsed(res), cfg, folder)
 
 
 def qd_config(budget: Budget, threads: int | None) -> Any:
@@ -213,30 +220,15 @@ def qd_run(
         state, history = done
         last = history[-1]
         theta = np.load(folder / "best.npy")
-        return {
-            "theta": [int(x) for x in theta],
-            "best_throughput": float(last["best"]),
-            "n_evals": int(state["n_evals"]),
-            "archive_size": int(last["archive_size"]),
-            "coverage": float(last["coverage"]),
-            "elapsed_s": float(state["elapsed_s"]),
-            "config": cfg,
-            "run_dir": str(folder),
-        }
+        archive = {"archive_size": int(last["archive_size"]), "coverage": float(last["coverage"])}
+        return _run_record(theta, last["best"], state["n_evals"], state["elapsed_s"], cfg, folder, **archive)
     resume = folder if (folder / "config.json").exists() else None
     res = run_map_elites(
         problem, config, out=None if resume else folder, resume=resume, progress=progress, executor=executor
     )
-    return {
-        "theta": [int(x) for x in res.best.theta],
-        "best_throughput": float(res.best_throughput),
-        "n_evals": int(res.n_evals),
-        "archive_size": int(res.archive_size),
-        "coverage": float(res.coverage),
-        "elapsed_s": float(res.history[-1]["elapsed_s"]) if res.history else 0.0,
-        "config": cfg,
-        "run_dir": str(folder),
-    }
+    archive = {"archive_size": int(res.archive_size), "coverage": float(res.coverage)}
+    best = res.best_throughput
+    return _run_record(res.best.theta, best, res.n_evals, _elapsed(res), cfg, folder, **archive)
 
 
 def qd_summary(folder: Path) -> dict[str, Any]:
