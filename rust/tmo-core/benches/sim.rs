@@ -5,7 +5,11 @@
 use std::hint::black_box;
 use std::sync::Arc;
 
+#[path = "../tests/common/mappings.rs"]
+mod mappings;
+
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use mappings::sampled_theta;
 use rand::seq::SliceRandom;
 use rand::RngExt;
 use tmo_core::batch::{evaluate_batch, BatchOptions};
@@ -16,27 +20,6 @@ use tmo_core::repair::{repair, repair_batch, volume_bounds};
 use tmo_core::rng::sim_rng;
 use tmo_core::sim::{simulate, SimOptions};
 use tmo_core::{generator, Problem};
-
-/// A valid mapping: destination i for chute i < N, then destinations drawn from the weights.
-fn sampled_theta(problem: &Problem, seed: u64) -> Vec<u32> {
-    let (m, n) = (problem.floor().n_chutes(), problem.n_destinations());
-    let mut rng = sim_rng(seed, 0, 0);
-    let cum: Vec<f64> = problem
-        .weights()
-        .iter()
-        .scan(0.0, |s, w| Some(*s + w).inspect(|x| *s = *x))
-        .collect();
-    (0..m)
-        .map(|i| {
-            if i < n {
-                i as u32
-            } else {
-                let u: f64 = rng.random();
-                cum.iter().position(|&c| u < c).unwrap_or(n - 1) as u32
-            }
-        })
-        .collect()
-}
 
 fn bench_pibt_step(c: &mut Criterion) {
     let floor = Arc::new(generator::study_floor(1).unwrap());
@@ -83,7 +66,10 @@ fn bench_simulation(c: &mut Criterion) {
     g.sample_size(10);
     for setup in [1, 3] {
         let problem = Problem::setup(setup, "paper").unwrap();
-        let theta = sampled_theta(&problem, 1);
+        let theta: Vec<u32> = sampled_theta(&problem, 1)
+            .iter()
+            .map(|&d| d as u32)
+            .collect();
         let plan = MappingPlan::new(problem.floor(), &theta, problem.n_destinations());
         problem.floor().tables();
         g.throughput(Throughput::Elements(
@@ -107,10 +93,7 @@ fn bench_batch(c: &mut Criterion) {
     let mut g = c.benchmark_group("batch");
     g.sample_size(10);
     let problem = Problem::setup(1, "paper").unwrap();
-    let thetas: Vec<i64> = (0..4)
-        .flat_map(|s| sampled_theta(&problem, s))
-        .map(i64::from)
-        .collect();
+    let thetas: Vec<i64> = (0..4).flat_map(|s| sampled_theta(&problem, s)).collect();
     problem.floor().tables();
     g.throughput(Throughput::Elements(20));
     for threads in [1, 2] {

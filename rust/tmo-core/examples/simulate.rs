@@ -4,7 +4,10 @@
 
 use std::time::Instant;
 
-use rand::RngExt;
+#[path = "../tests/common/mappings.rs"]
+mod mappings;
+
+use mappings::sampled_theta;
 use tmo_core::batch::{evaluate_batch, BatchOptions};
 use tmo_core::Problem;
 
@@ -14,28 +17,7 @@ fn main() -> tmo_core::Result<()> {
     let preset = args.get(2).map_or("paper", String::as_str);
     let n_sims: u32 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3);
     let problem = Problem::setup(setup, preset)?;
-    let m = problem.floor().n_chutes();
-    let n = problem.n_destinations();
-    // a sampled mapping: destination i % N for the first N chutes, then drawn from the weights
-    let mut rng = tmo_core::rng::sim_rng(1, 0, 0);
-    let cum: Vec<f64> = problem
-        .weights()
-        .iter()
-        .scan(0.0, |s, w| {
-            *s += w;
-            Some(*s)
-        })
-        .collect();
-    let theta: Vec<i64> = (0..m)
-        .map(|i| {
-            if i < n {
-                i as i64
-            } else {
-                let u: f64 = rng.random();
-                cum.iter().position(|&c| u < c).unwrap_or(n - 1) as i64
-            }
-        })
-        .collect();
+    let theta = sampled_theta(&problem, 1);
     let t0 = Instant::now();
     problem.floor().tables();
     let t_tables = t0.elapsed();

@@ -11,7 +11,9 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use rand::RngExt;
+mod common;
+
+use common::mappings::{round_robin, sampled_theta};
 use tmo_core::batch::{evaluate_batch, BatchOptions};
 use tmo_core::generator::{small_spec, study_floor};
 use tmo_core::mapping::{check, MappingPlan};
@@ -30,32 +32,6 @@ fn fnv(words: impl IntoIterator<Item = u64>) -> u64 {
         }
     }
     h
-}
-
-/// A valid mapping: destination i for chute i < N, then destinations drawn from the weights with `seed`.
-fn sampled_theta(problem: &Problem, seed: u64) -> Vec<i64> {
-    let (m, n) = (problem.floor().n_chutes(), problem.n_destinations());
-    let mut rng = sim_rng(seed, 0, 0);
-    let cum: Vec<f64> = problem
-        .weights()
-        .iter()
-        .scan(0.0, |s, w| Some(*s + w).inspect(|x| *s = *x))
-        .collect();
-    (0..m)
-        .map(|i| {
-            if i < n {
-                i as i64
-            } else {
-                let u: f64 = rng.random();
-                cum.iter().position(|&c| u < c).unwrap_or(n - 1) as i64
-            }
-        })
-        .collect()
-}
-
-/// Destination `i % N` for chute i.
-fn round_robin(m: usize, n: usize) -> Vec<i64> {
-    (0..m).map(|i| (i % n) as i64).collect()
 }
 
 /// One line of the corpus: the counts, the usage and the hash of the positions (or `-` when not recorded).

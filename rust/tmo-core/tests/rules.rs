@@ -3,6 +3,9 @@
 
 use std::sync::Arc;
 
+mod common;
+
+use common::mappings::round_robin;
 use tmo_core::batch::{evaluate_batch, BatchOptions};
 use tmo_core::generator::small_spec;
 use tmo_core::mapping::NO_DESTINATION;
@@ -16,10 +19,6 @@ fn base() -> Problem {
         ..SimConfig::default()
     };
     Problem::new(f, 4, 10, 300, None, cfg).unwrap()
-}
-
-fn round_robin(m: usize, n: usize) -> Vec<i64> {
-    (0..m as i64).map(|i| i % n as i64).collect()
 }
 
 #[test]

@@ -15,7 +15,8 @@ use tmo_core::sim::{simulate, SimOptions};
 use tmo_core::validate::check_positions;
 use tmo_core::{Error, Floor, Problem, SimConfig, SimOutcome};
 
-use common::{checked, problem, ref_simulate, round_robin, run, run_batch, verify};
+use common::mappings::round_robin;
+use common::{checked, problem, ref_simulate, run, run_batch, verify};
 
 fn small() -> Arc<Floor> {
     Arc::new(small_spec().floor().unwrap())

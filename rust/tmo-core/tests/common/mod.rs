@@ -6,6 +6,8 @@
 //! Each test file includes this module and uses part of it.
 #![allow(dead_code)]
 
+pub mod mappings;
+
 use std::collections::VecDeque;
 use std::sync::Arc;
 
@@ -46,11 +48,6 @@ pub fn problem(
 ) -> Problem {
     Problem::new(floor.clone(), n_dest, n_agents, horizon, weights, config)
         .expect("test problem is valid")
-}
-
-/// `theta[i] = i % n`: every destination gets a chute when `M >= n`.
-pub fn round_robin(m: usize, n: usize) -> Vec<i64> {
-    (0..m as i64).map(|i| i % n as i64).collect()
 }
 
 /// Runs simulation `sim` of `theta` under `seed` (mapping index 0) with [`checked`] options and verifies it.
