@@ -330,25 +330,26 @@ def kind_summary(rows: list[State]) -> State:
 def design(sigma: float, beta2: float, mean_effect: float, targets: dict[str, float]) -> list[State]:
     """Factorial screening: K moves, n = 2K children holding each move with probability p, one simulation.
 
-    The difference-of-means estimate of a move's effect has standard error ``sqrt((sigma^2 + K p (1-p)
-    beta2) / (n p (1-p)))`` (the other moves' effects add to the noise; an additive regression on all K
-    moves removes that term). For each target effect: the least K (and 2K children) to reach z = 2 on
-    average and 80% power at z > 2 (z = 2.84), with and without that term; a target is an effect size (its
-    absolute value is used).
+    With ``q = p (1 - p)``, a move's estimated effect has variance ``sigma^2 / (n q)`` in the ideal
+    (noise only); ``(sigma^2 + K q beta2) / (n q)`` for the difference of the means of the children with and
+    without it (the other moves' effects add to the noise, ``beta2`` their mean square); and ``sigma^2 /
+    (q (n - K - 1))`` for a least-squares fit of all K effects (the mean of an inverse Wishart). For each
+    target effect size (absolute value) and p: the least K to reach z = 2 on average (ideal) and 80% power
+    at z > 2 (z = 2.84) by each estimate, with the moves per child and the mean shift of a child.
     """
     out = []
-    for p in (0.05, 0.1, 0.2, 0.3, 0.5):
+    for p in (0.05, 0.1, 0.2, 0.5):
+        q = p * (1 - p)
         for name, delta in targets.items():
             row: State = {"p": p, "target": name, "delta": delta}
             for label, z in (("z2", 2.0), ("power80", 2.0 + 0.8416)):
-                # se^2 = (sigma^2 + K q beta2) / (2 K q) <= (delta / z)^2, q = p (1 - p)
-                q, size = p * (1 - p), abs(delta)
-                need = 2 * q * (size / z) ** 2 - q * beta2
-                row[f"K_{label}_regression"] = int(np.ceil(sigma**2 / (2 * q * (size / z) ** 2)))
-                row[f"K_{label}_diff_means"] = int(np.ceil(sigma**2 / need)) if need > 0 else None
-            k = row["K_power80_regression"]
-            row["moves_per_child"] = k * p
-            row["child_mean_shift"] = k * p * mean_effect
+                se2 = (abs(delta) / z) ** 2  # the largest variance that reaches z
+                row[f"K_{label}_ideal"] = int(np.ceil(sigma**2 / (2 * q * se2)))
+                row[f"K_{label}_ols"] = int(np.ceil(sigma**2 / (q * se2) + 1))
+                room = 2 * q * se2 - q * beta2
+                row[f"K_{label}_diff_means"] = int(np.ceil(sigma**2 / room)) if room > 0 else None
+            row["moves_per_child"] = row["K_power80_ols"] * p
+            row["child_mean_shift"] = row["K_power80_ols"] * p * mean_effect
             out.append(row)
     return out
 
@@ -369,8 +370,9 @@ def summarise(problem: tmo.Problem, theta: IntArray, prior: Prior, state: State)
     best_fresh = [r for r in summary["fresh"] if r["name"] == f"single:{rows[0]['key']}"]
     if best_fresh:
         targets["best, fresh re-score"] = best_fresh[0]["effect"]
-    top5 = sorted(r["effect"] for r in rows)[-5:]
-    targets["mean of the 5 best estimates"] = float(np.mean(top5))
+    top5 = [r for r in summary["fresh"] if r["name"] == "top5"]
+    if top5:
+        targets["top-5 combined, fresh, per move"] = top5[0]["effect"] / top5[0]["moves"]
     targets["setup 1's best estimate"] = SETUP1_BEST
     beta2 = max(0.0, summary["all"]["mean_square_true_effect"])
     summary["design"] = design(summary["parent_sd"], beta2, summary["all"]["mean_effect"], targets)
@@ -447,11 +449,12 @@ def markdown(state: State) -> str:
     rows = []
     for r in s["design"]:
         dm = r["K_power80_diff_means"]
-        rows.append([str(r["p"]), r["target"], f"{r['delta']:+.4f}", str(r["K_z2_regression"])])
-        rows[-1] += [str(r["K_power80_regression"]), "-" if dm is None else str(dm)]
+        rows.append([str(r["p"]), r["target"], f"{r['delta']:+.4f}", str(r["K_z2_ideal"])])
+        rows[-1] += [str(r["K_power80_ideal"]), str(r["K_power80_ols"]), "-" if dm is None else str(dm)]
         rows[-1] += [f"{r['moves_per_child']:.1f}", f"{r['child_mean_shift']:+.3f}"]
-    header = ["p", "target", "delta", "K (z=2, regr.)", "K (80%, regr.)", "K (80%, diff. of means)"]
-    return "\n".join(lines + table([*header, "moves per child", "child mean shift"], rows))
+    header = ["p", "target", "delta", "K (z=2, ideal)", "K (80%, ideal)", "K (80%, least squares)"]
+    header += ["K (80%, diff. of means)", "moves per child (least sq.)", "child mean shift"]
+    return "\n".join(lines + table(header, rows))
 
 
 def main(argv: list[str] | None = None) -> int:
