@@ -46,7 +46,7 @@ def test_mean_defaults_to_throughput(result: tmo.BatchResult) -> None:
 
 
 def test_unknown_metric(result: tmo.BatchResult) -> None:
-    with pytest.raises(ValueError, match="unknown metric 'speed'"):
+    with pytest.raises(tmo.InputError, match="unknown metric 'speed'"):
         result.mean("speed")
 
 
@@ -81,9 +81,9 @@ def test_list_of_mappings_needs_no_problem(
 
 
 def test_array_without_problem_is_a_type_error(small_thetas: np.ndarray) -> None:
-    with pytest.raises(TypeError, match="needs problem="):
+    with pytest.raises(tmo.InputError, match="needs problem="):
         tmo.evaluate_batch(small_thetas, check_plan=True)
-    with pytest.raises(TypeError, match="needs problem="):
+    with pytest.raises(tmo.InputError, match="needs problem="):
         tmo.evaluate_batch([], check_plan=True)
 
 

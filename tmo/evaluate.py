@@ -119,17 +119,17 @@ class BatchResult(SummaryMixin):
 
     def _get(self, metric: str) -> npt.NDArray[np.generic]:
         if metric not in COUNTS + METRICS:
-            raise ValueError(f"unknown metric {metric!r}; choose one of {', '.join(COUNTS + METRICS)}")
+            raise InputError(f"unknown metric {metric!r}; choose one of {', '.join(COUNTS + METRICS)}")
         return np.asarray(getattr(self, metric))
 
     def scenario(self, name: str) -> BatchResult:
         """The results under scenario ``name``.
 
         Raises:
-            KeyError: If the problem has no such scenario.
+            ConfigError: If the problem has no such scenario (the message lists them).
         """
         if name not in self.scenario_names:
-            raise KeyError(
+            raise ConfigError(
                 f"no scenario {name!r}; the scenarios are {', '.join(self.scenario_names) or 'none'}"
             )
         return self.by_scenario[self.scenario_names.index(name)]
@@ -175,7 +175,7 @@ def _as_thetas(
                 )
         return np.stack([m.theta for m in maps]).astype(np.int64), prob
     if problem is None:
-        raise TypeError("evaluate_batch(array) needs problem=: pass a tmo.Problem, or a list of tmo.Mapping")
+        raise InputError("evaluate_batch(array) needs problem=: pass a tmo.Problem, or a list of tmo.Mapping")
     arr = np.asarray(mappings)
     if arr.ndim == 1:
         arr = arr[None, :]

@@ -100,7 +100,7 @@ def test_summary_names_the_scenarios() -> None:
     for b, line in enumerate(lines):
         assert line.startswith(f"mapping {b}: objective (worst over scenarios) {res.mean()[b]:.3f}")
         assert line.endswith(f"weekday {means[b, 0]:.3f}, peak {means[b, 1]:.3f}, quiet {means[b, 2]:.3f}")
-    with pytest.raises(KeyError, match="no scenario 'nope'; the scenarios are weekday, peak, quiet"):
+    with pytest.raises(tmo.ConfigError, match="no scenario 'nope'; the scenarios are weekday, peak, quiet"):
         res.scenario("nope")
     plain = tmo.evaluate_batch(THETAS[:1], BASE, n_sims=2)
     assert plain.objective is None

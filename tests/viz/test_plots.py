@@ -111,7 +111,7 @@ def test_plot_mapping_study_floor(tmp_path: Path) -> None:
 
 
 def test_floor_image_checks_colours(problem: tmo.Problem) -> None:
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(tmo.InputError, match="shape"):
         plots.floor_image(problem.floor, np.zeros((3, 4)))
 
 
@@ -180,14 +180,14 @@ def test_plot_progress_on_timesteps(tmp_path: Path) -> None:
     rows = list(csv.DictReader((tmp_path / "sc" / "history.csv").read_text().splitlines()))
     assert list(ax.get_lines()[2].get_xdata()) == [float(r["timesteps"]) for r in rows]
     assert len(ax.collections) == 1  # the incumbent's band
-    with pytest.raises(ValueError, match="timesteps"):
+    with pytest.raises(tmo.InputError, match="timesteps"):
         plots.plot_progress(_history())
 
 
 def test_plot_progress_errors(tmp_path: Path) -> None:
-    with pytest.raises(FileNotFoundError, match="history"):
+    with pytest.raises(tmo.TmoIOError, match="history"):
         plots.plot_progress(tmp_path)
-    with pytest.raises(ValueError, match="best"):
+    with pytest.raises(tmo.InputError, match="best"):
         plots.plot_progress([{"evaluations": 1.0, "mean": 2.0}])
 
 
@@ -234,9 +234,9 @@ def test_plot_archive_dims_and_ranges(tmp_path: Path) -> None:
     # other dims than the run's: cell indices, not values
     ax = plots.plot_archive(tmp_path, dims=(30, 30))
     assert ax.get_xlabel() == "AMDW (archive cell)"
-    with pytest.raises(ValueError, match="dims"):
+    with pytest.raises(tmo.InputError, match="dims"):
         plots.plot_archive(tmp_path, dims=(3, 3))
-    with pytest.raises(FileNotFoundError, match="archive"):
+    with pytest.raises(tmo.TmoIOError, match="archive"):
         plots.plot_archive(tmp_path / "missing")
 
 
@@ -268,5 +268,5 @@ def test_t_quantile() -> None:
     qs = [plots.t_quantile_975(df) for df in range(1, 200)]
     assert all(a >= b for a, b in itertools.pairwise(qs))
     assert qs[-1] > 1.96
-    with pytest.raises(ValueError, match="degrees"):
+    with pytest.raises(tmo.InputError, match="degrees"):
         plots.t_quantile_975(0)

@@ -70,11 +70,11 @@ def test_animate_writes_gif(
 
 
 def test_animate_rejects_bad_input(problem: tmo.Problem, positions: np.ndarray, tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="every"):
+    with pytest.raises(tmo.InputError, match="every"):
         replay.animate(problem, positions, tmp_path / "x.gif", every=0)
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(tmo.InputError, match="shape"):
         replay.animate(problem, positions[0], tmp_path / "x.gif")
-    with pytest.raises(ValueError, match="outside"):
+    with pytest.raises(tmo.InputError, match="outside"):
         replay.animate(problem, positions + 10_000, tmp_path / "x.gif")
 
 
@@ -186,9 +186,9 @@ def test_planviz_actions_rejects_jumps(problem: tmo.Problem) -> None:
     floor = problem.floor
     free = [i for i, ch in enumerate("".join(floor.layout)) if ch == "."]
     pos = np.array([[free[0]], [free[0] + 2]], dtype=np.uint32)
-    with pytest.raises(ValueError, match="jumps"):
+    with pytest.raises(tmo.InputError, match="jumps"):
         replay.planviz_actions(floor, pos)
     # a row-wrap is not a move either: the last column of one row to the first of the next
     wrap = np.array([[floor.cols - 1], [floor.cols]], dtype=np.uint32)
-    with pytest.raises(ValueError, match="jumps"):
+    with pytest.raises(tmo.InputError, match="jumps"):
         replay.planviz_actions(floor, wrap)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from tmo.errors import InputError
 from tmo.extras import require
 
 __all__ = [
@@ -53,9 +54,9 @@ def t_quantile(q: float, df: int) -> float:
         ValueError: If ``df < 1`` or ``q`` is not in (0, 1).
     """
     if df < 1:
-        raise ValueError(f"degrees of freedom must be at least 1, got {df}")
+        raise InputError(f"degrees of freedom must be at least 1, got {df}")
     if not 0.0 < q < 1.0:
-        raise ValueError(f"q must be in (0, 1), got {q}")
+        raise InputError(f"q must be in (0, 1), got {q}")
     return float(_sps().t.ppf(q, df))
 
 
@@ -87,7 +88,7 @@ def spearman(x: npt.ArrayLike, y: npt.ArrayLike) -> float:
     a = np.asarray(x, dtype=np.float64).ravel()
     b = np.asarray(y, dtype=np.float64).ravel()
     if a.size != b.size:
-        raise ValueError(f"x and y must have the same length, got {a.size} and {b.size}")
+        raise InputError(f"x and y must have the same length, got {a.size} and {b.size}")
     if a.size < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
         return math.nan
     return float(_sps().spearmanr(a, b).statistic)

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tmo.errors import TmoIOError
+from tmo.errors import InputError, TmoIOError
 from tmo.extras import require
 from tmo.viz.colors import CELL_COLORS, DISABLED_COLOR, RECIRCULATION_COLOR, TOP_COLORS_HEX, top_destinations
 from tmo.viz.colors import GREYS as _GREYS
@@ -104,13 +104,16 @@ def floor_image(floor: Floor, colors: RGBA | None = None) -> RGBA:
 
     Returns:
         The image, ready for ``ax.imshow``.
+
+    Raises:
+        InputError: If ``colors`` is not ``[M, 4]`` for this floor.
     """
     lut = {ch: to_rgba(c) for ch, c in CELL_COLORS.items()}
     img = np.array([[lut.get(ch, lut["."]) for ch in row] for row in floor.layout], dtype=np.float64)
     if colors is not None:
         cells = floor.chutes
         if colors.shape != (cells.size, 4):
-            raise ValueError(f"colors must have shape ({cells.size}, 4) for this floor, got {colors.shape}")
+            raise InputError(f"colors must have shape ({cells.size}, 4) for this floor, got {colors.shape}")
         img.reshape(-1, 4)[cells] = colors
     return img
 
@@ -232,7 +235,7 @@ def _history_rows(history: str | Path | Sequence[MappingABC[str, float]]) -> lis
         if path.is_dir():
             path = path / "history.csv"
         if not path.is_file():
-            raise FileNotFoundError(f"no history at {path}: pass a run folder or its history.csv")
+            raise TmoIOError(f"no history at {path}: pass a run folder or its history.csv")
         raw: Sequence[MappingABC[str, Any]] = _read_csv(path)
     else:
         raw = history
@@ -242,7 +245,7 @@ def _history_rows(history: str | Path | Sequence[MappingABC[str, float]]) -> lis
         raise TmoIOError(f"the history holds a value that is not a number ({e}); is it damaged?") from None
     for key in ("evaluations", "best", "mean"):
         if rows and key not in rows[0]:
-            raise ValueError(f"history rows need the column {key!r}; got {sorted(rows[0])}")
+            raise InputError(f"history rows need the column {key!r}; got {sorted(rows[0])}")
     return rows
 
 
@@ -266,7 +269,7 @@ def _timesteps(rows: list[dict[str, float]], folder: Path | None) -> npt.NDArray
     n_sims = cfg.get("config", {}).get("n_sims")
     horizon = cfg.get("problem", {}).get("horizon")
     if n_sims is None or horizon is None:
-        raise ValueError(
+        raise InputError(
             "cannot tell the timesteps spent: pass a run folder (its config.json has n_sims and T), rows "
             "with a 'timesteps' column, or x='evaluations'"
         )
@@ -317,10 +320,11 @@ def plot_progress(
         The Axes.
 
     Raises:
-        ValueError: If ``x`` is unknown or the timesteps cannot be told.
+        InputError: If ``x`` is unknown, the rows lack a column, or the timesteps cannot be told.
+        TmoIOError: If ``history`` names no history file or a damaged one.
     """
     if x not in ("timesteps", "evaluations"):
-        raise ValueError(f"x must be 'timesteps' or 'evaluations', got {x!r}")
+        raise InputError(f"x must be 'timesteps' or 'evaluations', got {x!r}")
     rows = _history_rows(history)
     folder = _run_folder(history)
     ax = _new_ax(ax)
@@ -388,13 +392,17 @@ def plot_archive(archive: str | Path, *, ax: Axes | None = None, dims: tuple[int
 
     Returns:
         The Axes (a colour bar is added beside it).
+
+    Raises:
+        TmoIOError: If ``archive`` names no archive file or a damaged one.
+        InputError: If the archive's indices exceed ``dims``.
     """
     path = Path(archive)
     run_dir = path if path.is_dir() else path.parent
     if path.is_dir():
         path = path / "archive.csv"
     if not path.is_file():
-        raise FileNotFoundError(f"no archive at {path}: pass a MAP-Elites run folder or its archive.csv")
+        raise TmoIOError(f"no archive at {path}: pass a MAP-Elites run folder or its archive.csv")
     rows = _read_csv(path)
     i0 = np.array([int(r["index_0"]) for r in rows], dtype=np.int64)
     i1 = np.array([int(r["index_1"]) for r in rows], dtype=np.int64)
@@ -403,7 +411,7 @@ def plot_archive(archive: str | Path, *, ax: Axes | None = None, dims: tuple[int
     if dims is None:
         dims = cfg_dims or (int(i0.max()) + 1 if i0.size else 1, int(i1.max()) + 1 if i1.size else 1)
     if i0.size and (i0.max() >= dims[0] or i1.max() >= dims[1] or min(i0.min(), i1.min()) < 0):
-        raise ValueError(f"archive indices exceed dims {dims}: pass the archive's dims or None")
+        raise InputError(f"archive indices exceed dims {dims}: pass the archive's dims or None")
     grid = np.full((dims[1], dims[0]), np.nan)
     grid[i1, i0] = tp
     ax = _new_ax(ax)
@@ -433,7 +441,7 @@ def t_quantile_975(df: int) -> float:
     """The 97.5% quantile of Student's t with ``df`` degrees of freedom (``scipy.stats.t.ppf``).
 
     Raises:
-        ValueError: If ``df < 1``.
+        InputError: If ``df < 1``.
         MissingExtraError: If scipy is missing (install ``tmo[viz]``).
     """
     require("scipy", "the t-interval of a plot")
@@ -467,9 +475,12 @@ def plot_throughput_vs_robots(
 
     Returns:
         The Axes.
+
+    Raises:
+        InputError: If ``mappings`` or ``robots`` is empty.
     """
     if not mappings or not robots:
-        raise ValueError("pass at least one mapping and one robot count")
+        raise InputError("pass at least one mapping and one robot count")
     ks = [int(k) for k in robots]
     half = t_quantile_975(n_sims - 1) if n_sims > 1 else 0.0
     ax = _new_ax(ax)

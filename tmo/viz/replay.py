@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo._core import Floor, Problem
+from tmo.errors import InputError
 from tmo.evaluate import check_positions, evaluate_batch
 from tmo.mapping import Mapping
 from tmo.viz.colors import ROBOT_EDGE, ROBOT_EMPTY
@@ -78,13 +79,13 @@ def record(mapping: Mapping, *, horizon: int | None = None, seed: int = 0) -> np
 def _as_positions(floor: Floor, positions: npt.ArrayLike) -> npt.NDArray[np.int64]:
     pos = np.asarray(positions)
     if pos.ndim != 2 or pos.shape[0] < 1 or pos.shape[1] < 1:
-        raise ValueError(f"positions must be a [T + 1, N_a] array of cell ids, got shape {pos.shape}")
+        raise InputError(f"positions must be a [T + 1, N_a] array of cell ids, got shape {pos.shape}")
     if not np.issubdtype(pos.dtype, np.integer):
-        raise ValueError(f"positions must hold integer cell ids, got dtype {pos.dtype}")
+        raise InputError(f"positions must hold integer cell ids, got dtype {pos.dtype}")
     pos = pos.astype(np.int64)
     n_cells = floor.rows * floor.cols
     if pos.min() < 0 or pos.max() >= n_cells:
-        raise ValueError(f"positions hold cell ids outside 0..{n_cells - 1} of floor {floor.name}")
+        raise InputError(f"positions hold cell ids outside 0..{n_cells - 1} of floor {floor.name}")
     return pos
 
 
@@ -117,11 +118,11 @@ def animate(
         The path written.
 
     Raises:
-        ValueError: If ``every``, ``fps`` or ``dpi`` is below 1 or the positions are not cells of the floor.
+        InputError: If ``every``, ``fps`` or ``dpi`` is below 1 or the positions are not cells of the floor.
         MissingExtraError: If matplotlib or Pillow is missing (install ``tmo[viz]``).
     """
     if every < 1 or fps < 1 or dpi < 1:
-        raise ValueError(f"every, fps and dpi must be at least 1, got every={every}, fps={fps}, dpi={dpi}")
+        raise InputError(f"every, fps and dpi must be at least 1, got every={every}, fps={fps}, dpi={dpi}")
     from tmo.extras import require
 
     require("matplotlib", "a GIF replay")
@@ -174,7 +175,7 @@ def planviz_actions(floor: Floor, positions: npt.ArrayLike) -> list[str]:
         ``N_a`` lists joined by commas, each of T actions.
 
     Raises:
-        ValueError: If a robot jumps between cells that are not 4-neighbours.
+        InputError: If a robot jumps between cells that are not 4-neighbours.
     """
     pos = _as_positions(floor, positions)
     r, c = np.divmod(pos, floor.cols)
@@ -182,7 +183,7 @@ def planviz_actions(floor: Floor, positions: npt.ArrayLike) -> list[str]:
     bad = np.abs(dr) + np.abs(dc) > 1
     if bad.any():
         t, a = (int(x[0]) for x in np.nonzero(bad))
-        raise ValueError(f"robot {a} jumps from cell {pos[t, a]} to {pos[t + 1, a]} at step {t}: not a move")
+        raise InputError(f"robot {a} jumps from cell {pos[t, a]} to {pos[t + 1, a]} at step {t}: not a move")
     return [
         ",".join(PLANVIZ_MOVES[(int(dr[t, a]), int(dc[t, a]))] for t in range(dr.shape[0]))
         for a in range(pos.shape[1])
