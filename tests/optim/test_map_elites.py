@@ -22,6 +22,7 @@ import tmo
 import tmo.optim.folder
 import tmo.optim.map_elites as qd
 from tests.helpers import REPO, fail_after, markdown_doctest, run_doctest
+from tmo.optim.emitter import make_scheduler
 from tmo.optim.map_elites import MapElitesConfig, QDResult, default_ranges, floor_bounds, run_map_elites
 from tmo.optim.mutation import initial_population
 
@@ -130,7 +131,7 @@ def test_last_batch_is_cut_to_the_budget(problem: tmo.Problem, tmp_path: Path) -
 def test_greedy_init_puts_the_greedy_mappings_first(problem: tmo.Problem) -> None:
     config = MapElitesConfig(lam=6, greedy_init=True).resolved(problem)
     assert config.ranges is not None
-    scheduler = qd._make_scheduler(problem, config, config.ranges)
+    scheduler = make_scheduler(problem, config, config.ranges)
     first = scheduler.ask()
     assert first.dtype == np.int64
     assert first.shape == (6, problem.n_chutes)

@@ -22,6 +22,7 @@ same streams and ends with exactly the result of an uninterrupted run.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,7 @@ import numpy.typing as npt
 
 from tmo._core import Problem
 from tmo.mapping import Mapping
+from tmo.optim.asktell import Best, Iteration, Optimizer, OptimizerState, Request
 from tmo.optim.config import (
     OperationsFields,
     OptimConfig,
@@ -42,17 +44,18 @@ from tmo.optim.config import (
     check_threads,
     invalid,
 )
+from tmo.optim.folder import RunFolder
 from tmo.optim.mutation import geometric_mutation, initial_population
 from tmo.optim.result import OptimResult
-from tmo.optim.session import Session, resume_config
+from tmo.optim.runner import run
 from tmo.optim.space import SearchSpace
 
-__all__ = ["KIND", "EAConfig", "run_ea"]
+__all__ = ["EA", "KIND", "EAConfig", "run_ea"]
 
 #: The run folder kind of EA runs.
 KIND = "ea"
 #: Keys of the EA's checkpoint state.
-_STATE_KEYS = ("best_theta", "best_throughput", "rng_state", "n_evals", "elapsed_s")
+_STATE_KEYS = ("best_theta", "best_throughput", "rng_state", "n_evals")
 
 IntArray = npt.NDArray[np.int64]
 
@@ -123,19 +126,74 @@ class EAConfig(OptimConfig, OperationsFields):
         self.check_operations("EA")
 
 
-class _EA:
-    """The EA's state between iterations: the incumbent, the generator and the evaluations so far."""
+class EA(Optimizer[EAConfig]):
+    """The (1 + lambda) EA as an ask/tell optimiser (:mod:`tmo.optim.asktell`).
 
-    def __init__(self, problem: Problem, config: EAConfig, session: Session, space: SearchSpace) -> None:
-        self.problem, self.config, self.session, self.space = problem, config, session, space
+    Each :meth:`ask` is one iteration's batch: the initial population first, then ``lam`` repaired children
+    of the incumbent (the last batch cut to the budget); each wants ``n_sims`` simulations per mapping. A told
+    mapping's value is the mean of its values. Its state is the incumbent, the generator and the count.
+
+    Args:
+        problem: The problem.
+        config: The EA's parameters.
+        state: A :meth:`state` to continue from (None: a new run).
+        space: The search space (None: the one of ``problem`` and ``config``).
+        clock: Seconds since the run began (None: since this object was made).
+    """
+
+    KIND: ClassVar[str] = KIND
+    STATE_KEYS: ClassVar[tuple[str, ...]] = _STATE_KEYS
+
+    def __init__(
+        self,
+        problem: Problem,
+        config: EAConfig = EAConfig(),
+        *,
+        state: OptimizerState | None = None,
+        space: SearchSpace | None = None,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
         self.rng = np.random.default_rng(config.seed)
         self.done, self.best_tp = 0, -math.inf
         self.best_theta: IntArray = np.zeros(problem.n_chutes, dtype=np.int64)
-        if session.state is not None:
-            state = session.state
-            self.rng.bit_generator.state = state["rng_state"]
-            self.done, self.best_tp = int(state["n_evals"]), float(state["best_throughput"])
-            self.best_theta = np.asarray(state["best_theta"], dtype=np.int64)
+        self.improved = False
+        super().__init__(problem, config, state=state, space=space, clock=clock)
+
+    def _load(self, state: OptimizerState) -> None:
+        data = state.data
+        self.rng.bit_generator.state = data["rng_state"]
+        self.done, self.best_tp = int(data["n_evals"]), float(data["best_throughput"])
+        self.best_theta = np.asarray(data["best_theta"], dtype=np.int64)
+
+    def _state(self) -> OptimizerState:
+        return OptimizerState(
+            {
+                "best_theta": [int(x) for x in self.best_theta],
+                "best_throughput": self.best_tp,
+                "rng_state": self.rng.bit_generator.state,
+                "n_evals": self.done,
+            }
+        )
+
+    @property
+    def finished(self) -> bool:
+        """Whether ``n_evals`` mappings are evaluated."""
+        return self.done >= self.config.n_evals
+
+    @property
+    def spent(self) -> int:
+        """Mappings evaluated."""
+        return self.done
+
+    @property
+    def total(self) -> int:
+        """``n_evals``."""
+        return self.config.n_evals
+
+    @property
+    def best(self) -> Best:
+        """The incumbent and its mean value (``-inf`` before the first batch is told)."""
+        return Best(Mapping(self.best_theta, self.problem), self.best_tp)
 
     def batch(self) -> IntArray:
         """Step 1 (the initial population) or 2 (lambda repaired children of the incumbent)."""
@@ -157,49 +215,34 @@ class _EA:
         )
         return self.space.repair(children)
 
-    def iterate(self) -> tuple[int, bool]:
-        """One iteration, evaluated and checkpointed; the mappings it evaluated and whether it improved."""
-        cfg = self.config
-        t0 = self.session.elapsed()
+    def _iteration(self) -> Iteration:
+        """One iteration: its batch, its values, the incumbent's replacement; returns its history row."""
         thetas = self.batch()
-        t_sim = self.session.elapsed()
-        res = self.session.evaluate(
-            thetas,
-            self.problem,
-            n_sims=cfg.n_sims,
-            seed=cfg.seed,
-            index_offset=self.done,
-            objective=cfg.objective,
-        )
-        tp = res.mean("throughput")
-        t_sim = self.session.elapsed() - t_sim
+        told = yield Request(thetas, self.config.n_sims, self.done)
+        tp = told.values.mean(axis=1)
         self.done += len(thetas)
         i = int(np.argmax(tp))
-        improved = bool(tp[i] > self.best_tp)  # strictly better; the first best child on ties
-        if improved:
+        self.improved = bool(tp[i] > self.best_tp)  # strictly better; the first best child on ties
+        if self.improved:
             self.best_theta, self.best_tp = thetas[i].copy(), float(tp[i])
-        now = self.session.elapsed()
-        self.session.history.append(
-            {
-                "iteration": len(self.session.history),
-                "evaluations": self.done,
-                "best": self.best_tp,
-                "mean": float(tp.mean()),
-                "evals_per_s": len(thetas) / max(now - t0, 1e-9),
-                "elapsed_s": now,
-                "sim_s": t_sim,
-                "iteration_s": now - t0,
-            }
-        )
-        self.session.checkpoint(
-            {
-                "best_theta": [int(x) for x in self.best_theta],
-                "best_throughput": self.best_tp,
-                "rng_state": self.rng.bit_generator.state,
-                "n_evals": self.done,
-            }
-        )
-        return len(thetas), improved
+        return {
+            "evaluations": self.done,
+            "best": self.best_tp,
+            "mean": float(tp.mean()),
+            "evals_per_s": len(thetas),
+            "elapsed_s": None,
+            "sim_s": None,
+            "iteration_s": None,
+        }
+
+    def write_outputs(self, folder: RunFolder, final: bool) -> None:
+        """Writes the best mapping into the run folder when it changed (and at the end)."""
+        if self.improved or final:
+            folder.write_best(self.best.mapping, self.best_tp)
+
+    def describe(self) -> str:
+        """The progress bar's label."""
+        return "EA" + (" (greedy init)" if self.config.greedy_init else "")
 
 
 def run_ea(
@@ -235,26 +278,4 @@ def run_ea(
             the run folder and how to resume from its last checkpoint.
         TmoIOError: If the run folder cannot be read or written.
     """
-    config = resume_config(config, resume, kind=KIND)
-    space = SearchSpace.for_config(problem, config)  # refuses an infeasible budget before any folder exists
-    with Session.start(
-        KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor
-    ) as session:
-        ea = _EA(problem, config, session, space)
-        desc = "EA" + (" (greedy init)" if config.greedy_init else "")
-        with session.progress(config.n_evals, ea.done, unit="eval", desc=desc, enabled=progress) as bar:
-            while ea.done < config.n_evals:
-                size, improved = ea.iterate()
-                if improved:
-                    session.folder.write_best(Mapping(ea.best_theta, problem), ea.best_tp)
-                bar.update(size)
-                bar.set_postfix(best=f"{ea.best_tp:.4f}", refresh=False)
-        best = Mapping(ea.best_theta, problem)
-        session.folder.write_best(best, ea.best_tp)
-    return OptimResult(
-        best=best,
-        best_throughput=ea.best_tp,
-        n_evals=ea.done,
-        history=session.history,
-        run_dir=session.folder.path,
-    )
+    return run(EA, problem, config, out=out, resume=resume, progress=progress, executor=executor)

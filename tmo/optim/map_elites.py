@@ -33,30 +33,22 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, cast
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
 import numpy.typing as npt
 
-from tmo.extras import require
-
-try:
-    from ribs.archives import GridArchive
-    from ribs.emitters import EmitterBase
-    from ribs.schedulers import Scheduler
-except ImportError:  # pragma: no cover - only without the qd extra
-    require("ribs", "MAP-Elites")
-    raise
-
 from tmo._core import Problem
-from tmo.errors import ConfigError, InternalError
+from tmo.errors import ConfigError, InputError, InternalError
+from tmo.evaluate import BatchResult
 from tmo.mapping.core import Mapping
 from tmo.mapping.measures import DEFAULT_TOP_SHARE, amdw_acd, chute_workstation_distance, top_destinations
 from tmo.mapping.validity import DEFAULT_DELTA
-from tmo.optim.archive_state import archive_state, restore_archive
+from tmo.optim.asktell import Best, Iteration, Optimizer, OptimizerState, Request
 from tmo.optim.config import (
     OperationsFields,
     OptimConfig,
@@ -68,18 +60,21 @@ from tmo.optim.config import (
     invalid,
 )
 from tmo.optim.folder import RunFolder
-from tmo.optim.mutation import geometric_mutation, initial_population
+from tmo.optim.mutation import initial_population
 from tmo.optim.result import OptimResult
-from tmo.optim.session import Session, resume_config
+from tmo.optim.runner import run
 from tmo.optim.space import SearchSpace
 
+if TYPE_CHECKING:
+    from ribs.archives import GridArchive
+    from ribs.schedulers import Scheduler
+
 __all__ = [
-    "ARCHIVE_COLUMNS",
     "HISTORY_COLUMNS",
     "KIND",
+    "MapElites",
     "MapElitesConfig",
     "QDResult",
-    "StudyEmitter",
     "default_ranges",
     "floor_bounds",
     "run_map_elites",
@@ -92,7 +87,7 @@ Ranges = tuple[tuple[float, float], tuple[float, float]]
 KIND = "map-elites"
 #: Layout version of the MAP-Elites state in the checkpoint.
 _CHECKPOINT_FORMAT = 2
-_STATE_KEYS = ("format", "n_evals", "elapsed_s", "archive", "emitter_rng", "initialised")
+_STATE_KEYS = ("format", "n_evals", "archive", "emitter_rng", "initialised")
 #: The most archive cells (``dims[0] * dims[1]``): the archive stores a mapping per cell.
 MAX_CELLS = 100_000
 #: History columns of a MAP-Elites run, in order.
@@ -107,8 +102,6 @@ HISTORY_COLUMNS = (
     "coverage",
     "qd_score",
 )
-#: archive.csv columns, in order.
-ARCHIVE_COLUMNS = ("index_0", "index_1", "amdw", "acd", "throughput", "theta")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -288,104 +281,6 @@ def default_ranges(problem: Problem, top_share: float = DEFAULT_TOP_SHARE) -> Ra
     return (out[0][0], out[0][1]), (out[1][0], out[1][1])
 
 
-class StudyEmitter(EmitterBase):
-    """The study's initialisation and mutation as a pyribs emitter (integer solutions).
-
-    The first :meth:`ask` returns the initial population; each later one draws ``batch_size`` parents
-    uniformly (with replacement) from the archive's elites, mutates each and repairs every child.
-
-    Args:
-        archive: The archive (its solutions are int64 mappings ``[M]``).
-        problem: The problem.
-        config: The run's parameters.
-        rng: The emitter's generator (initialisation and mutation); the archive's own generator chooses
-            parents.
-        space: The run's search space (None: the one of ``problem`` and ``config``).
-    """
-
-    def __init__(
-        self,
-        archive: GridArchive,
-        problem: Problem,
-        config: MapElitesConfig,
-        rng: np.random.Generator,
-        space: SearchSpace | None = None,
-    ) -> None:
-        m = problem.n_chutes
-        super().__init__(
-            archive,
-            solution_dim=m,
-            bounds=None,
-            lower_bounds=np.full(m, -1 if problem.disabled else 0, dtype=np.int64),
-            upper_bounds=np.full(m, problem.n_destinations - 1, dtype=np.int64),
-        )
-        self.problem = problem
-        self.config = config
-        self.space = SearchSpace.for_config(problem, config) if space is None else space
-        self.rng = rng
-        self.initialised = False
-        #: Solutions the next ask returns (the run cuts the last batch to the remaining budget).
-        self.batch_size = config.lam
-
-    def ask(self) -> IntArray:
-        """``[batch_size, M]`` int64 valid mappings to evaluate."""
-        cfg, problem = self.config, self.problem
-        if not self.initialised:
-            self.initialised = True
-            pop = initial_population(
-                problem,
-                self.batch_size,
-                greedy_init=cfg.greedy_init,
-                rng=self.rng,
-                delta=cfg.delta,
-                n_threads=cfg.n_threads,
-                space=self.space,
-            )
-            return np.ascontiguousarray(pop, dtype=np.int64)
-        parents = np.asarray(self.archive.sample_elites(self.batch_size)["solution"], dtype=np.int64)
-        n, free = problem.n_destinations, self.space.free
-        children = np.stack(
-            [geometric_mutation(parent, n, self.rng, p=cfg.p_mutation, free=free) for parent in parents]
-        ).astype(np.int64)
-        return self.space.repair(children)
-
-
-def _make_scheduler(
-    problem: Problem, config: MapElitesConfig, ranges: Ranges, space: SearchSpace | None = None
-) -> Scheduler:
-    archive_seq, emitter_seq = np.random.SeedSequence(config.seed).spawn(2)
-    archive = GridArchive(
-        solution_dim=problem.n_chutes,
-        dims=config.dims,
-        ranges=ranges,
-        seed=int(archive_seq.generate_state(1, np.uint64)[0]),
-        solution_dtype=np.int64,
-        objective_dtype=np.float64,
-        measures_dtype=np.float64,
-    )
-    emitter = StudyEmitter(archive, problem, config, np.random.default_rng(emitter_seq), space)
-    return Scheduler(archive, [emitter])
-
-
-def _archive_csv(archive: GridArchive) -> str:
-    data = archive.data(["index", "measures", "objective", "solution"])
-    order = np.argsort(data["index"], kind="stable")
-    grid = archive.int_to_grid_index(data["index"][order]) if len(order) else np.empty((0, 2), np.int32)
-    lines = [",".join(ARCHIVE_COLUMNS)]
-    for row, k in enumerate(order):
-        amdw, acd = (float(x) for x in data["measures"][k])
-        theta = " ".join(str(int(x)) for x in data["solution"][k])
-        lines.append(
-            f"{int(grid[row][0])},{int(grid[row][1])},{amdw!r},{acd!r},{float(data['objective'][k])!r},{theta}"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def _best(archive: GridArchive, problem: Problem) -> tuple[Mapping, float]:
-    elite = archive.best_elite
-    return Mapping(np.asarray(elite["solution"], dtype=np.int64), problem), float(elite["objective"])
-
-
 def _write_heatmap(folder: RunFolder) -> None:
     """Writes ``archive.png`` (:func:`tmo.viz.plots.plot_archive`) atomically into the run folder."""
     from matplotlib.figure import Figure
@@ -399,71 +294,200 @@ def _write_heatmap(folder: RunFolder) -> None:
     os.replace(tmp, folder.path / "archive.png")
 
 
-def _restore(
-    session: Session, problem: Problem, config: MapElitesConfig, space: SearchSpace
-) -> tuple[Scheduler, int]:
-    """The scheduler and evaluation count to continue from: rebuilt from the checkpoint, or new ones."""
-    assert config.ranges is not None
-    scheduler = _make_scheduler(problem, config, config.ranges, space)
-    state = session.state
-    if state is None:
-        return scheduler, 0
-    if state["format"] != _CHECKPOINT_FORMAT:
-        raise ConfigError(
-            f"the checkpoint in {session.folder.path} has MAP-Elites state format {state['format']!r}; "
-            f"this tmo reads format {_CHECKPOINT_FORMAT}"
-        )
-    restore_archive(cast(GridArchive, scheduler.archive), state["archive"], session.arrays)
-    emitter = cast(StudyEmitter, scheduler.emitters[0])
-    emitter.rng.bit_generator.state = state["emitter_rng"]
-    emitter.initialised = bool(state["initialised"])
-    return scheduler, int(state["n_evals"])
+class MapElites(Optimizer[MapElitesConfig]):
+    """MAP-Elites as an ask/tell optimiser (:mod:`tmo.optim.asktell`; needs the ``qd`` extra).
 
+    Each :meth:`ask` is one batch of the study's emitter (the initial population, then ``lam`` repaired
+    mutants of elites; the last batch cut to the budget), each wanting ``n_sims`` simulations. A mapping's
+    objective is the mean of its told values; :meth:`tell` takes its measures too (default: its AMDW and ACD,
+    :func:`tmo.mapping.measures.amdw_acd`). Its state is the archive, the emitter's generator and the count.
 
-def _checkpoint(session: Session, scheduler: Scheduler, done: int) -> None:
-    archive_data, arrays = archive_state(cast(GridArchive, scheduler.archive))
-    emitter = cast(StudyEmitter, scheduler.emitters[0])
-    state = {
-        "format": _CHECKPOINT_FORMAT,
-        "n_evals": done,
-        "archive": archive_data,
-        "emitter_rng": emitter.rng.bit_generator.state,
-        "initialised": emitter.initialised,
-    }
-    session.checkpoint(state, arrays)
+    Args:
+        problem: The problem.
+        config: The parameters (``ranges`` None: :func:`default_ranges`).
+        state: A :meth:`state` to continue from (None: a new run).
+        space: The search space (None: the one of ``problem`` and ``config``).
+        clock: Seconds since the run began (None: since this object was made).
+    """
 
+    KIND: ClassVar[str] = KIND
+    STATE_KEYS: ClassVar[tuple[str, ...]] = _STATE_KEYS
 
-def _iterate(
-    session: Session, scheduler: Scheduler, problem: Problem, config: MapElitesConfig, done: int
-) -> int:
-    """One batch: ask, evaluate, measure, tell; the history row and the folder's files. Returns its size."""
-    t0 = session.elapsed()
-    archive = cast(GridArchive, scheduler.archive)
-    cast(StudyEmitter, scheduler.emitters[0]).batch_size = min(config.lam, config.n_evals - done)
-    thetas = np.asarray(scheduler.ask(), dtype=np.int64)
-    res = session.evaluate(
-        thetas, problem, n_sims=config.n_sims, seed=config.seed, index_offset=done, objective=config.objective
-    )
-    objective = res.mean("throughput")
-    scheduler.tell(objective, amdw_acd(thetas, problem, top_share=config.top_share))
-    now, stats = session.elapsed(), archive.stats
-    session.history.append(
-        {
-            "iteration": len(session.history),
-            "evaluations": done + len(thetas),
+    def __init__(
+        self,
+        problem: Problem,
+        config: MapElitesConfig = MapElitesConfig(),
+        *,
+        state: OptimizerState | None = None,
+        space: SearchSpace | None = None,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
+        from tmo.optim.emitter import make_scheduler
+
+        config = config.resolved(problem)
+        assert config.ranges is not None
+        space = SearchSpace.for_config(problem, config) if space is None else space
+        self.scheduler: Scheduler = make_scheduler(problem, config, config.ranges, space)
+        self.done = 0
+        self._measures: npt.NDArray[np.float64] | None = None
+        super().__init__(problem, config, state=state, space=space, clock=clock)
+
+    @classmethod
+    def prepare(cls, problem: Problem, config: MapElitesConfig) -> MapElitesConfig:
+        """``config`` with its archive ranges filled in (what the run folder records)."""
+        return config.resolved(problem)
+
+    @property
+    def archive(self) -> GridArchive:
+        """The pyribs archive."""
+        return cast("GridArchive", self.scheduler.archive)
+
+    @property
+    def _emitter(self) -> Any:
+        return self.scheduler.emitters[0]
+
+    def _load(self, state: OptimizerState) -> None:
+        from tmo.optim.archive_state import restore_archive
+
+        data = state.data
+        if data["format"] != _CHECKPOINT_FORMAT:
+            raise ConfigError(
+                f"the checkpoint has MAP-Elites state format {data['format']!r}; "
+                f"this tmo reads format {_CHECKPOINT_FORMAT}"
+            )
+        restore_archive(self.archive, data["archive"], state.arrays)
+        self._emitter.rng.bit_generator.state = data["emitter_rng"]
+        self._emitter.initialised = bool(data["initialised"])
+        self.done = int(data["n_evals"])
+
+    def _state(self) -> OptimizerState:
+        from tmo.optim.archive_state import archive_state
+
+        archive_data, arrays = archive_state(self.archive)
+        data = {
+            "format": _CHECKPOINT_FORMAT,
+            "n_evals": self.done,
+            "archive": archive_data,
+            "emitter_rng": self._emitter.rng.bit_generator.state,
+            "initialised": self._emitter.initialised,
+        }
+        return OptimizerState(data, {k: np.array(v) for k, v in arrays.items()})
+
+    @property
+    def finished(self) -> bool:
+        """Whether ``n_evals`` mappings are evaluated."""
+        return self.done >= self.config.n_evals
+
+    @property
+    def spent(self) -> int:
+        """Mappings evaluated."""
+        return self.done
+
+    @property
+    def total(self) -> int:
+        """``n_evals``."""
+        return self.config.n_evals
+
+    @property
+    def best(self) -> Best:
+        """The archive's best elite and its objective (``-inf`` and the zero mapping while it is empty)."""
+        from tmo.optim.emitter import archive_best
+
+        if self.archive.empty:
+            return Best(Mapping(np.zeros(self.problem.n_chutes, dtype=np.int64), self.problem), -math.inf)
+        mapping, objective = archive_best(self.archive, self.problem)
+        return Best(mapping, objective)
+
+    def tell(
+        self, values: BatchResult | npt.ArrayLike, measures: npt.ArrayLike | None = None
+    ) -> dict[str, Any] | None:
+        """Gives the batch's values (see :meth:`tmo.optim.asktell.Optimizer.tell`) and, optionally, measures.
+
+        Args:
+            values: The batch's :class:`tmo.BatchResult`, or values ``[B]`` or ``[B, S]``.
+            measures: ``[B, 2]`` measures of the batch's mappings (None: their AMDW and ACD).
+
+        Returns:
+            The iteration's history row.
+
+        Raises:
+            InputError: If no batch is pending or the values or measures do not fit it.
+        """
+        self._measures = None if measures is None else _checked_measures(measures, self.request)
+        return super().tell(values)
+
+    def _iteration(self) -> Iteration:
+        """One batch: ask the scheduler, receive the values, tell the archive; returns its history row."""
+        cfg = self.config
+        self._emitter.batch_size = min(cfg.lam, cfg.n_evals - self.done)
+        thetas = np.asarray(self.scheduler.ask(), dtype=np.int64)
+        told = yield Request(thetas, cfg.n_sims, self.done)
+        objective = told.values.mean(axis=1)
+        measures = self._measures
+        if measures is None:
+            measures = amdw_acd(thetas, self.problem, top_share=cfg.top_share)
+        self.scheduler.tell(objective, measures)
+        self.done += len(thetas)
+        stats = self.archive.stats
+        return {
+            "evaluations": self.done,
             "best": float(cast(float, stats.obj_max)),
             "mean": float(objective.mean()),
-            "evals_per_s": len(thetas) / max(now - t0, 1e-9),
-            "elapsed_s": now,
+            "evals_per_s": len(thetas),
+            "elapsed_s": None,
             "archive_size": int(stats.num_elites),
             "coverage": float(stats.coverage),
             "qd_score": float(stats.qd_score),
         }
-    )
-    session.folder.write_text("archive.csv", _archive_csv(archive))
-    session.folder.write_best(*_best(archive, problem))
-    _checkpoint(session, scheduler, done + len(thetas))
-    return len(thetas)
+
+    def describe(self) -> str:
+        """The progress bar's label."""
+        return "map-elites"
+
+    def postfix(self) -> dict[str, str]:
+        """The best objective and the archive's occupied cells."""
+        return {"best": f"{self.best.estimate:.4f}", "cells": str(len(self.archive))}
+
+    def write_outputs(self, folder: RunFolder, final: bool) -> None:
+        """Writes ``archive.csv`` and the best mapping; at the end also ``archive.png``."""
+        from tmo.optim.emitter import archive_csv
+
+        if final:
+            _write_heatmap(folder)
+            return
+        folder.write_text("archive.csv", archive_csv(self.archive))
+        best = self.best
+        folder.write_best(best.mapping, best.estimate)
+
+    def result(self, run_dir: Path, history: list[dict[str, Any]]) -> QDResult:
+        """The run's :class:`QDResult`.
+
+        Raises:
+            InternalError: If the archive is empty.
+        """
+        if self.archive.empty:  # pragma: no cover - n_evals >= 1 and every first mapping of a cell is kept
+            raise InternalError("MAP-Elites ended with an empty archive")
+        best, stats = self.best, self.archive.stats
+        return QDResult(
+            best=best.mapping,
+            best_throughput=best.estimate,
+            n_evals=self.done,
+            archive_size=int(stats.num_elites),
+            coverage=float(stats.coverage),
+            history=history,
+            run_dir=run_dir,
+        )
+
+
+def _checked_measures(measures: npt.ArrayLike, request: Request | None) -> npt.NDArray[np.float64]:
+    rows = 0 if request is None else len(request.thetas)
+    try:
+        x = np.asarray(measures, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"MAP-Elites tell() needs [B, 2] numeric measures; got {measures!r}") from None
+    if x.shape != (rows, 2) or not np.isfinite(x).all():
+        raise InputError(f"MAP-Elites tell() needs finite measures of shape ({rows}, 2); got {x.shape}")
+    return x
 
 
 def run_map_elites(
@@ -500,30 +524,5 @@ def run_map_elites(
         ClusterError: If ``executor`` cannot run a batch; the message names the run folder to resume.
         TmoIOError: If the run folder cannot be read or written, or its checkpoint is not a MAP-Elites one.
     """
-    config = resume_config(config, resume, kind=KIND).resolved(problem)
-    space = SearchSpace.for_config(problem, config)  # refuses an infeasible budget before any folder exists
-    with Session.start(
-        KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor
-    ) as session:
-        scheduler, done = _restore(session, problem, config, space)
-        archive = cast(GridArchive, scheduler.archive)
-        with session.progress(config.n_evals, done, unit="eval", desc="map-elites", enabled=progress) as bar:
-            while done < config.n_evals:
-                size = _iterate(session, scheduler, problem, config, done)
-                done += size
-                bar.update(size)
-                bar.set_postfix(best=f"{_best(archive, problem)[1]:.4f}", cells=len(archive), refresh=False)
-        if archive.empty:  # pragma: no cover - n_evals >= 1 and every first mapping of a cell is kept
-            raise InternalError("MAP-Elites ended with an empty archive")
-        _write_heatmap(session.folder)
-        best, best_tp = _best(archive, problem)
-        stats = archive.stats
-    return QDResult(
-        best=best,
-        best_throughput=best_tp,
-        n_evals=done,
-        archive_size=int(stats.num_elites),
-        coverage=float(stats.coverage),
-        history=session.history,
-        run_dir=session.folder.path,
-    )
+    result = run(MapElites, problem, config, out=out, resume=resume, progress=progress, executor=executor)
+    return cast(QDResult, result)

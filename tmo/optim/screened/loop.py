@@ -36,20 +36,25 @@ iteration and a resumed run ends with exactly the result of an uninterrupted one
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Generator
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from tmo._core import Problem
 from tmo.errors import ConfigError
+from tmo.evaluate import BatchResult
 from tmo.mapping import Mapping
 from tmo.operations.objective import Objective
+from tmo.optim.asktell import Best, Iteration, Optimizer, OptimizerState, Request, Told
+from tmo.optim.folder import RunFolder
 from tmo.optim.mutation import initial_population
 from tmo.optim.result import OptimResult
+from tmo.optim.runner import run
 from tmo.optim.screened.config import (
     CLOSE_SIMS,
     CLOSE_Z,
@@ -61,10 +66,9 @@ from tmo.optim.screened.config import (
 )
 from tmo.optim.screened.controls import ControlVariate, noise_controls
 from tmo.optim.screened.operators import OPERATORS, Operators
-from tmo.optim.session import Session, resume_config
 from tmo.optim.space import SearchSpace
 
-__all__ = ["KIND", "ScreenedResult", "run_screened_ea"]
+__all__ = ["KIND", "ScreenedEA", "ScreenedResult", "run_screened_ea"]
 
 #: The run folder kind of screened-EA runs.
 KIND = "screened-ea"
@@ -75,7 +79,6 @@ _STATE_KEYS = (
     "next_index",
     "timesteps",
     "n_evals",
-    "elapsed_s",
     "incumbents",
 )
 #: Tries to draw a child that differs from the parent and its siblings.
@@ -103,13 +106,11 @@ class ScreenedResult(OptimResult):
 
 
 class _Sims:
-    """Runs batches of simulations on fresh streams, counts the timesteps they cost, applies the controls."""
+    """Asks for batches of simulations on fresh streams, counts their timesteps, applies the controls."""
 
-    def __init__(self, problem: Problem, config: ScreenedEAConfig, session: Session) -> None:
-        self.problem, self.config, self.session = problem, config, session
-        state = session.state or {}
+    def __init__(self, problem: Problem, config: ScreenedEAConfig, state: dict[str, Any]) -> None:
+        self.problem, self.config = problem, config
         self.next_index, self.timesteps = int(state.get("next_index", 0)), int(state.get("timesteps", 0))
-        self.sim_s = 0.0
         # without closure noise the controls are all 0: nothing to record or adjust
         noisy = problem.config.closed_noise_mean > 0
         # the controls have mean 0 under a fixed combination of scenarios only (the mean objective)
@@ -119,29 +120,20 @@ class _Sims:
         if self.cv is not None and state.get("controls") is not None:
             self.cv.load(state["controls"])
 
-    def run(self, thetas: IntArray, n_sims: int) -> FloatArray:
-        """``[B, n_sims]`` throughputs of ``thetas`` (control-variate adjusted when configured)."""
-        t0 = self.session.elapsed()
-        res = self.session.evaluate(
-            thetas,
-            self.problem,
-            n_sims=n_sims,
-            seed=self.config.seed,
-            index_offset=self.next_index,
-            record_usage=self.cv is not None,
-            objective=self.config.objective,
-        )
-        self.sim_s += self.session.elapsed() - t0
+    def run(self, thetas: IntArray, n_sims: int) -> Generator[Request, Told, FloatArray]:
+        """Asks for ``n_sims`` simulations of each of ``thetas``; returns their ``[B, S]`` values.
+
+        The values are control-variate adjusted when the method uses the controls and they were told.
+        """
+        told = yield Request(thetas, n_sims, self.next_index, record_usage=self.cv is not None)
         self.next_index += len(thetas)
         self.timesteps += len(thetas) * n_sims * self.problem.horizon * self.per_eval
-        tp = np.asarray(res.throughput, dtype=np.float64)
-        if self.cv is None:
-            return tp
-        assert res.chute_noise_excess is not None
-        assert res.chute_noise_excess_late is not None
-        x = noise_controls(self.problem, thetas, res.chute_noise_excess, res.chute_noise_excess_late)
-        adjusted = self.cv.adjust(tp, x)  # with the coefficients fitted before this batch
-        self.cv.update(tp, x)
+        if self.cv is None or told.controls is None:
+            return told.values
+        adjusted = self.cv.adjust(
+            told.values, told.controls
+        )  # with the coefficients fitted before this batch
+        self.cv.update(told.values, told.controls)
         return adjusted
 
 
@@ -165,33 +157,124 @@ def _incumbents_csv(incumbents: list[tuple[int, int, IntArray]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-class _Search:
-    """The screened EA's state between iterations, and one method per step of the module docstring."""
+class ScreenedEA(Optimizer[ScreenedEAConfig]):
+    """The screened EA as an ask/tell optimiser (:mod:`tmo.optim.asktell`), one method per step above.
+
+    An iteration asks for up to four batches: the children's screening (:data:`SCREEN_SIMS` simulations
+    each), the promoted children (``n_sims`` each), the incumbent's re-evaluation and, when a challenger's
+    lead is close, the challenger again. Each :attr:`request` names its simulations; its budget counts them.
+    Tell per-simulation values ``[B, S]`` (a told :class:`tmo.BatchResult` also gives the noise controls).
+
+    Args:
+        problem: The problem (its horizon T is the full horizon).
+        config: The method's parameters.
+        state: A :meth:`state` to continue from (None: a new run).
+        space: The search space (None: the one of ``problem`` and ``config``).
+        clock: Seconds since the run began (None: since this object was made).
+    """
+
+    KIND: ClassVar[str] = KIND
+    STATE_KEYS: ClassVar[tuple[str, ...]] = _STATE_KEYS
+    UNIT: ClassVar[str] = "step"
 
     def __init__(
-        self, problem: Problem, config: ScreenedEAConfig, session: Session, space: SearchSpace
+        self,
+        problem: Problem,
+        config: ScreenedEAConfig = ScreenedEAConfig(),
+        *,
+        state: OptimizerState | None = None,
+        space: SearchSpace | None = None,
+        clock: Callable[[], float] | None = None,
     ) -> None:
-        self.problem, self.config, self.session, self.space = problem, config, session, space
-        self.ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation, free=self.space.free)
+        self.sims = _Sims(problem, config, {} if state is None else state.data)
         self.rng = np.random.default_rng(config.seed)
-        self.sims = _Sims(problem, config, session)
         self.inc: IntArray = np.zeros(problem.n_chutes, dtype=np.int64)
         self.inc_sims: list[float] = []
         self.incumbents: list[tuple[int, int, IntArray]] = []
         self.done = 0
-        state = session.state
-        if state is not None:
-            self.rng.bit_generator.state = state["rng_state"]
-            self.inc = np.asarray(state["incumbent"], dtype=np.int64)
-            self.inc_sims = [float(x) for x in state["incumbent_sims"]]
-            self.done = int(state["n_evals"])
-            self.incumbents = [
-                (int(t), int(e), np.asarray(th, dtype=np.int64)) for t, e, th in state["incumbents"]
-            ]
+        self.accepted = False
+        super().__init__(problem, config, state=state, space=space, clock=clock)
+        self.ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation, free=self.space.free)
+
+    @classmethod
+    def prepare(cls, problem: Problem, config: ScreenedEAConfig) -> ScreenedEAConfig:
+        """``config``, once its budget is checked to cover the start population.
+
+        Raises:
+            ConfigError: If the start population alone may cost more than the budget.
+        """
+        first_cost = _worst_cost(problem, config, first=True)
+        if first_cost > config.budget:
+            raise ConfigError(
+                f"invalid screened-EA parameter budget = {config.budget}: the start population alone may "
+                f"cost {first_cost} simulated timesteps; raise the budget or lower lam, n_sims or n_promote"
+            )
+        return config
+
+    def _load(self, state: OptimizerState) -> None:
+        data = state.data
+        self.rng.bit_generator.state = data["rng_state"]
+        self.inc = np.asarray(data["incumbent"], dtype=np.int64)
+        self.inc_sims = [float(x) for x in data["incumbent_sims"]]
+        self.done = int(data["n_evals"])
+        self.incumbents = [
+            (int(t), int(e), np.asarray(th, dtype=np.int64)) for t, e, th in data["incumbents"]
+        ]
+
+    def _state(self) -> OptimizerState:
+        return OptimizerState(
+            {
+                "incumbent": [int(x) for x in self.inc],
+                "incumbent_sims": list(self.inc_sims),
+                "rng_state": self.rng.bit_generator.state,
+                "next_index": self.sims.next_index,
+                "timesteps": self.sims.timesteps,
+                "n_evals": self.done,
+                "incumbents": [(t, e, [int(x) for x in th]) for t, e, th in self.incumbents],
+                "controls": None if self.sims.cv is None else self.sims.cv.state(),
+            }
+        )
+
+    def _receive(self, result: BatchResult, request: Request) -> Told:
+        tp = np.asarray(result.throughput, dtype=np.float64)
+        if self.sims.cv is None:
+            return Told(tp)
+        if result.chute_noise_excess is None or result.chute_noise_excess_late is None:
+            return Told(tp)  # evaluated without record_usage: no controls to use
+        x = noise_controls(
+            self.problem, request.thetas, result.chute_noise_excess, result.chute_noise_excess_late
+        )
+        return Told(tp, x)
+
+    @property
+    def finished(self) -> bool:
+        """Whether the next iteration's worst-case cost no longer fits into the budget."""
+        first = not self.inc_sims
+        return self.sims.timesteps + _worst_cost(self.problem, self.config, first) > self.config.budget
+
+    @property
+    def spent(self) -> int:
+        """Simulated timesteps spent."""
+        return self.sims.timesteps
+
+    @property
+    def total(self) -> int:
+        """The budget in simulated timesteps."""
+        return self.config.budget
+
+    @property
+    def evaluated(self) -> int:
+        """Mappings screened (start population included)."""
+        return self.done
 
     def estimate(self) -> float:
         """The incumbent's estimate: the mean of its simulations (-inf before the start)."""
         return float(np.mean(self.inc_sims)) if self.inc_sims else -math.inf
+
+    @property
+    def best(self) -> Best:
+        """The incumbent and its estimate."""
+        return Best(Mapping(self.inc, self.problem), self.estimate())
 
     def start(self) -> IntArray:
         """Step 1: the start population."""
@@ -227,20 +310,7 @@ class _Search:
             kids, used = [parent.copy()], [0]
         return np.stack(kids).astype(np.int64), used
 
-    def promote(
-        self, thetas: IntArray, screen: FloatArray
-    ) -> tuple[npt.NDArray[np.int64], list[list[float]]]:
-        """Step 4: the promoted rows (best screening means first) and their fresh simulations."""
-        order = _ranked(screen)[: self.config.n_promote]
-        more = self.sims.run(thetas[order], self.config.n_sims)
-        return order, [[float(x) for x in row] for row in more]
-
-    def reevaluate(self) -> None:
-        """Step 5: fresh simulations of the incumbent, up to its cap."""
-        if len(self.inc_sims) < MAX_INCUMBENT_SIMS:
-            self.inc_sims.extend(float(x) for x in self.sims.run(self.inc[None, :], INCUMBENT_SIMS)[0])
-
-    def challenge(self, cand: IntArray, runs: list[list[float]], c: int) -> bool:
+    def challenge(self, cand: IntArray, runs: list[list[float]], c: int) -> Generator[Request, Told, bool]:
         """Step 6: whether promoted candidate ``c`` (simulations ``runs[c]``, extended if close) leads."""
         inc_mean = self.estimate()
         lead = float(np.mean(runs[c])) - inc_mean
@@ -251,61 +321,62 @@ class _Search:
                 math.sqrt(var / max(len(runs[c]), 1)), math.sqrt(var / max(len(self.inc_sims), 1))
             )
             if lead < CLOSE_Z * se:
-                runs[c].extend(float(x) for x in self.sims.run(cand[None, :], CLOSE_SIMS)[0])
+                more = yield from self.sims.run(cand[None, :], CLOSE_SIMS)
+                runs[c].extend(float(x) for x in more[0])
                 lead = float(np.mean(runs[c])) - inc_mean
         return lead > 0
 
-    def iterate(self) -> dict[str, float | int]:
+    def _iteration(self) -> Iteration:
         """Steps 1 or 2-6: one iteration; returns its history row."""
-        t0, sim_s0 = self.session.elapsed(), self.sims.sim_s
-        first = not self.session.history
+        first = not self.inc_sims
         thetas, ops_used = (self.start(), [-1] * self.config.start_size) if first else self.children()
-        screen = self.sims.run(thetas, SCREEN_SIMS)
+        screen = yield from self.sims.run(thetas, SCREEN_SIMS)  # step 3
         self.done += len(thetas)
-        order, runs = self.promote(thetas, screen)
-        if not first:
-            self.reevaluate()
+        order = _ranked(screen)[: self.config.n_promote]  # step 4
+        more = yield from self.sims.run(thetas[order], self.config.n_sims)
+        runs = [[float(x) for x in row] for row in more]
+        if not first and len(self.inc_sims) < MAX_INCUMBENT_SIMS:  # step 5
+            again = yield from self.sims.run(self.inc[None, :], INCUMBENT_SIMS)
+            self.inc_sims.extend(float(x) for x in again[0])
         c = int(np.argmax([float(np.mean(r)) for r in runs]))
-        accepted = first or self.challenge(thetas[order[c]], runs, c)
-        if accepted:
+        self.accepted = first or (yield from self.challenge(thetas[order[c]], runs, c))
+        if self.accepted:
             self.inc, self.inc_sims = thetas[order[c]].copy(), runs[c]
             self.incumbents.append((self.sims.timesteps, self.done, self.inc.copy()))
-        now = self.session.elapsed()
         return {
-            "iteration": len(self.session.history),
             "evaluations": self.done,
             "best": self.estimate(),
             "mean": float(screen.mean()),
-            "evals_per_s": len(thetas) / max(now - t0, 1e-9),
-            "elapsed_s": now,
+            "evals_per_s": len(thetas),
+            "elapsed_s": None,
             "timesteps": self.sims.timesteps,
             "incumbent_sims": len(self.inc_sims),
-            "accepted": int(accepted),
-            "operator": ops_used[int(order[c])] if accepted and not first else -1,
-            "sim_s": self.sims.sim_s - sim_s0,
-            "iteration_s": now - t0,
+            "accepted": int(self.accepted),
+            "operator": ops_used[int(order[c])] if self.accepted and not first else -1,
+            "sim_s": None,
+            "iteration_s": None,
         }
 
-    def state(self) -> dict[str, Any]:
-        """The checkpoint state (plain data)."""
-        return {
-            "incumbent": [int(x) for x in self.inc],
-            "incumbent_sims": list(self.inc_sims),
-            "rng_state": self.rng.bit_generator.state,
-            "next_index": self.sims.next_index,
-            "timesteps": self.sims.timesteps,
-            "n_evals": self.done,
-            "incumbents": [(t, e, [int(x) for x in th]) for t, e, th in self.incumbents],
-            "controls": None if self.sims.cv is None else self.sims.cv.state(),
-        }
+    def describe(self) -> str:
+        """The progress bar's label."""
+        return "screened EA"
 
+    def write_outputs(self, folder: RunFolder, final: bool) -> None:
+        """Writes the incumbent (every iteration) and ``incumbents.csv`` (when it changed, and at the end)."""
+        if self.accepted or final:
+            folder.write_text("incumbents.csv", _incumbents_csv(self.incumbents))
+        folder.write_best(self.best.mapping, self.estimate())
 
-def _check_budget(problem: Problem, config: ScreenedEAConfig) -> None:
-    first_cost = _worst_cost(problem, config, first=True)
-    if first_cost > config.budget:
-        raise ConfigError(
-            f"invalid screened-EA parameter budget = {config.budget}: the start population alone may cost "
-            f"{first_cost} simulated timesteps; raise the budget or lower lam, n_sims or n_promote"
+    def result(self, run_dir: Path, history: list[dict[str, Any]]) -> ScreenedResult:
+        """The run's :class:`ScreenedResult`."""
+        return ScreenedResult(
+            best=self.best.mapping,
+            best_throughput=self.estimate(),
+            n_evals=self.done,
+            history=history,
+            run_dir=run_dir,
+            timesteps=self.sims.timesteps,
+            incumbents=tuple(self.incumbents),
         )
 
 
@@ -342,35 +413,5 @@ def run_screened_ea(
         ClusterError: If ``executor`` cannot run a batch; the message names the run folder to resume.
         TmoIOError: If the run folder cannot be read or written.
     """
-    config = resume_config(config, resume, kind=KIND)
-    space = SearchSpace.for_config(problem, config)  # refuses an infeasible budget before any folder exists
-    _check_budget(problem, config)
-    with Session.start(
-        KIND, config, problem, out=out, resume=resume, state_keys=_STATE_KEYS, executor=executor
-    ) as session:
-        search = _Search(problem, config, session, space)
-        folder = session.folder
-        total, spent = config.budget, search.sims.timesteps
-        with session.progress(total, spent, unit="step", desc="screened EA", enabled=progress) as bar:
-            while search.sims.timesteps + _worst_cost(problem, config, not session.history) <= config.budget:
-                ts0 = search.sims.timesteps
-                row = search.iterate()
-                session.history.append(row)
-                session.checkpoint(search.state())
-                if row["accepted"]:
-                    folder.write_text("incumbents.csv", _incumbents_csv(search.incumbents))
-                folder.write_best(Mapping(search.inc, problem), search.estimate())
-                bar.update(search.sims.timesteps - ts0)
-                bar.set_postfix(best=f"{search.estimate():.4f}", refresh=False)
-        best = Mapping(search.inc, problem)
-        folder.write_best(best, search.estimate())
-        folder.write_text("incumbents.csv", _incumbents_csv(search.incumbents))
-    return ScreenedResult(
-        best=best,
-        best_throughput=search.estimate(),
-        n_evals=search.done,
-        history=session.history,
-        run_dir=folder.path,
-        timesteps=search.sims.timesteps,
-        incumbents=tuple(search.incumbents),
-    )
+    result = run(ScreenedEA, problem, config, out=out, resume=resume, progress=progress, executor=executor)
+    return cast(ScreenedResult, result)
