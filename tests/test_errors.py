@@ -215,6 +215,27 @@ def test_mapping_wrong_length(problem5: tmo.Problem, theta5: np.ndarray) -> None
         _core.evaluate_batch(problem5, np.zeros((2, 41), dtype=np.int64), check_plan=True)
 
 
+@pytest.mark.parametrize(
+    "call",
+    [_core.evaluate_batch, _core.repair_batch, _core.measures_batch, _core.destination_spreads],
+    ids=lambda f: f.__name__,
+)
+def test_batch_of_the_wrong_width_is_named(problem5: tmo.Problem, call: Any) -> None:
+    with raises_input_error(tmo.MappingError, "30 entries but the floor has 40 chutes") as info:
+        call(problem5, np.zeros((2, 30), dtype=np.int64))
+    assert str(info.value) == (
+        "thetas (a [2, 30] batch of mappings): each mapping has 30 entries but the floor has 40 chutes; "
+        "give a [B, 40] array, one destination per chute"
+    )
+
+
+def test_traced_mapping_of_the_wrong_length_is_named(problem5: tmo.Problem) -> None:
+    with raises_input_error(tmo.MappingError, "theta has 39 entries") as info:
+        _core.trace_simulation(problem5, np.zeros(39, dtype=np.int64))
+    message = "theta has 39 entries but the floor has 40 chutes; give one destination per chute"
+    assert str(info.value) == message
+
+
 def test_mapping_out_of_range(problem5: tmo.Problem, theta5: np.ndarray) -> None:
     bad = theta5.copy()
     bad[3], bad[5] = 7, -1

@@ -1,8 +1,9 @@
 """The native module of tmo: the thin PyO3 layer over the Rust core ``tmo-core``.
 
 Functions here only convert and check inputs, release the GIL, call the core and convert outputs. The public
-API is the :mod:`tmo` package, which re-exports these classes and wraps :func:`evaluate_batch`; this stub is
-where the native members are documented.
+API is the :mod:`tmo` package, which re-exports these classes and wraps :func:`evaluate_batch`. Every member
+carries its docstring at run time, where ``help`` shows it, and in the type stub ``tmo/_core.pyi``, which adds
+the types.
 
 Cell ids are ``row * cols + col`` with row 0 the first layout string. Chute *indices* are positions in
 :attr:`Floor.chutes` (ascending cell id). Destinations are ``0..N-1`` by descending volume, ``N-1`` being
@@ -53,7 +54,8 @@ class Floor:
     :meth:`study`, :meth:`small` or :func:`load_floor`.
 
     Example:
-        >>> f = Floor.from_layout(["w....", ".e.e.", "e@e@e", ".e.e.", "....w"], name="tiny")
+        >>> rows = ("w....", ".e.e.", "e@e@e", ".e.e.", "....w")
+        >>> f = Floor.from_layout(rows, name="tiny")
         >>> f.chutes.tolist(), f.endpoints_of(0)
         ([11, 13], [12, 6, 10, 16])
     """

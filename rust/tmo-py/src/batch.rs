@@ -8,12 +8,44 @@ use tmo_core::batch::{evaluate_batch_until, BatchOptions};
 use tmo_core::metrics::{COUNT_NAMES, METRIC_NAMES};
 use tmo_core::sim::SimOptions;
 
-use crate::errors::{param, py_result, Int};
+use crate::errors::{batch_width_error, param, py_result, Int};
 use crate::floor::PyFloor;
 use crate::interrupt::run_interruptible;
 use crate::problem::PyProblem;
 
-/// Runs B x n_sims simulations and returns a dict of numpy arrays (see `tmo/_core.pyi`).
+/// Runs ``B x n_sims`` simulations with the GIL released and returns their results as numpy arrays.
+///
+/// Simulation ``s`` of mapping ``b`` uses the ChaCha8 stream keyed by ``seed`` with stream id
+/// ``(index_offset + b) << 32 | s``: results are identical for any ``n_threads``, and chunks of a batch with
+/// matching ``index_offset`` give the same results as the whole batch. Prefer :func:`tmo.evaluate_batch`.
+///
+/// Args:
+///     problem: The problem.
+///     thetas: ``[B, M]`` int64 destinations per chute.
+///     n_sims: Simulations per mapping (at least 1).
+///     seed: Master seed.
+///     n_threads: Threads of the local pool (None = all cores; 1 runs in the calling thread).
+///     index_offset: Index of the first mapping in the seed derivation.
+///     record_visits: Also return ``"visits"``, ``[B, n_sims, rows*cols]`` uint32 robot-steps per cell.
+///     record_positions: Also return ``"positions"``, ``[B, n_sims, T+1, N_a]`` uint32 robot cells at
+///         ``t = 0`` and after every step.
+///     check_plan: Check every step with the plan validator.
+///     record_usage: Also return uint32 ``"dest_recirculated"`` ``[B, n_sims, N]`` (drops of each
+///         destination sent to recirculation because all its chutes were closed), ``"chute_drops"``
+///         ``[B, n_sims, M]`` (packages dropped into each chute) and ``"chute_closed_steps"``
+///         ``[B, n_sims, M]`` (closed steps of each chute, cut at T), and float64 ``"chute_noise_excess"``
+///         and ``"chute_noise_excess_late"`` ``[B, n_sims, M]`` (per chute, the sum over its closures of the
+///         drawn closed-time noise minus its mean, and the same weighted by ``(T - t) / T``).
+///
+/// Returns:
+///     ``[B, n_sims]`` arrays: int64 ``"pickups"``, ``"sorted"``, ``"recirculated"``, ``"closures"``,
+///     ``"closed_chute_steps"`` and float64 ``"throughput"``, ``"recirculation_rate"``,
+///     ``"sorted_per_step"``, ``"recirculated_share"``, plus the recorded arrays asked for.
+///
+/// Raises:
+///     MappingError: If ``M`` is wrong or a mapping is invalid (the message names the first invalid one).
+///     ConfigError: If ``n_sims`` or ``n_threads`` is 0.
+///     InternalError: If ``check_plan`` finds a broken plan (a bug in tmo).
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
 #[pyo3(signature = (problem, thetas, *, n_sims = Int(5), seed = Int(0), n_threads = None, index_offset = Int(0),
@@ -38,12 +70,7 @@ pub fn evaluate_batch<'py>(
     let (b, m) = thetas.as_array().dim();
     let p = problem.inner.clone();
     if m != p.floor().n_chutes() {
-        let expected = p.floor().n_chutes();
-        return py_result(Err(tmo_core::Error::MappingLength {
-            at: "s".into(),
-            got: m,
-            expected,
-        }));
+        return Err(batch_width_error("thetas", (b, m), p.floor().n_chutes()));
     }
     let opts = BatchOptions {
         n_sims: param("n_sims", n_sims)?,
@@ -151,7 +178,17 @@ fn add_recorded<'py>(
     Ok(())
 }
 
-/// Checks a recorded run `[T + 1, N_a]` of cell ids with the plan validator; returns None or a description.
+/// Checks a recorded run with the plan validator.
+///
+/// The first row must be conflict-free; each later row must follow from the previous one by moves to equal or
+/// 4-adjacent traversable cells with no two robots on one cell and no two robots swapping cells.
+///
+/// Args:
+///     floor: The floor of the run.
+///     positions: ``[T+1, N_a]`` int64 cell ids (use :func:`tmo.check_positions` for other integer dtypes).
+///
+/// Returns:
+///     None if the run is valid, else a description of the first violation (step, robots and cells).
 #[pyfunction]
 pub fn check_positions(
     py: Python<'_>,
@@ -179,7 +216,20 @@ pub fn check_positions(
     }))
 }
 
-/// The study's 7:2:1 destination weights over `n` entries (normalised), intended or legacy.
+/// The study's 7:2:1 destination weights over ``n`` entries, normalised to sum 1.
+///
+/// 10% of the entries carry 70% of the volume, the next 20% carry 20% and the rest 10%, with ``1/(i+1)``
+/// weighting inside each tier.
+///
+/// Args:
+///     n: Number of entries (N, recirculation included).
+///     legacy: Reproduce the study code, which leaves entry ``floor(0.3 n)`` at zero (e.g. 30 for n = 100).
+///
+/// Returns:
+///     ``[n]`` weights.
+///
+/// Raises:
+///     ConfigError: If ``n`` is 0.
 #[pyfunction]
 #[pyo3(signature = (n, *, legacy = false))]
 pub fn seven_two_one<'py>(
@@ -190,7 +240,15 @@ pub fn seven_two_one<'py>(
     py_result(py.detach(|| tmo_core::weights::seven_two_one(n, legacy))).map(|w| w.into_pyarray(py))
 }
 
-/// Every violation of `theta` for a problem, as (kind, chute, destination) tuples with -1 where not applicable.
+/// Every way in which ``theta`` is not a valid mapping for ``problem``.
+///
+/// Args:
+///     problem: The problem.
+///     theta: ``[M]`` int64 destinations per chute.
+///
+/// Returns:
+///     An empty list for a valid mapping, else tuples ``("length", got, expected)`` (reported alone),
+///     ``("out_of_range", chute, destination)`` and ``("no_chute", -1, destination)``.
 #[pyfunction]
 pub fn mapping_violations(
     py: Python<'_>,

@@ -6,7 +6,28 @@ use tmo_core::SimConfig;
 
 use crate::errors::{param, py_result, Int};
 
-/// Simulator parameters (documented in `tmo/_core.pyi`).
+/// Parameters of the simulator; the defaults are the preset ``"paper"`` (the study's values).
+///
+/// All fields are keyword-only and validated; a config is immutable (use :meth:`replace`), compares by value
+/// and pickles.
+///
+/// Args:
+///     alpha: Congestion weight of target assignment: a robot picks the target minimising
+///         ``L(v, g) + alpha * N_r(g)``.
+///     chute_capacity: N_p, the package count at which a chute closes (at least 1).
+///     closed_base: Closed time ``s(x) = closed_coef * x**2 + closed_base`` (plus noise), ``x`` the spread of
+///         the chute's destination (mean distance of its chutes from their centroid).
+///     closed_coef: See ``closed_base``.
+///     closed_noise_mean: Mean of the exponential noise added to each drawn closed time (0 = none).
+///     legacy_weights: Use the study code's legacy 7:2:1 weights when a problem is given no weights.
+///     legacy_recirculation: A recirculated package of destination ``d >= 1`` comes back as destination 1.
+///     weight_noise_sigma: Standard deviation of the Gaussian noise added to the weights before every
+///         task-generation pass (0 = none).
+///     reserve_on_assignment: Count a package toward its chute's capacity when the drop is assigned, not when
+///         it happens.
+///
+/// Raises:
+///     ConfigError: If a float is negative or not finite, or ``chute_capacity`` is 0.
 #[pyclass(frozen, eq, module = "tmo._core", name = "SimConfig")]
 #[derive(Clone, PartialEq)]
 pub struct PySimConfig {
@@ -62,53 +83,75 @@ impl PySimConfig {
         Ok(PySimConfig { inner })
     }
 
+    /// A named preset.
+    ///
+    /// Args:
+    ///     name: ``"paper"`` (the defaults), ``"published"`` (legacy weights and legacy recirculation) or
+    ///         ``"public-simulator"`` (also a fixed 50-step closure and weight noise 0.01).
+    ///
+    /// Returns:
+    ///     The configuration.
+    ///
+    /// Raises:
+    ///     ConfigError: If the name is unknown.
     #[staticmethod]
     fn preset(name: &str) -> PyResult<Self> {
         py_result(SimConfig::preset(name)).map(|inner| PySimConfig { inner })
     }
 
+    /// Names accepted by :meth:`preset`.
     #[staticmethod]
     fn presets() -> Vec<&'static str> {
         tmo_core::config::PRESETS.to_vec()
     }
 
+    /// Congestion weight of target assignment.
     #[getter]
     fn alpha(&self) -> f64 {
         self.inner.alpha
     }
+    /// N_p: packages after which a chute closes.
     #[getter]
     fn chute_capacity(&self) -> u32 {
         self.inner.chute_capacity
     }
+    /// Constant term of the closed time.
     #[getter]
     fn closed_base(&self) -> f64 {
         self.inner.closed_base
     }
+    /// Coefficient of the squared destination spread in the closed time.
     #[getter]
     fn closed_coef(&self) -> f64 {
         self.inner.closed_coef
     }
+    /// Mean of the exponential closed-time noise.
     #[getter]
     fn closed_noise_mean(&self) -> f64 {
         self.inner.closed_noise_mean
     }
+    /// Whether problems built without weights use the legacy 7:2:1 weights.
     #[getter]
     fn legacy_weights(&self) -> bool {
         self.inner.legacy_weights
     }
+    /// Whether recirculated packages of destinations ``>= 1`` come back as destination 1.
     #[getter]
     fn legacy_recirculation(&self) -> bool {
         self.inner.legacy_recirculation
     }
+    /// Standard deviation of the weight noise.
     #[getter]
     fn weight_noise_sigma(&self) -> f64 {
         self.inner.weight_noise_sigma
     }
+    /// Whether packages count toward chute capacity at assignment.
     #[getter]
     fn reserve_on_assignment(&self) -> bool {
         self.inner.reserve_on_assignment
     }
 
+    /// Every field by name (the keyword arguments that rebuild this config).
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(slf.py());
         for f in FIELDS {
@@ -117,6 +160,17 @@ impl PySimConfig {
         Ok(d)
     }
 
+    /// A copy with some fields changed.
+    ///
+    /// Args:
+    ///     **changes: New field values by name.
+    ///
+    /// Returns:
+    ///     The new, validated configuration.
+    ///
+    /// Raises:
+    ///     TypeError: If a name is not a field.
+    ///     ConfigError: If a new value is invalid.
     #[pyo3(signature = (**changes))]
     fn replace<'py>(
         slf: &Bound<'py, Self>,

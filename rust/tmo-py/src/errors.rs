@@ -63,16 +63,40 @@ pub fn init(py: Python<'_>) -> PyResult<()> {
 
 impl From<CoreError> for PyErr {
     fn from(e: CoreError) -> PyErr {
-        let kind = e.0.kind();
-        let msg = e.0.to_string();
-        Python::attach(|py| match classes(py) {
-            Ok(cls) => {
-                let k = KINDS.iter().position(|&x| x == kind).unwrap_or(4);
-                PyErr::from_type(cls[k].bind(py).clone(), msg)
-            }
-            Err(err) => err,
-        })
+        error_of_kind(e.0.kind(), e.0.to_string())
     }
+}
+
+/// The `tmo.errors` exception of `kind` with the message `msg`.
+fn error_of_kind(kind: ErrorKind, msg: String) -> PyErr {
+    Python::attach(|py| match classes(py) {
+        Ok(cls) => {
+            let k = KINDS.iter().position(|&x| x == kind).unwrap_or(4);
+            PyErr::from_type(cls[k].bind(py).clone(), msg)
+        }
+        Err(err) => err,
+    })
+}
+
+/// The `tmo.MappingError` for a `[B, M]` batch argument `arg` whose M is not the floor's number of chutes.
+pub fn batch_width_error(arg: &str, (b, m): (usize, usize), chutes: usize) -> PyErr {
+    error_of_kind(
+        ErrorKind::Mapping,
+        format!(
+            "{arg} (a [{b}, {m}] batch of mappings): each mapping has {m} entries but the floor has {chutes} \
+             chutes; give a [B, {chutes}] array, one destination per chute"
+        ),
+    )
+}
+
+/// The `tmo.MappingError` for a mapping argument `arg` whose length is not the floor's number of chutes.
+pub fn mapping_length_error(arg: &str, got: usize, chutes: usize) -> PyErr {
+    error_of_kind(
+        ErrorKind::Mapping,
+        format!(
+            "{arg} has {got} entries but the floor has {chutes} chutes; give one destination per chute"
+        ),
+    )
 }
 
 /// Converts a core result for returning to Python.

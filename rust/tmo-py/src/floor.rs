@@ -9,7 +9,22 @@ use tmo_core::{map_io, Floor};
 
 use crate::errors::{param, py_result, CoreError, Int};
 
-/// A sortation floor (see `tmo/_core.pyi` for the documentation of every member).
+/// A validated sortation floor: a grid of cells plus its chutes, their endpoints and the workstations.
+///
+/// Cell characters: ``.`` floor, ``e`` endpoint (drop-off beside a chute), ``w`` workstation (pick-up),
+/// ``@`` chute, ``T`` obstacle; only ``.``, ``e`` and ``w`` are traversable. A floor is valid when it has at
+/// least one workstation and one chute, every chute has an ``e`` 4-neighbour, and all traversable cells are
+/// connected.
+///
+/// Floors are immutable, compare equal when their names and layouts are equal, hash accordingly and pickle by
+/// layout. There is no constructor: use :meth:`from_layout`, :meth:`from_json`, :meth:`generate`,
+/// :meth:`study`, :meth:`small` or :func:`load_floor`.
+///
+/// Example:
+///     >>> rows = ("w....", ".e.e.", "e@e@e", ".e.e.", "....w")
+///     >>> f = Floor.from_layout(rows, name="tiny")
+///     >>> f.chutes.tolist(), f.endpoints_of(0)
+///     ([11, 13], [12, 6, 10, 16])
 #[pyclass(frozen, module = "tmo._core", name = "Floor")]
 pub struct PyFloor {
     pub inner: Arc<Floor>,
@@ -33,29 +48,98 @@ type Reduced<'py> = (Bound<'py, PyAny>, (Vec<String>, String));
 
 #[pymethods]
 impl PyFloor {
+    /// Parses and validates a floor from its row strings.
+    ///
+    /// Args:
+    ///     layout: One string per row, all of the same length, written with ``. e w @ T``.
+    ///     name: Name of the floor.
+    ///
+    /// Returns:
+    ///     The floor.
+    ///
+    /// Raises:
+    ///     FloorError: On an empty layout, ragged rows, an unknown character, no workstation, no chute, a
+    ///         chute without endpoint or a disconnected floor; the message names the cell and the fix.
     #[staticmethod]
     #[pyo3(signature = (layout, name = "floor"))]
     fn from_layout(py: Python<'_>, layout: Vec<String>, name: &str) -> PyResult<Self> {
         py_result(py.detach(|| Floor::from_rows(name, &layout))).map(PyFloor::wrap)
     }
 
+    /// Parses a floor from the study's JSON format.
+    ///
+    /// The object needs ``layout`` (a list of row strings); ``name`` (default: ``name``), ``n_row`` and
+    /// ``n_col`` are used when present (the sizes are checked against the layout); other keys are ignored.
+    ///
+    /// Args:
+    ///     text: The JSON text.
+    ///     name: Name used in error messages, and for the floor when the JSON has no ``name``.
+    ///
+    /// Returns:
+    ///     The floor.
+    ///
+    /// Raises:
+    ///     FloorError: On invalid JSON, a missing or malformed ``layout``, sizes that disagree with the
+    ///         layout, or an invalid floor (see :meth:`from_layout`).
     #[staticmethod]
     #[pyo3(signature = (text, name = "floor"))]
     fn from_json(py: Python<'_>, text: &str, name: &str) -> PyResult<Self> {
         py_result(py.detach(|| map_io::parse_json(text, name))).map(PyFloor::wrap)
     }
 
+    /// The generated floor of the study's setup ``k``.
+    ///
+    /// Args:
+    ///     k: Setup number: 1 (33x57, 253 chutes), 2 (33x57, 105 chutes), 3 (50x86, 703 chutes) or 4
+    ///         (50x86, 325 chutes). Each is identical cell for cell to the study's published floor.
+    ///
+    /// Returns:
+    ///     The floor, named like the study's file (e.g. ``"sortation_33_57"``).
+    ///
+    /// Raises:
+    ///     ConfigError: If ``k`` is not 1-4.
     #[staticmethod]
     fn study(py: Python<'_>, k: Int) -> PyResult<Self> {
         let k = setup_number(k)?;
         py_result(py.detach(|| generator::study_floor(k))).map(PyFloor::wrap)
     }
 
+    /// A small dense floor for fast tests and demos (``"sortation_small"``, 17x23 cells, 40 chutes).
+    ///
+    /// Returns:
+    ///     The floor.
     #[staticmethod]
     fn small(py: Python<'_>) -> PyResult<Self> {
         py_result(py.detach(|| generator::small_spec().floor())).map(PyFloor::wrap)
     }
 
+    /// Generates a sortation floor in the study's pattern.
+    ///
+    /// ``corner x corner`` obstacle blocks in the four corners; workstations every ``ws_spacing`` cells along
+    /// the bottom row and the left column from ``ws_offset`` on, and at the 180-degree rotations of those
+    /// positions on the top row and the right column; a rectangular block of chutes whose first chute is at
+    /// (``margin``, ``margin``), spaced ``pitch`` apart, every 4-neighbour of a chute an endpoint. The
+    /// defaults are the study's conventions: ``Floor.generate(33, 57)`` has the layout of :meth:`study`
+    /// ``(1)`` (but is named ``"sortation_33_57_p2"``).
+    ///
+    /// Args:
+    ///     rows: Grid rows.
+    ///     cols: Grid columns.
+    ///     pitch: Distance between neighbouring chutes (2 = dense, 3 = sparse; at least 2).
+    ///     name: Floor name (default ``"sortation_{rows}_{cols}_p{pitch}"``).
+    ///     margin: Row and column of the first chute, and the free margin kept at the far edges (at least 1).
+    ///     chute_rows: Rows of chutes (default: as many as fit).
+    ///     chute_cols: Columns of chutes (default: as many as fit).
+    ///     corner: Side of the corner obstacle blocks (0 = none).
+    ///     ws_offset: Position of the first workstation along the bottom row and the left column.
+    ///     ws_spacing: Spacing of the workstations along the sides (at least 1).
+    ///
+    /// Returns:
+    ///     The floor.
+    ///
+    /// Raises:
+    ///     ConfigError: If a parameter does not fit the floor (the message names it).
+    ///     FloorError: If the generated grid is not a valid floor.
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
     #[pyo3(signature = (rows, cols, *, pitch = Int(2), name = None, margin = Int(6), chute_rows = None, chute_cols = None,
@@ -93,51 +177,70 @@ impl PyFloor {
         py_result(py.detach(|| spec.floor())).map(PyFloor::wrap)
     }
 
+    /// Name of the floor.
     #[getter]
     fn name(&self) -> &str {
         self.inner.name()
     }
 
+    /// Number of rows.
     #[getter]
     fn rows(&self) -> usize {
         self.inner.rows()
     }
 
+    /// Number of columns.
     #[getter]
     fn cols(&self) -> usize {
         self.inner.cols()
     }
 
+    /// The row strings (``rows`` strings of ``cols`` characters).
     #[getter]
     fn layout(&self) -> Vec<String> {
         self.inner.grid().to_rows()
     }
 
+    /// Number of chutes M.
     #[getter]
     fn n_chutes(&self) -> usize {
         self.inner.n_chutes()
     }
 
+    /// Chute cell ids in chute-index order (ascending id), shape ``[M]``.
     #[getter]
     fn chutes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
         ids(py, self.inner.chutes())
     }
 
+    /// Workstation cell ids, ascending, shape ``[W]``.
     #[getter]
     fn workstations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
         ids(py, self.inner.workstations())
     }
 
+    /// Cell ids of every endpoint beside some chute, ascending (an endpoint shared by two chutes once).
     #[getter]
     fn endpoints<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
         ids(py, &self.inner.targets()[self.inner.workstations().len()..])
     }
 
+    /// Number of traversable cells (``.``, ``e``, ``w``): the most robots the floor can hold.
     #[getter]
     fn n_traversable(&self) -> usize {
         self.inner.traversable().len()
     }
 
+    /// The endpoint cell ids of a chute, in east, north, west, south order.
+    ///
+    /// Args:
+    ///     chute: Chute index (position in :attr:`chutes`).
+    ///
+    /// Returns:
+    ///     The chute's ``e`` 4-neighbours (1 to 4 cell ids).
+    ///
+    /// Raises:
+    ///     IndexError: If ``chute`` is not in ``0..M-1``.
     fn endpoints_of(&self, chute: i64) -> PyResult<Vec<i64>> {
         let Some(chute) = usize::try_from(chute)
             .ok()
@@ -157,12 +260,29 @@ impl PyFloor {
             .collect())
     }
 
+    /// The chute index of a cell id.
+    ///
+    /// Args:
+    ///     cell: A cell id.
+    ///
+    /// Returns:
+    ///     Its position in :attr:`chutes`, or None if the cell is not a chute.
     fn chute_index(&self, cell: i64) -> Option<usize> {
         u32::try_from(cell)
             .ok()
             .and_then(|c| self.inner.chute_index(c))
     }
 
+    /// The ``(row, col)`` of a cell id.
+    ///
+    /// Args:
+    ///     cell: A cell id in ``0..rows*cols-1``.
+    ///
+    /// Returns:
+    ///     Row and column.
+    ///
+    /// Raises:
+    ///     IndexError: If the cell is outside the floor.
     fn coords(&self, cell: i64) -> PyResult<(usize, usize)> {
         let n = self.inner.grid().len() as i64;
         if !(0..n).contains(&cell) {
@@ -173,6 +293,18 @@ impl PyFloor {
         Ok(self.inner.grid().coords(cell as u32))
     }
 
+    /// Shortest-path length (in moves) from a cell to a target cell, from the floor's distance tables.
+    ///
+    /// Args:
+    ///     cell: Any cell id.
+    ///     target: A workstation or chute endpoint.
+    ///
+    /// Returns:
+    ///     The distance, or None if ``cell`` cannot reach ``target`` (e.g. it is a chute or an obstacle).
+    ///
+    /// Raises:
+    ///     IndexError: If a cell id is outside the floor.
+    ///     ValueError: If ``target`` is not a workstation or endpoint.
     fn distance(&self, py: Python<'_>, cell: i64, target: i64) -> PyResult<Option<u32>> {
         let n = self.inner.grid().len() as i64;
         if !(0..n).contains(&cell) || !(0..n).contains(&target) {
@@ -192,10 +324,23 @@ impl PyFloor {
         Ok((d != tmo_core::dist::INF).then_some(d as u32))
     }
 
+    /// The floor in the study's JSON format.
+    ///
+    /// Keys ``name``, ``n_row``, ``n_col``, ``n_endpoint`` (the count of ``e`` cells; reading ignores it) and
+    /// ``layout``.
     fn to_json(&self, py: Python<'_>) -> String {
         py.detach(|| map_io::to_json(&self.inner))
     }
 
+    /// The floor as a MovingAI ``.map`` text.
+    ///
+    /// Args:
+    ///     letters: ``"tmo"`` writes tmo's cell letters (``. e w @ T``); ``"lorr"`` the League of Robot
+    ///         Runners' Start-Kit and PlanViz letters (workstations ``S``, endpoints ``E``, ``. @ T`` kept).
+    ///         :func:`load_floor` reads both back unchanged.
+    ///
+    /// Raises:
+    ///     ValueError: If ``letters`` is neither.
     #[pyo3(signature = (letters = "tmo"))]
     fn to_movingai(&self, py: Python<'_>, letters: &str) -> PyResult<String> {
         let letters = match letters {
@@ -211,6 +356,7 @@ impl PyFloor {
         Ok(py.detach(|| map_io::to_movingai_letters(&self.inner, letters)))
     }
 
+    /// Memory held by the floor's distance tables in bytes (builds them if needed).
     fn table_bytes(&self, py: Python<'_>) -> usize {
         let f = self.inner.clone();
         py.detach(move || f.tables().memory_bytes())
@@ -249,7 +395,17 @@ impl PyFloor {
     }
 }
 
-/// Reads a floor file (the study's JSON, or MovingAI `.map`).
+/// Reads a floor file: ``.map`` as MovingAI, anything else as the study's JSON.
+///
+/// Args:
+///     path: The file. Without a ``name`` in the JSON, the floor is named after the file's stem.
+///
+/// Returns:
+///     The floor.
+///
+/// Raises:
+///     TmoIOError: If the file cannot be read.
+///     FloorError: If it cannot be parsed or is not a valid floor.
 #[pyfunction]
 pub fn load_floor(py: Python<'_>, path: std::path::PathBuf) -> PyResult<PyFloor> {
     py_result(py.detach(move || map_io::read_floor(path))).map(PyFloor::wrap)

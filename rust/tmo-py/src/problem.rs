@@ -11,7 +11,26 @@ use crate::config::PySimConfig;
 use crate::errors::{param, py_result, Int};
 use crate::floor::PyFloor;
 
-/// A task-mapping problem (documented in `tmo/_core.pyi`).
+/// A task-mapping problem: a floor, N destinations, N_a robots, a horizon T, weights and a configuration.
+///
+/// Args:
+///     floor: The floor (its chutes are the M chutes to map).
+///     n_destinations: N, recirculation included (``2 <= N <= M``).
+///     n_agents: Robots N_a (``1 <= N_a <=`` :attr:`Floor.n_traversable`).
+///     horizon: Timesteps T of a simulation.
+///     weights: ``[N]`` destination weights (any sequence of numbers), recirculation last (any scale;
+///         normalised over all N entries). Default: the 7:2:1 weights, legacy if ``config.legacy_weights``.
+///     config: Simulator parameters (default: ``SimConfig()``).
+///     disabled: Chutes out of service (chute indices): their mapping entry is ``-1``; no robot goes there.
+///     pinned: ``{chute: destination}``: chutes whose destination every valid mapping keeps.
+///     scenarios: Volume scenarios ``(name, probability, weights[N])`` the problem is evaluated under (see
+///         :func:`tmo.evaluate_batch`); probabilities of any positive scale, normalised to sum 1.
+///
+/// Raises:
+///     ConfigError: For a bad N, too many or zero robots, a zero horizon, weights of the wrong length or with
+///         negative, NaN or infinite entries, all-zero package weights, chute rules that do not fit the floor
+///         (an unknown chute, a chute listed twice or both pinned and disabled, fewer chutes in service than
+///         destinations) or bad scenarios.
 #[pyclass(frozen, module = "tmo._core", name = "Problem")]
 pub struct PyProblem {
     pub inner: Problem,
@@ -55,6 +74,18 @@ impl PyProblem {
         with_extras(py, inner, disabled, pinned, scenarios).map(|inner| PyProblem { inner })
     }
 
+    /// The study's setup ``k``: its floor, N, N_a, the 7:2:1 weights and T = 5000.
+    ///
+    /// Args:
+    ///     k: Setup 1 (N = 100, N_a = 600), 2 (42, 600), 3 (300, 1200) or 4 (139, 1200).
+    ///     preset: A :meth:`SimConfig.preset` name; ``"published"`` and ``"public-simulator"`` use the legacy
+    ///         weights.
+    ///
+    /// Returns:
+    ///     The problem.
+    ///
+    /// Raises:
+    ///     ConfigError: For an unknown setup or preset.
     #[staticmethod]
     #[pyo3(signature = (k, preset = "paper"))]
     fn setup(py: Python<'_>, k: Int, preset: &str) -> PyResult<Self> {
@@ -62,6 +93,7 @@ impl PyProblem {
         py_result(py.detach(|| Problem::setup(k, preset))).map(|inner| PyProblem { inner })
     }
 
+    /// The floor.
     #[getter]
     fn floor(&self) -> PyFloor {
         PyFloor {
@@ -69,31 +101,39 @@ impl PyProblem {
         }
     }
 
+    /// N, recirculation (destination ``N-1``) included.
     #[getter]
     fn n_destinations(&self) -> usize {
         self.inner.n_destinations()
     }
 
+    /// M, the floor's number of chutes.
     #[getter]
     fn n_chutes(&self) -> usize {
         self.inner.floor().n_chutes()
     }
 
+    /// Robots N_a.
     #[getter]
     fn n_agents(&self) -> usize {
         self.inner.n_agents()
     }
 
+    /// Timesteps T of a simulation.
     #[getter]
     fn horizon(&self) -> u32 {
         self.inner.horizon()
     }
 
+    /// ``[N]`` destination weights normalised over all N entries (the volume).
+    ///
+    /// Packages are drawn from entries ``0..N-2`` (renormalised); entry ``N-1`` is recirculation.
     #[getter]
     fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         self.inner.weights().to_vec().into_pyarray(py)
     }
 
+    /// The simulator configuration.
     #[getter]
     fn config(&self) -> PySimConfig {
         PySimConfig {
@@ -101,21 +141,27 @@ impl PyProblem {
         }
     }
 
+    /// The chutes out of service, ascending (empty by default).
     #[getter]
     fn disabled(&self) -> Vec<usize> {
         self.inner.rules().disabled_chutes()
     }
 
+    /// ``{chute: destination}`` of the pinned chutes (empty by default).
     #[getter]
     fn pinned(&self) -> BTreeMap<usize, u32> {
         self.inner.rules().pinned_chutes().into_iter().collect()
     }
 
+    /// The chutes in service: M less the disabled ones. The volume bounds ``U_j`` use this count.
     #[getter]
     fn n_enabled_chutes(&self) -> usize {
         self.inner.n_enabled_chutes()
     }
 
+    /// The volume scenarios ``(name, probability, weights[N])``, probabilities summing to 1.
+    ///
+    /// Empty by default.
     #[getter]
     fn scenarios<'py>(&self, py: Python<'py>) -> Vec<(String, f64, Bound<'py, PyArray1<f64>>)> {
         self.inner
@@ -131,11 +177,31 @@ impl PyProblem {
             .collect()
     }
 
+    /// The problem of scenario ``k``: this one with the scenario's weights and no scenarios.
+    ///
+    /// Raises:
+    ///     ConfigError: If there is no scenario ``k``.
     fn scenario_problem(&self, py: Python<'_>, k: Int) -> PyResult<Self> {
         let k: usize = param("scenario", k)?;
         py_result(py.detach(|| self.inner.scenario_problem(k))).map(|inner| PyProblem { inner })
     }
 
+    /// A copy with some parts replaced; the floor and N are kept, and so is every part not given.
+    ///
+    /// Args:
+    ///     n_agents: New N_a.
+    ///     horizon: New T.
+    ///     config: New configuration (its ``legacy_weights`` does not change the kept weights).
+    ///     weights: New destination weights.
+    ///     disabled: New disabled chutes (give ``[]`` to clear them; the pins are kept unless given too).
+    ///     pinned: New pinned chutes (give ``{}`` to clear them; the disabled chutes are kept unless given).
+    ///     scenarios: New volume scenarios (``[]`` removes them).
+    ///
+    /// Returns:
+    ///     The new problem.
+    ///
+    /// Raises:
+    ///     ConfigError: If a new value is invalid.
     #[pyo3(signature = (*, n_agents = None, horizon = None, config = None, weights = None, disabled = None,
                         pinned = None, scenarios = None))]
     #[allow(clippy::too_many_arguments)]
@@ -178,12 +244,15 @@ impl PyProblem {
         with_extras(py, inner, disabled, pinned, scenarios).map(|inner| PyProblem { inner })
     }
 
-    /// The problem as self-contained JSON data (the file formats live in `tmo.problem_file`).
+    /// The problem as self-contained JSON data (:func:`tmo.problem_file.problem_to_dict`).
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
         problem_file(slf.py(), "problem_to_dict")?.call1((slf,))
     }
 
-    /// A problem from a problem file's data (`tmo.problem_file.problem_from_dict`).
+    /// A problem from a problem file's data (:func:`tmo.problem_file.problem_from_dict`).
+    ///
+    /// Raises:
+    ///     ConfigError: On unknown or missing fields, bad volumes or settings.
     #[staticmethod]
     #[pyo3(signature = (data, base = None))]
     fn from_dict<'py>(
@@ -194,13 +263,20 @@ impl PyProblem {
         problem_file(py, "problem_from_dict")?.call1((data, base))
     }
 
-    /// Writes the problem as a self-contained problem file (`tmo.problem_file.save_problem`).
+    /// Writes a self-contained problem file (:func:`tmo.problem_file.save_problem`).
+    ///
+    /// Raises:
+    ///     TmoIOError: If the file cannot be written.
     fn save<'py>(slf: &Bound<'py, Self>, path: &Bound<'py, PyAny>) -> PyResult<()> {
         problem_file(slf.py(), "save_problem")?.call1((slf, path))?;
         Ok(())
     }
 
-    /// Reads a problem file (`tmo.problem_file.load_problem`).
+    /// Reads a problem file (:func:`tmo.problem_file.load_problem`).
+    ///
+    /// Raises:
+    ///     TmoIOError: If the file cannot be read.
+    ///     ConfigError: If it is not a valid problem.
     #[staticmethod]
     fn load<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         problem_file(py, "load_problem")?.call1((path,))

@@ -10,10 +10,33 @@ use tmo_core::metrics::COUNT_NAMES;
 use tmo_core::rng::sim_rng;
 use tmo_core::trace::trace;
 
-use crate::errors::{param, py_result};
+use crate::errors::{mapping_length_error, param, py_result};
 use crate::problem::PyProblem;
 
-/// Traces simulation `sim_index` of mapping `mapping_index` under `seed` (see `tmo/_core.pyi`).
+/// Runs one simulation traced step by step for a replay (the core's ``trace.rs``).
+///
+/// It is the run of simulation ``sim_index`` of mapping ``mapping_index`` of :func:`evaluate_batch` under
+/// ``seed``: the same positions and counts (a test checks it), plus every task and every chute's state. Row 0
+/// is the start, row ``t + 1`` the state after step ``t``.
+///
+/// Args:
+///     problem: The problem.
+///     theta: ``[M]`` int64 destinations per chute (a valid mapping).
+///     seed: Master seed.
+///     mapping_index: Index of the mapping in the seed derivation.
+///     sim_index: Index of the simulation in the seed derivation.
+///
+/// Returns:
+///     ``"positions"`` uint32 ``[T+1, N_a]`` cells; ``"chute_open"`` bool ``[T+1, M]``; ``"carrying"``
+///     int64 ``[T+1, N_a]`` (the destination a robot carries, -1 none); per task, in the order given, int64
+///     arrays ``"task_robot"``, ``"task_dest"`` and ``"task_chute"`` (-1 for a pick-up), ``"task_goal"``
+///     (cell), ``"task_assigned"`` and ``"task_finished"`` (rows; -1 if unfinished at T); the counts
+///     ``"pickups"``, ``"sorted"``, ``"recirculated"``, ``"closures"``, ``"closed_chute_steps"`` (int) and
+///     ``"throughput"`` (float).
+///
+/// Raises:
+///     MappingError: If the mapping is invalid.
+///     ConfigError: If an index is negative or the trace would be too large.
 #[pyfunction]
 #[pyo3(signature = (problem, theta, *, seed = 0, mapping_index = 0, sim_index = 0))]
 pub fn trace_simulation<'py>(
@@ -28,6 +51,10 @@ pub fn trace_simulation<'py>(
     let p = problem.inner.clone();
     let mapping: u64 = param("mapping_index", mapping_index)?;
     let sim: u32 = param("sim_index", sim_index)?;
+    let chutes = p.floor().n_chutes();
+    if theta.len() != chutes {
+        return Err(mapping_length_error("theta", theta.len(), chutes));
+    }
     let (tr, carrying) = py_result(py.detach(move || {
         let t = check(&theta, &p, None)?;
         let plan = MappingPlan::new(p.floor(), &t, p.n_destinations());
