@@ -39,7 +39,7 @@ import tmo
 import tmo.optim.mutation
 from tmo.optim.ea import EAConfig, run_ea
 from tmo.optim.folder import RunFolder
-from tmo.optim.screened.loop import ScreenedEAConfig, run_screened_ea
+from tmo.optim.screened import ScreenedEAConfig, run_screened_ea
 
 RESCORE_SEED = 2**40 + 7
 RESCORE_SIMS = 20

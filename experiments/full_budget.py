@@ -23,14 +23,14 @@ from pathlib import Path
 from typing import Any
 
 import tmo
-from tmo.cli.optimize import _run_problem
+from tmo.optim.folder import problem_from_description
 
 
 def summarise(run: Path, rescore: int, seed: int) -> dict[str, Any]:
     """The run's summary as a JSON-ready dict (see the module's docs)."""
     folder = tmo.RunFolder.open(run)
     config = folder.config
-    problem = _run_problem(config, None)
+    problem = problem_from_description(config["problem"])
     with open(run / "history.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     n_evals = int(rows[-1]["evaluations"])
@@ -101,7 +101,8 @@ def markdown(s: dict[str, Any]) -> str:
         f"({100 * split['mutation_repair_selection'] / total:.2f}%) |",
         f"| checkpoints, history, progress bar | {split['checkpoints_and_rest']:.1f} s "
         f"({100 * split['checkpoints_and_rest'] / total:.2f}%) |",
-        f"| best throughput as estimated in the run (5 sims) | {s['best_during_run']:.3f} |",
+        f"| best throughput as estimated in the run ({s['config']['n_sims']} sims) | "
+        f"{s['best_during_run']:.3f} |",
         f"| best mapping re-scored ({r['n_sims']} fresh sims) | {r['throughput_mean']:.3f} ± "
         f"{r['throughput_sem']:.3f}, recirculation {100 * r['recirculation_mean']:.2f}% ± "
         f"{100 * r['recirculation_sem']:.2f}% |",

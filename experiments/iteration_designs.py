@@ -1,18 +1,18 @@
 """How much one iteration of the screened EA gains per simulation, for other designs of the iteration.
 
-A check for issue 7 (docs/screened_ea_measurements.md): was the screened EA's iteration of that time
-(``lam20``: 20 children screened with 1 simulation each, the best 3 promoted to 5 fresh ones, a close call
-of 5 more, the incumbent re-simulated twice) near the best use of its simulations, or would another design
-(fewer or more children, fewer promotion simulations, promoting children one at a time until one wins) make
-faster progress?
+A check for issue 7 (``experiments/screened_ea_measurements.md``): was the screened EA's iteration of that
+time (``lam20``: 20 children screened with 1 simulation each, the best 3 promoted to 5 fresh ones, a close
+call of 5 more, the incumbent re-simulated twice) near the best use of its simulations, or would another
+design (fewer or more children, fewer promotion simulations, promoting children one at a time until one
+wins) make faster progress?
 It found cheaper iterations faster (10 children, 2 promoted), which full runs confirmed; that is the default
 now, and the designs below are changes of ``lam20``.
 
 1. **Data.** For each run folder given (``experiments/compare_optimisers.py``'s screened-EA runs) and each
-share
-   of the budget in ``--fractions``, the run's incumbent at that share is the parent. It gets 30
-   simulations; 30 of its children (the method's own operators and repair, ``tmo.optim.screened.loop``) get
-   16 each.
+   share of the budget in ``--fractions``, the run's incumbent at that share is the parent. It gets 30
+   simulations; 30 of its children (made as the screened EA's children step makes them: its operators
+   of :mod:`tmo.optim.screened.operators`, then the exact repair of :class:`tmo.optim.space.SearchSpace`)
+   get 16 each.
    Every simulation records its closure noise, and all throughputs are adjusted with one control-variate
    fit (:mod:`tmo.optim.screened.controls`) on all of them, as the method's estimates are.
 2. **Replay.** Each mapping's adjusted simulations stand for its distribution of throughputs and their mean
@@ -46,14 +46,16 @@ import numpy as np
 import numpy.typing as npt
 
 import tmo
-import tmo.optim.folder
+from tmo.optim.screened import ScreenedEAConfig
 from tmo.optim.screened.config import NEIGHBOURS
 from tmo.optim.screened.controls import ControlVariate, noise_controls
-from tmo.optim.screened.loop import ScreenedEAConfig, make_children
 from tmo.optim.screened.operators import OPERATORS, Operators
+from tmo.optim.space import SearchSpace
 
+IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 N_CHILDREN, CHILD_SIMS, PARENT_SIMS, INCUMBENT_DRAWS, SIM_SD = 30, 16, 30, 20, 0.1
+REDRAWS = 20  # draws of a child before giving up on a new one, as the screened EA
 
 
 @dataclass(frozen=True)
@@ -100,23 +102,52 @@ DESIGNS = [
 ]
 
 
+def make_children(
+    parent: IntArray,
+    space: SearchSpace,
+    ops: Operators,
+    weights: list[float],
+    rng: np.random.Generator,
+    n: int,
+) -> tuple[IntArray, list[int]]:
+    """``[n', M]`` distinct repaired children of ``parent`` and the operator index of each (``n' <= n``).
+
+    The screened EA's children step: an operator drawn with probabilities ``weights``, its mutation, the
+    exact repair; a child equal to the parent or to an earlier child is drawn again, up to ``REDRAWS`` times.
+    """
+    seen = {parent.tobytes()}
+    kids: list[IntArray] = []
+    used: list[int] = []
+    for _ in range(n):
+        for _try in range(REDRAWS):
+            op = ops.choose(weights, rng)
+            child = space.repair(ops.mutate(parent, OPERATORS[op], rng)[None, :])[0]
+            if child.tobytes() not in seen:
+                seen.add(child.tobytes())
+                kids.append(child)
+                used.append(op)
+                break
+    if not kids:  # every draw repaired back to the parent
+        return parent[None, :].copy(), [0]
+    return np.stack(kids).astype(np.int64), used
+
+
 def collect(problem: tmo.Problem, runs: list[Path], fractions: list[float], threads: int) -> list[Parent]:
     """Simulates the parents (incumbents at the given budget shares) and their children."""
     config = ScreenedEAConfig(n_threads=threads)
-    ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation)
+    space = SearchSpace.of(problem, delta=config.delta, n_threads=threads, start=None, max_changes=None)
+    ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation, free=space.free)
     rng = np.random.default_rng(777)
     offset = 0
     raw: list[tuple[str, list[int], FloatArray, FloatArray, FloatArray, FloatArray]] = []
     for run in runs:
         rows = (run / "incumbents.csv").read_text().splitlines()[1:]
         spent = np.array([int(r.split(",")[0]) for r in rows])
-        budget = float(tmo.optim.folder.RunFolder.open(run).config["config"]["budget"])
+        budget = float(tmo.RunFolder.open(run).config["config"]["budget"])
         for f in fractions:
             i = max(int(np.searchsorted(spent, f * budget, side="right")) - 1, 0)
             parent = np.array(rows[i].split(",")[2].split(), dtype=np.int64)
-            kids, used = make_children(
-                parent, problem, config, ops, list(config.operator_weights), rng, N_CHILDREN
-            )
+            kids, used = make_children(parent, space, ops, list(config.operator_weights), rng, N_CHILDREN)
             sims = []
             for thetas, n in ((parent[None, :], PARENT_SIMS), (kids, CHILD_SIMS)):
                 r = tmo.evaluate_batch(
