@@ -30,26 +30,20 @@ from tmo.errors import Interrupted, TmoError
 ROOT = Path(__file__).resolve().parents[1]
 MODULES = sorted(p.relative_to(ROOT) for p in (ROOT / "tmo").rglob("*.py"))
 
-# The exceptions outside TmoError that tmo may raise: (where, the exception's name) -> why.
-# ``where`` is "module path:function" or "tmo/cli/*:*" for a whole folder.
+# The exceptions outside TmoError that tmo may raise: (where, the exception class's qualified name) -> why.
+# ``where`` is "module path:function", with ``*`` for any module or function and "tmo/cli/*" for a folder.
 ALLOWED: dict[tuple[str, str], str] = {
-    ("*:__getattr__", "AttributeError"): (
+    ("*:__getattr__", "builtins.AttributeError"): (
         "a module's __getattr__ must raise AttributeError for an unknown name: hasattr(), getattr(m, x, d) "
         "and `from m import x` rely on it"
     ),
-    ("tmo/cli/*:*", "UsageError"): (
+    ("tmo/cli/*:*", "click.exceptions.UsageError"): (
         "click's error for a bad combination of options: click prints the usage line and exits with status 2"
     ),
     (
         "tmo/cli/*:*",
-        "BadParameter",
+        "click.exceptions.BadParameter",
     ): "click's error for one bad option value: it names the option and exits 2",
-}
-
-# Raises still outside TmoError, in code being rewritten by its owner; each entry must still exist, so an
-# entry is removed when its raise is converted.
-AWAITING: dict[tuple[str, str], str] = {
-    ("tmo/optim/__init__.py:method", "KeyError"): "an unknown run-folder kind: ConfigError, as budget_named",
 }
 
 
@@ -128,13 +122,14 @@ class _Scan(ast.NodeVisitor):
     def visit_Raise(self, node: ast.Raise) -> None:
         if node.exc is not None and not self._passes(node.exc):
             target = node.exc.func if isinstance(node.exc, ast.Call) else node.exc
-            name = target.attr if isinstance(target, ast.Attribute) else ast.unparse(target)
+            obj = self._resolve(target)
+            name = f"{obj.__module__}.{obj.__qualname__}" if isinstance(obj, type) else ast.unparse(target)
             self.bad.append((self.stack[-1] if self.stack else "<module>", name, node.lineno))
         self.generic_visit(node)
 
 
-def _allowed(path: Path, function: str, name: str, table: dict[tuple[str, str], str]) -> bool:
-    for (where, exc), _why in table.items():
+def _allowed(path: Path, function: str, name: str) -> bool:
+    for where, exc in ALLOWED:
         file, func = where.split(":")
         in_file = (
             file == "*"
@@ -162,15 +157,9 @@ def test_every_raise_is_a_tmo_error(path: Path) -> None:
     bad = [
         f"{path}:{line} in {func}(): raise {name}"
         for func, name, line in _scan(path)
-        if not _allowed(path, func, name, ALLOWED) and not _allowed(path, func, name, AWAITING)
+        if not _allowed(path, func, name)
     ]
     assert not bad, "raise a tmo.errors class (InputError, ConfigError, ...) instead:\n" + "\n".join(bad)
-
-
-def test_awaiting_entries_are_still_needed() -> None:
-    found = {(f"{path.as_posix()}:{func}", name) for path in MODULES for func, name, _ in _scan(path)}
-    stale = sorted(key for key in AWAITING if key not in found)
-    assert not stale, f"these raises were converted: remove them from AWAITING: {stale}"
 
 
 def test_the_scan_finds_raises_outside_tmo_errors() -> None:
@@ -207,7 +196,7 @@ def bad_helper() -> None:
     scan = _Scan(module)
     scan.visit(ast.parse(source))
     assert [(f, n) for f, n, _ in scan.bad] == [
-        ("bad", "ValueError"),
-        ("bad_builtin", "KeyError"),
+        ("bad", "builtins.ValueError"),
+        ("bad_builtin", "builtins.KeyError"),
         ("bad_helper", "helper"),
     ]
