@@ -1,7 +1,9 @@
-"""Problem files (tmo.problem_file, Problem.to_dict/from_dict/save/load): round trips, references, errors."""
+"""The problem record and problem files (tmo.problem, Problem.to_dict/from_dict/save/load): the one JSON form,
+round trips, references, checks, errors."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -9,6 +11,8 @@ import numpy as np
 import pytest
 
 import tmo
+import tmo.problem_file
+from tmo.problem import SCHEMA, layout_sha256, problem_from_dict, problem_to_dict, read_volumes
 
 SMALL = {"floor": {"bundled": "sortation_small"}}
 
@@ -48,7 +52,7 @@ def test_references_are_relative_to_the_file(tmp_path: Path) -> None:
     p = tmo.Problem.load(tmp_path / "p.json")
     np.testing.assert_allclose(p.weights, np.arange(1, 6) / 15)
     assert p.config == tmo.SimConfig.preset("published").replace(alpha=2.0)
-    setup = tmo.problem_file.problem_from_dict({"setup": 1, "n_agents": 300})
+    setup = problem_from_dict({"setup": 1, "n_agents": 300})
     assert (setup.n_agents, setup.n_destinations) == (300, 100)
 
 
@@ -85,10 +89,99 @@ def test_bad_problem_data_is_a_config_error(data: dict[str, object], match: str)
         ("destination,volume\n0,1\n2,1\n", r"destinations \[1\] have no row"),
         ("destination,volume\n0,-1\n1,1\n", "finite number >= 0"),
         ("destination,volume\n0,0\n1,0\n", "every volume is 0"),
-        ("destination,volume\n0,x\n", "not an integer and a number"),
+        ("destination,volume\n0,x\n", "row 2: 'x' is not a number"),
+        ("destination,volume\nx,1\n", "row 2: 'x' is not an integer"),
+        ("destination,volume\n0,1,2\n", "row 2: expected 'destination,volume'"),
     ],
 )
 def test_bad_volume_files_name_the_row(tmp_path: Path, text: str, match: str) -> None:
     (tmp_path / "v.csv").write_text(text)
     with pytest.raises(tmo.ConfigError, match=match):
-        tmo.problem_file.read_volumes(tmp_path / "v.csv")
+        read_volumes(tmp_path / "v.csv")
+
+
+def test_the_json_form_is_self_contained() -> None:
+    problem = tmo.Problem(tmo.Floor.small(), 10, 40, 300, disabled=[0], pinned={5: 2, 1: 3},
+                          scenarios=[("a", 1, list(range(1, 11))), ("b", 3, [1] * 10)])  # fmt: skip
+    data = problem_to_dict(problem)
+    assert list(data) == ["schema", "floor", "n_destinations", "n_agents", "horizon", "weights", "config",
+                          "disabled", "pinned", "scenarios"]  # fmt: skip
+    assert data["schema"] == SCHEMA == 1
+    floor = tmo.Floor.small()
+    assert data["floor"] == {"name": floor.name, "rows": floor.rows, "cols": floor.cols,
+                             "n_chutes": floor.n_chutes, "layout_sha256": layout_sha256(floor),
+                             "layout": list(floor.layout)}  # fmt: skip
+    assert layout_sha256(floor) == hashlib.sha256("\n".join(floor.layout).encode()).hexdigest()
+    assert (data["n_destinations"], data["n_agents"], data["horizon"]) == (10, 40, 300)
+    assert data["weights"] == list(problem.weights)
+    assert data["config"] == problem.config.to_dict()
+    assert data["disabled"] == [0]
+    assert data["pinned"] == [[1, 3], [5, 2]]
+    assert [s["name"] for s in data["scenarios"]] == ["a", "b"]
+    assert data["scenarios"][1]["probability"] == 0.75
+    assert tmo.problem_file.problem_to_dict(problem) == data == problem.to_dict()
+    back = problem_from_dict(json.loads(json.dumps(data)))
+    assert problem_to_dict(back) == data
+    # two problems that simulate alike have equal forms; any difference shows
+    assert problem_to_dict(tmo.Problem(tmo.Floor.small(), 10, 40, 300)) == problem_to_dict(
+        tmo.Problem(tmo.Floor.small(), 10, 40, 300)
+    )
+    assert problem_to_dict(problem.replace(horizon=301)) != data
+    assert problem_to_dict(problem.replace(config=tmo.SimConfig(alpha=2.0))) != data
+
+
+def test_a_floor_object_checks_what_it_states() -> None:
+    data = problem_to_dict(tmo.Problem(tmo.Floor.small(), 10, 40, 300))
+    for key, wrong in (("layout_sha256", "0" * 64), ("rows", 3), ("cols", 4), ("n_chutes", 41)):
+        bad = json.loads(json.dumps(data))
+        bad["floor"][key] = wrong
+        with pytest.raises(tmo.ConfigError, match=rf"floor\.{key} is .*edited or damaged"):
+            problem_from_dict(bad)
+    # the checks apply to a bundled floor (or a floor file) too
+    bundled = {"bundled": "sortation_small", "layout_sha256": data["floor"]["layout_sha256"]}
+    assert problem_from_dict({**data, "floor": bundled}).floor.layout == tmo.Floor.small().layout
+    with pytest.raises(tmo.ConfigError, match="layout_sha256"):
+        problem_from_dict({**data, "floor": {"bundled": "sortation_small", "layout_sha256": "x"}})
+
+
+@pytest.mark.parametrize(
+    ("floor", "match"),
+    [
+        ({"bundled": "sortation_small", "colour": 1}, "floor object gives one of"),
+        ({"bundled": "sortation_small", "layout": ["w@e"]}, "floor object gives one of"),
+        ({"name": "x"}, "floor object gives one of"),
+        ({"layout": "w@e"}, "list of row strings"),
+        (3, "file path or an object"),
+    ],
+)
+def test_bad_floor_objects_are_config_errors(floor: object, match: str) -> None:
+    with pytest.raises(tmo.ConfigError, match=match):
+        problem_from_dict({"floor": floor, "n_destinations": 5, "n_agents": 30})
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"schema": 2}, "schema 2; this tmo reads schema 1"),
+        ({"schema": True}, "schema True"),
+        ({"weights": ["a"] * 10}, "list of N numbers"),
+        ({"weights": [1.0] * 10, "volumes": [1.0] * 10}, "not both"),
+        ({"config": {"alpha": 2.0, "colour": 1}}, "colour"),
+        ({"config": [1]}, "object of SimConfig fields"),
+        ({"pinned": [[1, 2.5]]}, "list of \\[chute, destination\\] pairs"),
+        ({"disabled": [True]}, "list of chute indices"),
+        ({"scenarios": [{"name": "a"}]}, "needs 'name' and 'weights'"),
+    ],
+)
+def test_bad_fields_are_config_errors(change: dict[str, object], match: str) -> None:
+    data = problem_to_dict(tmo.Problem(tmo.Floor.small(), 10, 40, 300)) | change
+    with pytest.raises(tmo.ConfigError, match=match):
+        problem_from_dict(data)
+
+
+def test_a_problem_file_that_is_not_json_names_the_file(tmp_path: Path) -> None:
+    (tmp_path / "p.json").write_text("{floor: 1}")
+    with pytest.raises(tmo.ConfigError, match=r"problem .*p\.json is not valid JSON .*fix the JSON syntax"):
+        tmo.Problem.load(tmp_path / "p.json")
+    with pytest.raises(tmo.ConfigError, match="a problem must be a JSON object, got list"):
+        problem_from_dict([1])  # type: ignore[arg-type]

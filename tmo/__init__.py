@@ -15,7 +15,7 @@ Example:
 import importlib
 from typing import Any
 
-from tmo import floors, mapping, optim, problem_file
+from tmo import floors, mapping, optim, problem
 from tmo._core import Floor, Problem, SimConfig, __version__, load_floor, seven_two_one
 from tmo.errors import (
     ClusterError,
@@ -75,7 +75,7 @@ __all__ = [
     "load_floor",
     "mapping",
     "optim",
-    "problem_file",
+    "problem",
     "repair",
     "run_ea",
     "run_map_elites",

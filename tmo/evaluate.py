@@ -14,7 +14,7 @@ from tmo import _core
 from tmo._core import Floor, Problem
 from tmo.errors import ConfigError, InputError, MappingError
 from tmo.mapping import Mapping
-from tmo.operations.objective import Objective
+from tmo.problem.objective import Objective
 from tmo.parallel import run_chunks
 from tmo.viz.summary import SummaryMixin
 

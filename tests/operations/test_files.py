@@ -1,4 +1,5 @@
-"""The operations files (tmo.operations.files): disabled chutes, pinned chutes and volume scenarios as CSV."""
+"""A problem's CSV files (tmo.problem.files): disabled chutes, pinned chutes and volume scenarios; and the one
+reader (tmo.textfile) every file of a problem goes through."""
 
 from __future__ import annotations
 
@@ -8,7 +9,9 @@ from pathlib import Path
 import pytest
 
 import tmo
-from tmo.operations.files import read_disabled, read_pinned, read_scenarios
+import tmo.textfile
+from tmo.problem import load_problem, read_disabled, read_pinned, read_scenarios, read_volumes
+from tmo.textfile import read_csv, read_json, read_text
 
 FLOOR = tmo.Floor.small()
 CELLS = [int(c) for c in FLOOR.chutes]
@@ -189,3 +192,58 @@ def test_problem_file_reads_the_csv_files_relative_to_it(tmp_path: Path) -> None
     write(tmp_path, "destination,a\n0,1\n1,1\n2,1\n3,1\n", "scenarios.csv")
     with pytest.raises(tmo.ConfigError, match="row 5: unknown destination 3"):
         tmo.Problem.from_dict(data, base=tmp_path)
+
+
+# --- the one reader -----------------------------------------------------------------------------------------
+
+#: Every reader of a problem's files, with what its messages call the file and a valid file.
+READERS: list[tuple[str, Callable[[Path], object], str]] = [
+    ("problem", load_problem, '{"setup": 1}'),
+    ("volumes", read_volumes, "destination,volume\n0,1\n1,1\n"),
+    ("disabled chutes", lambda p: read_disabled(p, FLOOR), "chute\n1\n"),
+    ("pinned chutes", lambda p: read_pinned(p, FLOOR), "chute,destination\n1,0\n"),
+    ("volume scenarios", lambda p: read_scenarios(p, 2), "destination,a\n0,1\n1,1\n"),
+]
+
+
+@pytest.mark.parametrize(("what", "read", "valid"), READERS, ids=[r[0] for r in READERS])
+def test_every_reader_refuses_the_same_damage_alike(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, what: str, read: Callable[[Path], object], valid: str
+) -> None:
+    path = write(tmp_path, valid, bom=True)
+    read(path)  # the valid file, with a byte-order mark, reads
+    with pytest.raises(tmo.TmoIOError, match=f"cannot read {what} {tmp_path / 'missing'}"):
+        read(tmp_path / "missing")
+    with pytest.raises(tmo.TmoIOError, match=f"cannot read {what}"):
+        read(tmp_path)  # a folder
+    path.write_bytes(valid.encode()[:-2] + b"\xe9\n")
+    assert_refused(read, path, what, "is not UTF-8 text")
+    assert_refused(read, path, what, "save it as UTF-8")
+    path.write_text(valid)
+    monkeypatch.setattr(tmo.textfile, "MAX_TEXT_BYTES", len(valid) - 1)
+    assert_refused(read, path, what, f"is larger than {len(valid) - 1} bytes; is it the right file?")
+    monkeypatch.setattr(tmo.textfile, "MAX_TEXT_BYTES", len(valid))
+    read(path)
+
+
+def test_a_damaged_file_of_tmo_is_an_io_error_with_the_fix(tmp_path: Path) -> None:
+    path = write(tmp_path, "{not json", "cache.json")
+    with pytest.raises(tmo.ConfigError, match="is not valid JSON") as e:
+        read_json(path, "study step")
+    assert "fix the JSON syntax" in str(e.value)
+    with pytest.raises(tmo.TmoIOError, match=r"study step .*cache\.json is damaged: is not valid JSON") as f:
+        read_json(path, "study step", damaged="delete it and re-run")
+    assert str(f.value).endswith("; delete it and re-run")
+    path.write_bytes(b"\xff\xfe")
+    with pytest.raises(tmo.TmoIOError, match="is damaged: is not UTF-8 text"):
+        read_text(path, "history", damaged="resume the run to rewrite it")
+    with pytest.raises(tmo.TmoIOError, match="is damaged: is larger than 1 bytes"):
+        read_text(path, "history", max_bytes=1, damaged="resume the run to rewrite it")
+
+
+def test_read_csv_gives_the_rows_with_their_line_numbers(tmp_path: Path) -> None:
+    path = write(tmp_path, "a, b\n\n , \n1,2\n", bom=True)
+    assert read_csv(path, "table") == [(1, ["a", "b"]), (4, ["1", "2"])]
+    write(tmp_path, "chute\n" + "1" * 200_000 + "\n", "huge.csv")
+    huge = tmp_path / "huge.csv"
+    assert_refused(lambda p: read_disabled(p, FLOOR), huge, "disabled chutes", "is not CSV text")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import tmo
-from tmo.operations.objective import Objective
+from tmo.problem.objective import Objective
 
 
 def test_parse() -> None:

@@ -13,7 +13,7 @@ import pytest
 import tmo
 from tmo import _core
 from tmo.evaluate import COUNTS, METRICS
-from tmo.operations.objective import Objective
+from tmo.problem.objective import Objective
 
 N = 4
 SCENARIOS = [

@@ -23,7 +23,7 @@ from tmo.evaluate import BatchResult, evaluate_batch
 from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
 from tmo.parallel import dask_executor
-from tmo.problem_file import load_problem, read_volumes, with_extras
+from tmo.problem import load_problem, read_volumes, with_extras
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -143,8 +143,7 @@ class ProblemChoice:
         prob = Problem.setup(self.setup, self.preset).replace(n_agents=self.agents, horizon=self.horizon)
         if volumes_file is None:
             return prob
-        volumes = read_volumes(volumes_file, prob.n_destinations)
-        return Problem(prob.floor, prob.n_destinations, prob.n_agents, prob.horizon, volumes, prob.config)
+        return prob.replace(weights=read_volumes(volumes_file, prob.n_destinations))
 
 
 _PROBLEM_KEY, _WEIGHTS_KEY = "tmo.problem_file", "tmo.weights_file"

@@ -1,9 +1,8 @@
-"""Day-to-day operations of a sortation floor.
+"""Day-to-day operations of a sortation floor, above the optimisers.
 
-Chute rules and volume scenarios from files, the robust objective, re-optimisation within a change budget with
-its work order, and the throughput / changes trade-off.
+Re-optimisation within a change budget with its work order, and the throughput / changes trade-off. (The chute
+rules, volume scenarios and their objective belong to the problem: :mod:`tmo.problem`.)
 
-Modules: :mod:`~tmo.operations.files` (the CSV files), :mod:`~tmo.operations.objective` (mean, worst or CVaR
-over scenarios), :mod:`~tmo.operations.work_order` (the changes from today's mapping, ordered by their gain),
+Modules: :mod:`~tmo.operations.work_order` (the changes from today's mapping, ordered by their gain),
 :mod:`~tmo.operations.tradeoff` (throughput against the number of changed chutes).
 """

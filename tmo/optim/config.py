@@ -193,7 +193,7 @@ class OperationsFields:
             ConfigError: If ``start`` is not a sequence of integers, ``max_changes`` is negative or given
                 without ``start``, or ``objective`` is unknown.
         """
-        from tmo.operations.objective import Objective
+        from tmo.problem.objective import Objective
 
         if self.start is not None:
             ok = isinstance(self.start, tuple) and all(

@@ -47,7 +47,8 @@ from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
 from tmo.optim.checkpoint import CHECKPOINT, Checkpoint, read_checkpoint, run_identity, write_checkpoint
 from tmo.optim.config import OPERATIONS_DEFAULTS
-from tmo.problem_file import extras_to_dict, with_extras
+from tmo.problem.rules import rules_to_dict as extras_to_dict
+from tmo.problem.rules import with_extras
 
 __all__ = [
     "HISTORY_COLUMNS",

@@ -49,7 +49,7 @@ from tmo._core import Problem
 from tmo.errors import ConfigError
 from tmo.evaluate import BatchResult
 from tmo.mapping import Mapping
-from tmo.operations.objective import Objective
+from tmo.problem.objective import Objective
 from tmo.optim.asktell import Best, Iteration, Optimizer, OptimizerState, Request, Told
 from tmo.optim.folder import RunFolder
 from tmo.optim.mutation import initial_population

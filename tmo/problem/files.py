@@ -1,0 +1,205 @@
+"""A problem's CSV files: destination volumes, disabled chutes, pinned chutes and volume scenarios.
+
+- **Volumes**: a header ``destination,volume``, then one row per destination ``0 .. N-1`` (any scale).
+- **Disabled chutes**: a header ``chute`` (chute indices) or ``cell`` (the chutes' cell ids), then one a row.
+- **Pinned chutes**: a header ``chute,destination`` or ``cell,destination``, then one pin a row.
+- **Volume scenarios**: a header ``destination,<name>,<name>,...``; an optional row
+  ``probability,<p>,<p>,...`` (any positive scale; default equal); then one row per destination
+  ``0 .. N-1`` with its volume in each scenario (any scale: each column is normalised).
+
+Every file is read by :func:`tmo.textfile.read_csv` (UTF-8, a byte-order mark accepted, blank rows skipped);
+every error names the file and the row (``docs/formats.md``, section 7).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from os import PathLike
+from pathlib import Path
+
+from tmo._core import Floor
+from tmo.errors import ConfigError
+from tmo.textfile import read_csv
+
+__all__ = ["Scenario", "read_disabled", "read_pinned", "read_scenarios", "read_volumes"]
+
+#: A volume scenario: its name, probability and volumes ``[N]``.
+Scenario = tuple[str, float, list[float]]
+
+
+def _int(value: str, where: str) -> int:
+    try:
+        return int(value)
+    except ValueError:
+        raise ConfigError(f"{where}: {value!r} is not an integer") from None
+
+
+def _number(value: str, where: str, *, positive: bool = False) -> float:
+    try:
+        x = float(value)
+    except ValueError:
+        raise ConfigError(f"{where}: {value!r} is not a number") from None
+    if not math.isfinite(x) or x < 0 or (positive and x == 0):
+        raise ConfigError(f"{where}: {value!r} is not a finite number {'> 0' if positive else '>= 0'}")
+    return x
+
+
+def _destination(value: str, n_destinations: int | None, where: str) -> int:
+    d = _int(value, where)
+    if d < 0 or (n_destinations is not None and d >= n_destinations):
+        top = "" if n_destinations is None else f" (N = {n_destinations}: use 0 to {n_destinations - 1})"
+        raise ConfigError(f"{where}: unknown destination {d}{top}")
+    return d
+
+
+def _every_destination(seen: Mapping[int, object], n: int, what: str, path: Path) -> None:
+    missing = [d for d in range(n) if d not in seen]
+    if missing:
+        raise ConfigError(f"{what} {path}: destinations {missing[:10]} have no row (give every 0 to {n - 1})")
+
+
+def read_volumes(path: str | PathLike[str], n_destinations: int | None = None) -> list[float]:
+    """Reads destination volumes from a CSV with a header ``destination,volume``.
+
+    Destinations are the integers ``0 .. N-1``, each listed once; volumes are finite numbers >= 0, not all 0
+    (any scale: tmo normalises them).
+
+    Args:
+        path: The CSV file.
+        n_destinations: N, if known: every destination below it must be listed, none above.
+
+    Returns:
+        The volumes in destination order.
+
+    Raises:
+        TmoIOError: If the file cannot be read.
+        ConfigError: If the header, a row, a destination or a volume is wrong (the message names the row).
+    """
+    path, what = Path(path), "volumes"
+    rows = read_csv(path, what)
+    if [c.lower() for c in rows[0][1]] != ["destination", "volume"]:
+        raise ConfigError(f"{what} {path}: the first row must be the header 'destination,volume'")
+    volumes: dict[int, float] = {}
+    for line, row in rows[1:]:
+        where = f"{what} {path}, row {line}"
+        if len(row) != 2:
+            raise ConfigError(f"{where}: expected 'destination,volume', got {row!r}")
+        d = _destination(row[0], n_destinations, where)
+        if d in volumes:
+            raise ConfigError(f"{where}: destination {d} is listed twice")
+        volumes[d] = _number(row[1], where)
+    _every_destination(volumes, n_destinations if n_destinations is not None else len(volumes), what, path)
+    if not any(volumes.values()):
+        raise ConfigError(f"{what} {path}: every volume is 0; give at least one destination a volume")
+    return [volumes[d] for d in range(len(volumes))]
+
+
+def _chute(kind: str, value: int, floor: Floor, where: str) -> int:
+    """A chute index from a chute index or a cell id."""
+    if kind == "chute":
+        if not 0 <= value < floor.n_chutes:
+            top = floor.n_chutes - 1
+            raise ConfigError(
+                f"{where}: chute {value} does not exist (floor {floor.name} has chutes 0 to {top})"
+            )
+        return value
+    index = floor.chute_index(value) if value >= 0 else None
+    if index is None:
+        raise ConfigError(f"{where}: cell {value} is not a chute of floor {floor.name}")
+    return int(index)
+
+
+def read_disabled(path: str | PathLike[str], floor: Floor) -> list[int]:
+    """Reads a disabled-chutes file (module docs) and returns the chute indices, in file order.
+
+    Raises:
+        TmoIOError: If the file cannot be read.
+        ConfigError: For a wrong header, a row that is not one integer, a chute the floor lacks or a chute
+            listed twice.
+    """
+    path, what = Path(path), "disabled chutes"
+    rows = read_csv(path, what)
+    header = [c.lower() for c in rows[0][1]]
+    if header not in (["chute"], ["cell"]):
+        raise ConfigError(f"{what} {path}: the first row must be the header 'chute' or 'cell'")
+    out: list[int] = []
+    for line, row in rows[1:]:
+        where = f"{what} {path}, row {line}"
+        if len(row) != 1:
+            raise ConfigError(f"{where}: expected one {header[0]}, got {row!r}")
+        chute = _chute(header[0], _int(row[0], where), floor, where)
+        if chute in out:
+            raise ConfigError(f"{where}: chute {chute} is listed twice")
+        out.append(chute)
+    return out
+
+
+def read_pinned(path: str | PathLike[str], floor: Floor) -> dict[int, int]:
+    """Reads a pinned-chutes file (module docs) and returns ``{chute index: destination}``.
+
+    Destinations are checked against the problem's N when the problem is built.
+
+    Raises:
+        TmoIOError: If the file cannot be read.
+        ConfigError: For a wrong header, a bad row, a chute the floor lacks or a chute pinned twice.
+    """
+    path, what = Path(path), "pinned chutes"
+    rows = read_csv(path, what)
+    header = [c.lower() for c in rows[0][1]]
+    if header not in (["chute", "destination"], ["cell", "destination"]):
+        raise ConfigError(
+            f"{what} {path}: the first row must be the header 'chute,destination' or 'cell,destination'"
+        )
+    out: dict[int, int] = {}
+    for line, row in rows[1:]:
+        where = f"{what} {path}, row {line}"
+        if len(row) != 2:
+            raise ConfigError(f"{where}: expected '{header[0]},destination', got {row!r}")
+        chute = _chute(header[0], _int(row[0], where), floor, where)
+        if chute in out:
+            raise ConfigError(f"{where}: chute {chute} is pinned twice")
+        out[chute] = _int(row[1], where)
+    return out
+
+
+def read_scenarios(path: str | PathLike[str], n_destinations: int) -> list[Scenario]:
+    """Reads a volume-scenarios file (module docs): ``(name, probability, volumes[N])`` per scenario.
+
+    Raises:
+        TmoIOError: If the file cannot be read.
+        ConfigError: For a wrong header, a repeated name, a bad probability or volume, an unknown or missing
+            destination (the message names the row).
+    """
+    path, what = Path(path), "volume scenarios"
+    rows = read_csv(path, what)
+    header = rows[0][1]
+    names = header[1:]
+    if header[0].lower() != "destination" or not names or not all(names):
+        raise ConfigError(f"{what} {path}: the first row must be 'destination,<scenario>,<scenario>,...'")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"{what} {path}: scenario names must be unique, got {names}")
+
+    def cells(row: list[str], where: str) -> list[str]:
+        if len(row) != len(names) + 1:
+            raise ConfigError(f"{where}: expected {len(names) + 1} cells (one per scenario), got {len(row)}")
+        return row[1:]
+
+    body = rows[1:]
+    probabilities = [1.0] * len(names)
+    if body and body[0][1][0].lower() == "probability":
+        line, row = body.pop(0)
+        where = f"{what} {path}, row {line}"
+        probabilities = [_number(c, where, positive=True) for c in cells(row, where)]
+    volumes: dict[int, list[float]] = {}
+    for line, row in body:
+        where = f"{what} {path}, row {line}"
+        d = _destination(row[0], n_destinations, where)
+        if d in volumes:
+            raise ConfigError(f"{where}: destination {d} is listed twice")
+        volumes[d] = [_number(c, where) for c in cells(row, where)]
+    _every_destination(volumes, n_destinations, what, path)
+    return [
+        (name, probabilities[k], [volumes[d][k] for d in range(n_destinations)])
+        for k, name in enumerate(names)
+    ]

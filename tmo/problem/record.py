@@ -1,0 +1,261 @@
+"""The problem record: a whole problem as one JSON form, and the problem file that holds it.
+
+A problem is its floor, volumes, robots, horizon, simulator settings, chute rules and volume scenarios.
+
+:func:`problem_to_dict` writes the self-contained form, which problem files, run folders' ``config.json``
+and the study's cache keys all use::
+
+    {
+      "schema": 1,
+      "floor": {"name": "hall-a", "rows": 33, "cols": 57, "n_chutes": 253,
+                "layout_sha256": "...", "layout": ["..@e..", ...]},
+      "n_destinations": 24, "n_agents": 600, "horizon": 5000,
+      "weights": [0.2, ...],                 # N normalised weights, recirculation last
+      "config": {"alpha": 8.0, ...},         # every SimConfig field
+      "disabled": [3, 17],                   # only if the problem has them: chutes out of service,
+      "pinned": [[5, 0]],                    # [chute, destination] pins,
+      "scenarios": [{"name": "peak", "probability": 0.4, "weights": [...]}]   # volume scenarios
+    }
+
+:func:`problem_from_dict` reads it back to an identical problem, and also what people write by hand (all but
+``floor``, ``n_destinations`` and ``n_agents`` optional)::
+
+    {
+      "floor": "floors/hall-a.map",          # a floor file (.map or the study's JSON), relative to the file,
+                                             # or {"bundled": NAME}, or inline {"name": ..., "layout": [...]}
+      "n_destinations": 24, "n_agents": 600, "horizon": 5000,
+      "volumes": "volumes.csv",              # a CSV "destination,volume", or a list of N numbers
+      "preset": "published",                 # the SimConfig preset (default "paper") ...
+      "config": {"alpha": 6.0},              # ... and the fields that override it
+      "disabled": "disabled.csv", "pinned": "pinned.csv", "scenarios": "scenarios.csv"   # CSV files
+    }
+
+or, for one of the study's setups, ``{"setup": 1, "preset": "published"}`` (``n_agents`` and ``horizon`` may
+override the setup's). A floor object may carry ``rows``, ``cols``, ``n_chutes`` and ``layout_sha256``
+(SHA-256 of the layout's rows joined by newlines): each is checked against the floor read.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping as MappingABC
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+from tmo._core import Floor, Problem, SimConfig, load_floor
+from tmo.atomic import atomic_write
+from tmo.errors import ConfigError
+from tmo.floors import bundled_floors
+from tmo.problem.files import read_volumes
+from tmo.problem.rules import RULE_KEYS, rules_to_dict, with_extras
+from tmo.textfile import read_json
+
+__all__ = [
+    "SCHEMA",
+    "layout_sha256",
+    "load_problem",
+    "problem_from_dict",
+    "problem_to_dict",
+    "save_problem",
+]
+
+#: Version of the problem record's JSON form (its ``"schema"``; a hand-written file may leave it out).
+SCHEMA = 1
+
+_KEYS = {"schema", "setup", "floor", "n_destinations", "n_agents", "horizon", "volumes", "weights", "preset",
+         "config", *RULE_KEYS}  # fmt: skip
+#: What a floor object may give: where the floor comes from, and facts about it that are checked.
+_FLOOR_SOURCES = ("path", "bundled", "layout")
+_FLOOR_CHECKS = ("rows", "cols", "n_chutes", "layout_sha256")
+
+
+def layout_sha256(floor: Floor) -> str:
+    """SHA-256 of the floor's rows joined by newlines: what the problem record names a layout by."""
+    return hashlib.sha256("\n".join(floor.layout).encode()).hexdigest()
+
+
+def _floor_record(floor: Floor) -> dict[str, Any]:
+    return {
+        "name": floor.name,
+        "rows": floor.rows,
+        "cols": floor.cols,
+        "n_chutes": floor.n_chutes,
+        "layout_sha256": layout_sha256(floor),
+        "layout": list(floor.layout),
+    }
+
+
+def problem_to_dict(problem: Problem) -> dict[str, Any]:
+    """The problem as its self-contained JSON form (the module docstring).
+
+    Args:
+        problem: The problem.
+
+    Returns:
+        A dict of JSON types; :func:`problem_from_dict` gives back an identical problem, and two problems
+        simulate identically if and only if their dicts are equal.
+    """
+    return {
+        "schema": SCHEMA,
+        "floor": _floor_record(problem.floor),
+        "n_destinations": problem.n_destinations,
+        "n_agents": problem.n_agents,
+        "horizon": problem.horizon,
+        "weights": [float(w) for w in problem.weights],
+        "config": problem.config.to_dict(),
+        **rules_to_dict(problem),
+    }
+
+
+def _floor(spec: object, base: Path | None) -> Floor:
+    """The floor of a problem: a path, or an object with a ``path``, a ``bundled`` name or a ``layout``."""
+    if isinstance(spec, str):
+        spec = {"path": spec}
+    if not isinstance(spec, MappingABC):
+        raise ConfigError(f"a problem's floor must be a file path or an object, got {spec!r}")
+    unknown = sorted(set(spec) - {"name", *_FLOOR_SOURCES, *_FLOOR_CHECKS})
+    sources = [k for k in _FLOOR_SOURCES if k in spec]
+    if unknown or len(sources) != 1:
+        raise ConfigError(
+            "a problem's floor object gives one of 'path', 'bundled' or 'layout' (with 'name'), and may "
+            f"give {', '.join(_FLOOR_CHECKS)}; got {sorted(spec)}"
+        )
+    if "path" in spec:
+        p = Path(str(spec["path"]))
+        floor = load_floor(p if p.is_absolute() or base is None else base / p)
+    elif "bundled" in spec:
+        name, floors = str(spec["bundled"]), bundled_floors()
+        if name not in floors:
+            raise ConfigError(f"no bundled floor {name!r}; bundled: {', '.join(floors)}")
+        floor = floors[name]
+    else:
+        layout = spec["layout"]
+        if not isinstance(layout, list) or not all(isinstance(r, str) for r in layout):
+            raise ConfigError("an inline floor's 'layout' must be a list of row strings")
+        floor = Floor.from_layout(layout, name=str(spec.get("name", "floor")))
+    facts = _floor_record(floor)
+    for key in _FLOOR_CHECKS:
+        if key in spec and spec[key] != facts[key]:
+            raise ConfigError(
+                f"the problem's floor.{key} is {spec[key]!r}, but its floor {floor.name!r} has "
+                f"{facts[key]!r}: the record was edited or damaged, or names another floor"
+            )
+    return floor
+
+
+def _config(data: MappingABC[str, Any]) -> SimConfig:
+    preset = data.get("preset", "paper")
+    if not isinstance(preset, str) or preset not in SimConfig.presets():
+        raise ConfigError(f"unknown preset {preset!r}; presets: {', '.join(SimConfig.presets())}")
+    config = SimConfig.preset(preset)
+    changes = data.get("config", {})
+    if not isinstance(changes, MappingABC):
+        raise ConfigError(f"a problem's 'config' must be an object of SimConfig fields, got {changes!r}")
+    try:
+        return config.replace(**dict(changes)) if changes else config
+    except TypeError as e:
+        raise ConfigError(f"a problem's 'config' holds a field that is not a SimConfig field: {e}") from None
+
+
+def _count(data: MappingABC[str, Any], key: str) -> int | None:
+    value = data.get(key)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"a problem's {key} must be an integer, got {value!r}")
+    return value
+
+
+def _weights(data: MappingABC[str, Any], n: int | None, base: Path | None) -> list[float] | None:
+    if "weights" in data and "volumes" in data:
+        raise ConfigError("give a problem's 'volumes' or 'weights', not both")
+    weights = data.get("weights", data.get("volumes"))
+    if weights is None:
+        return None
+    if isinstance(weights, str):
+        p = Path(weights)
+        return read_volumes(p if p.is_absolute() or base is None else base / p, n)
+    if not isinstance(weights, list) or not all(
+        isinstance(w, (int, float)) and not isinstance(w, bool) for w in weights
+    ):
+        raise ConfigError(
+            f"a problem's 'volumes' or 'weights' must be a CSV file or a list of N numbers, got {weights!r}"
+        )
+    return [float(w) for w in weights]
+
+
+def _schema(data: MappingABC[str, Any]) -> None:
+    schema = data.get("schema", SCHEMA)
+    if schema != SCHEMA or isinstance(schema, bool):
+        raise ConfigError(
+            f"the problem has schema {schema!r}; this tmo reads schema {SCHEMA} (a newer tmo wrote it: "
+            "upgrade tmo)"
+        )
+
+
+def problem_from_dict(data: MappingABC[str, Any], base: str | PathLike[str] | None = None) -> Problem:
+    """Builds a problem from its JSON form or a hand-written problem file's data (the module docstring).
+
+    Args:
+        data: The parsed JSON object.
+        base: The folder that file names (floor, volumes, chute rules, scenarios) are relative to (None: the
+            current one).
+
+    Returns:
+        The problem.
+
+    Raises:
+        ConfigError: On unknown keys, missing fields, bad volumes or settings (the message names them).
+        FloorError: If the floor is not a valid floor.
+        TmoIOError: If a referenced file cannot be read.
+    """
+    if not isinstance(data, MappingABC):
+        raise ConfigError(f"a problem must be a JSON object, got {type(data).__name__}")
+    unknown = sorted(set(data) - _KEYS)
+    if unknown:
+        raise ConfigError(f"unknown problem field(s) {', '.join(unknown)}; known: {', '.join(sorted(_KEYS))}")
+    _schema(data)
+    folder = None if base is None else Path(base)
+    agents, horizon = _count(data, "n_agents"), _count(data, "horizon")
+    if "setup" in data:
+        extra = sorted({"floor", "n_destinations", "volumes", "weights"} & set(data))
+        if extra:
+            raise ConfigError(f"a problem with 'setup' takes its floor and volumes from it; drop {extra}")
+        problem = Problem.setup(int(_count(data, "setup") or 0), str(data.get("preset", "paper")))
+        problem = problem.replace(config=_config(data)) if "config" in data else problem
+        return with_extras(problem.replace(n_agents=agents, horizon=horizon), data, folder)
+    for key in ("floor", "n_destinations", "n_agents"):
+        if key not in data:
+            raise ConfigError(f"a problem needs '{key}' (or 'setup' for one of the study's setups)")
+    n = _count(data, "n_destinations")
+    problem = Problem(
+        _floor(data["floor"], folder),
+        int(n or 0),
+        int(agents or 0),
+        5000 if horizon is None else horizon,
+        weights=_weights(data, n, folder),
+        config=_config(data),
+    )
+    return with_extras(problem, data, folder)
+
+
+def load_problem(path: str | PathLike[str]) -> Problem:
+    """Reads a problem file (JSON; file names inside it are relative to its folder).
+
+    Raises:
+        TmoIOError: If the file cannot be read.
+        ConfigError: If it is not UTF-8 JSON or not a valid problem.
+    """
+    path = Path(path)
+    return problem_from_dict(read_json(path, "problem"), base=path.parent)
+
+
+def save_problem(problem: Problem, path: str | PathLike[str]) -> None:
+    """Writes ``problem`` as a self-contained problem file (:func:`problem_to_dict`, JSON), atomically.
+
+    Raises:
+        TmoIOError: If the file cannot be written.
+    """
+    atomic_write(Path(path), (json.dumps(problem_to_dict(problem), indent=1) + "\n").encode())
