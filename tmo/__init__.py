@@ -12,8 +12,8 @@ Example:
     >>> res.mean("throughput")  # doctest: +SKIP
 """
 
-import importlib
-from typing import Any
+import importlib as _importlib
+from typing import Any as _Any
 
 from tmo import floors, mapping, optim, problem
 from tmo._core import Floor, Problem, SimConfig, __version__, load_floor, seven_two_one
@@ -31,18 +31,22 @@ from tmo.errors import (
 )
 from tmo.evaluate import BatchResult, check_positions, evaluate, evaluate_batch
 from tmo.mapping import Mapping, repair
-from tmo.optim import EAConfig, OptimResult, RunFolder, ScreenedEAConfig, run_ea, run_screened_ea
+from tmo.optim import (
+    EAConfig,
+    MapElitesConfig,
+    OptimResult,
+    RunFolder,
+    ScreenedEAConfig,
+    run_ea,
+    run_map_elites,
+    run_screened_ea,
+)
 
-# Imported on first use: MAP-Elites loads pyribs (about 1.7 s), the pictures load matplotlib.
-_LAZY_NAMES = {"MapElitesConfig": "tmo.optim.map_elites", "run_map_elites": "tmo.optim.map_elites"}
 
-
-def __getattr__(name: str) -> Any:
-    """Imports MAP-Elites (with pyribs) and the pictures (``viz``, with matplotlib) on first use."""
+def __getattr__(name: str) -> _Any:
+    """Imports the pictures (``viz``, with matplotlib) on first use."""
     if name == "viz":
-        return importlib.import_module("tmo.viz")
-    if name in _LAZY_NAMES:
-        return getattr(importlib.import_module(_LAZY_NAMES[name]), name)
+        return _importlib.import_module("tmo.viz")
     raise AttributeError(f"module 'tmo' has no attribute {name!r}")
 
 

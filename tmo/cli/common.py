@@ -27,22 +27,6 @@ from tmo.problem import load_problem, read_volumes, with_extras
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-#: The demo optimisation that plain ``tmo optimize`` runs on the bundled small floor.
-DEMO_LAM, DEMO_EVALS, DEMO_SIMS = 20, 5000, 3
-#: The study's optimiser budgets, used with ``--setup`` or ``--floor`` unless given.
-#: For ``screened-ea`` the budget is the simulated timesteps of the EA at that many evaluations, and lambda is
-#: its own default (:class:`tmo.optim.screened.config.ScreenedEAConfig`, 10 children per iteration), on
-#: the small floor too.
-STUDY = {
-    "ea": (100, 10_000, 5),
-    "ea-greedy": (100, 10_000, 5),
-    "map-elites": (100, 100_000, 5),
-    "screened-ea": (10, 10_000, 5),
-}
-METHODS = ("ea", "ea-greedy", "map-elites", "screened-ea")
-#: ``tmo optimize``'s method when --method is not given (it beats ea-greedy at an equal budget;
-#: docs/optimisers.md).
-DEFAULT_METHOD = "screened-ea"
 GREEDY = ("min-dist", "cluster", "sampled")
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import sys
 import time
 from concurrent.futures import Executor
@@ -15,12 +16,6 @@ import numpy as np
 
 from tmo._core import Problem, load_floor
 from tmo.cli.common import (
-    DEFAULT_METHOD,
-    DEMO_EVALS,
-    DEMO_LAM,
-    DEMO_SIMS,
-    METHODS,
-    STUDY,
     ProblemChoice,
     checked_objective,
     load_current,
@@ -36,7 +31,9 @@ from tmo.cli.common import (
 from tmo.cli.jsonout import emit, json_option, problem_fields
 from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
-from tmo.optim.config import json_tuples
+from tmo.optim import DEFAULT_METHOD, METHODS, Method, StudyBudget, method_of_run
+from tmo.optim import method as named_method
+from tmo.optim.config import OptimConfig, json_tuples
 
 # --- optimize -----------------------------------------------------------------------------------------------
 
@@ -58,10 +55,8 @@ RUN_OPTIONS = (
 @click.command()
 @click.option(
     "--method",
-    type=click.Choice(METHODS),
-    help="ea: the (1+lambda) EA from sampled mappings; ea-greedy: with the greedy mappings in its initial "
-    "population; map-elites: MAP-Elites over (AMDW, ACD); screened-ea: tmo's screened EA "
-    "(docs/optimisers.md) with the timestep budget of the EA at --evals.  [default: screened-ea]",
+    type=click.Choice(sorted(METHODS)),
+    help="; ".join(f"{m.name}: {m.summary}" for m in METHODS.values()) + f".  [default: {DEFAULT_METHOD}]",
 )
 @problem_options
 @click.option(
@@ -164,76 +159,73 @@ def _result_fields(result: Any) -> dict[str, Any]:
 def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[Any] | None]:
     """The body of :func:`optimize`, with the options in ``ctx.params``: the result and its work order."""
     p = ctx.params
-    method, choice = p["method"], ProblemChoice.of(p)
-    evals, lam, sims, dims, seed, threads = (
-        p["evals"],
-        p["lam"],
-        p["sims"],
-        p["dims"],
-        p["seed"],
-        p["threads"],
-    )
-    out, resume, no_progress = p["out"], p["resume"], p["no_progress"]
     if p["max_changes"] is not None and p["start_file"] is None:
         raise click.UsageError("--max-changes counts changes from today's mapping: give it with --from")
     t0 = time.perf_counter()
-    if resume is not None:
-        if out is not None:
-            raise click.UsageError("--resume continues the run in its own folder; drop --out")
-        for name in ("start_file", "max_changes", "objective"):
-            if p[name] is not None:
-                flag = "--from" if name == "start_file" else "--" + name.replace("_", "-")
-                raise click.UsageError(f"{flag} conflicts with --resume: the run folder fixes it")
-        if problem_file_given():
-            raise click.UsageError(
-                "--problem and --weights conflict with --resume: the run folder fixes the problem"
-            )
+    progress = not p["no_progress"]
+    if p["resume"] is not None:
+        _check_resume_options(ctx)
         given = {
-            name: ctx.params[name]
+            name: p[name]
             for name in (*RUN_OPTIONS, "seed", "dims")
             if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE
         }
-        result, sims = _resume(
-            resume, given, choice.floor, threads, progress=not no_progress, executor=executor
-        )
+        floor = ProblemChoice.of(p).floor
+        result, sims = _resume(p["resume"], given, floor, p["threads"], progress=progress, executor=executor)
     else:
-        small = choice.small
-        method = method if method is not None else DEFAULT_METHOD
-        study_lam, study_evals, study_sims = STUDY[method]
-        if lam is None:  # the screened EA keeps its own lambda on the small floor too
-            lam = DEMO_LAM if small and method != "screened-ea" else study_lam
-        evals = evals if evals is not None else (DEMO_EVALS if small else study_evals)
-        sims = sims if sims is not None else (DEMO_SIMS if small else study_sims)
-        problem = choice.build()
-        if method != "map-elites" and dims is not None:
-            raise click.UsageError("--dims is for --method map-elites")
-        operations = _operations(problem, p)
-        click.echo(f"{problem!r}")
-        click.echo(f"{method}: lambda {lam}, {evals} evaluations, {sims} simulations each, seed {seed or 0}")
-        if p["max_changes"] is not None:
-            click.echo(f"change budget: at most {p['max_changes']} chutes changed from {p['start_file']}")
-        params: dict[str, Any] = {"lam": lam, "n_evals": evals, "n_sims": sims, "seed": seed or 0}
-        params["n_threads"] = threads
-        if method == "screened-ea":
-            params["budget"] = params.pop("n_evals") * sims * problem.horizon
-            click.echo(f"screened-ea budget: {params['budget']:,} simulated timesteps (the EA's at {evals})")
-        elif method == "map-elites":
-            if dims is not None:
-                params["dims"] = (dims[0], dims[1])
-        else:
-            params["greedy_init"] = method == "ea-greedy"
-        params.update(operations)
-        result = _run(
-            problem,
-            method,
-            params,
-            out=out,
-            resume=None,
-            progress=not no_progress,
-            executor=executor,
+        m, problem, config = _new_run(p)
+        sims = config.study_budget(problem.horizon).n_sims
+        result = m.run(problem, config, out=p["out"], resume=None, progress=progress, executor=executor)
+    _report(result, sims, time.perf_counter() - t0, resumed=p["resume"] is not None)
+    return result, _work_order(result, p["work_order_sims"], p["threads"], progress)
+
+
+def _check_resume_options(ctx: click.Context) -> None:
+    """Refuses the options that a run folder fixes, given with --resume."""
+    p = ctx.params
+    if p["out"] is not None:
+        raise click.UsageError("--resume continues the run in its own folder; drop --out")
+    for name in ("start_file", "max_changes", "objective"):
+        if p[name] is not None:
+            flag = "--from" if name == "start_file" else "--" + name.replace("_", "-")
+            raise click.UsageError(f"{flag} conflicts with --resume: the run folder fixes it")
+    if problem_file_given():
+        raise click.UsageError(
+            "--problem and --weights conflict with --resume: the run folder fixes the problem"
         )
-    _report(result, sims, time.perf_counter() - t0, resumed=resume is not None)
-    return result, _work_order(result, p["work_order_sims"], threads, not no_progress)
+
+
+def _new_run(p: dict[str, Any]) -> tuple[Method, Problem, OptimConfig]:
+    """The method, problem and configuration of a new run, from the options (the method's own budgets)."""
+    m = named_method(p["method"] if p["method"] is not None else DEFAULT_METHOD)
+    choice = ProblemChoice.of(p)
+    base = m.small if choice.small else m.study
+    budget = StudyBudget(
+        p["evals"] if p["evals"] is not None else base.n_evals,
+        p["sims"] if p["sims"] is not None else base.n_sims,
+        p["lam"] if p["lam"] is not None else base.lam,
+    )
+    problem = choice.build()
+    fields: dict[str, Any] = {"seed": p["seed"] or 0, "n_threads": p["threads"]}
+    if p["dims"] is not None:
+        if not m.has_field("dims"):
+            names = " or ".join(f"--method {x.name}" for x in METHODS.values() if x.has_field("dims"))
+            raise click.UsageError(f"--dims is for {names}")
+        fields["dims"] = (p["dims"][0], p["dims"][1])
+    fields.update(_operations(problem, p))
+    config = m.for_budget(problem.horizon, budget, **fields)
+    used = config.study_budget(problem.horizon)
+    click.echo(f"{problem!r}")
+    click.echo(
+        f"{m.name}: lambda {used.lam}, {used.n_evals} evaluations, {used.n_sims} simulations each, "
+        f"seed {fields['seed']}"
+    )
+    if p["max_changes"] is not None:
+        click.echo(f"change budget: at most {p['max_changes']} chutes changed from {p['start_file']}")
+    note = config.budget_note(problem.horizon)
+    if note is not None:
+        click.echo(note)
+    return m, problem, config
 
 
 def _operations(problem: Problem, p: dict[str, Any]) -> dict[str, Any]:
@@ -284,23 +276,6 @@ def _work_order(result: Any, n_sims: int, threads: int | None, progress: bool) -
     return order
 
 
-def _run(
-    problem: Problem,
-    method: str,
-    params: dict[str, Any],
-    *,
-    out: Path | None,
-    resume: Path | None,
-    progress: bool,
-    executor: Executor | None,
-) -> Any:
-    """Runs (or resumes) the optimiser with config fields ``params``; returns its OptimResult or QDResult."""
-    from tmo.optim import method as optimiser
-
-    config_cls, run = optimiser("ea" if method == "ea-greedy" else method).load()
-    return run(problem, config_cls(**params), out=out, resume=resume, progress=progress, executor=executor)
-
-
 def _report(result: Any, n_sims: int, elapsed: float, *, resumed: bool) -> None:
     screened = hasattr(result, "timesteps")  # a ScreenedResult: its budget is in timesteps
     if screened:
@@ -342,12 +317,6 @@ def _run_problem(config: dict[str, Any], floor_file: Path | None) -> Problem:
     return problem
 
 
-def _method_of(config: dict[str, Any]) -> str:
-    if config["kind"] in ("map-elites", "screened-ea"):
-        return str(config["kind"])
-    return "ea-greedy" if config["config"].get("greedy_init") else "ea"
-
-
 def _resume(
     path: Path,
     given: dict[str, Any],
@@ -363,16 +332,18 @@ def _resume(
     config = runs.RunFolder.open(path).config
     problem = _run_problem(config, floor_file)
     run = config["config"]
-    method = _method_of(config)
+    m = method_of_run(config["kind"], run)
+    stored_config = m.config.from_dict(run)
+    budget = stored_config.study_budget(problem.horizon)
     stored: dict[str, Any] = {
-        "method": method,
+        "method": m.name,
         "preset": None,
         "agents": problem.n_agents,
         "horizon": problem.horizon,
         "destinations": problem.n_destinations,
-        "evals": run["n_evals"] if "n_evals" in run else run["budget"] // (run["n_sims"] * problem.horizon),
-        "lam": run["lam"],
-        "sims": run["n_sims"],
+        "evals": budget.n_evals,
+        "lam": budget.lam,
+        "sims": budget.n_sims,
         "seed": run["seed"],
         "dims": json_tuples(run.get("dims")),
     }
@@ -388,13 +359,12 @@ def _resume(
             )
     click.echo(f"resuming {path}: {problem!r}")
     click.echo(
-        f"{method}: lambda {run['lam']}, {stored['evals']} evaluations, {run['n_sims']} simulations each"
+        f"{m.name}: lambda {budget.lam}, {budget.n_evals} evaluations, {budget.n_sims} simulations each"
     )
-    params = {key: json_tuples(value) for key, value in run.items()}
     if threads is not None:
-        params["n_threads"] = threads
-    result = _run(problem, method, params, out=None, resume=path, progress=progress, executor=executor)
-    return result, int(run["n_sims"])
+        stored_config = dataclasses.replace(stored_config, n_threads=threads)  # type: ignore[type-var]
+    result = m.run(problem, stored_config, out=None, resume=path, progress=progress, executor=executor)
+    return result, budget.n_sims
 
 
 # --- plot ---------------------------------------------------------------------------------------------------

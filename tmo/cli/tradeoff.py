@@ -10,11 +10,6 @@ from typing import Any
 import click
 
 from tmo.cli.common import (
-    DEFAULT_METHOD,
-    DEMO_EVALS,
-    DEMO_SIMS,
-    METHODS,
-    STUDY,
     ProblemChoice,
     checked_objective,
     load_current,
@@ -27,6 +22,8 @@ from tmo.cli.common import (
 from tmo.cli.jsonout import emit, json_option, problem_fields
 from tmo.operations.tradeoff import RESCORE_SEED
 from tmo.operations.tradeoff import tradeoff as run_tradeoff
+from tmo.optim import DEFAULT_METHOD, METHODS, StudyBudget
+from tmo.optim import method as named_method
 
 
 def _budgets(_ctx: click.Context, _param: click.Parameter, value: tuple[str, ...]) -> list[int]:
@@ -64,7 +61,9 @@ def _budgets(_ctx: click.Context, _param: click.Parameter, value: tuple[str, ...
 @click.option("--full", is_flag=True, help="Also re-optimise without a budget, for the whole gain.")
 @problem_options
 @click.option(
-    "--method", type=click.Choice(METHODS), help="The optimiser of each run.  [default: screened-ea]"
+    "--method",
+    type=click.Choice(sorted(METHODS)),
+    help=f"The optimiser of each run.  [default: {DEFAULT_METHOD}]",
 )
 @click.option(
     "--evals",
@@ -109,19 +108,14 @@ def tradeoff(**o: Any) -> None:
     problem = choice.build()
     current = load_current(o["start_file"], problem)
     method = o["method"] or DEFAULT_METHOD
-    small = choice.small
-    _, study_evals, study_sims = STUDY[method]
-    evals = o["evals"] if o["evals"] is not None else (DEMO_EVALS if small else study_evals)
-    sims = o["sims"] if o["sims"] is not None else (DEMO_SIMS if small else study_sims)
-    config: dict[str, Any] = {"n_sims": sims, "seed": o["seed"]}
-    if method == "screened-ea":
-        config["budget"] = evals * sims * problem.horizon
-    else:
-        config["n_evals"] = evals
-        config["greedy_init"] = method == "ea-greedy"
+    m = named_method(method)
+    base = m.small if choice.small else m.study
+    evals = o["evals"] if o["evals"] is not None else base.n_evals
+    sims = o["sims"] if o["sims"] is not None else base.n_sims
+    config: dict[str, Any] = {"seed": o["seed"]}
     if checked_objective(problem, o["objective"]) is not None:
         config["objective"] = o["objective"]
-    kind = "ea" if method == "ea-greedy" else method
+    config = m.for_budget(problem.horizon, StudyBudget(evals, sims), **config).fields()
     stream = sys.stderr if o["as_json"] else sys.stdout
     with contextlib.redirect_stdout(stream):
         click.echo(f"{problem!r}; budgets {o['changes']}{' and a full run' if o['full'] else ''}")
@@ -129,7 +123,7 @@ def tradeoff(**o: Any) -> None:
             problem,
             current,
             o["changes"],
-            method=kind,
+            method=method,
             config=config,
             full=o["full"],
             rescore_sims=o["rescore_sims"],

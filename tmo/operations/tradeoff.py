@@ -90,7 +90,7 @@ def tradeoff(
         current: ``[M]`` the mapping in use today (it may break the chute rules; the re-scoring's baseline is
             then today's mapping with the changes they force).
         budgets: The change budgets K, each >= 0, listed once.
-        method: The optimiser (a :data:`tmo.optim.METHODS` kind; ``"ea"`` for the EA).
+        method: The optimiser (a :data:`tmo.optim.METHODS` name).
         config: Fields of the optimiser's configuration other than ``start`` and ``max_changes`` (its budget,
             ``seed``, ``objective``...); the same for every run.
         full: Also run without a budget (the point with ``max_changes`` None).
@@ -162,26 +162,26 @@ def _runs(
     baseline: np.ndarray[Any, Any],
 ) -> list[tuple[int | None, Mapping, Path | None]]:
     """One run per budget (K = 0: today's mapping), then the full run if asked."""
-    from tmo.optim import method as optimiser
+    from tmo.optim import method as named_method
 
-    config_cls, run = optimiser(method).load()
+    m = named_method(method)
     runs: list[tuple[int | None, Mapping, Path | None]] = []
     for k in ks:
         if k == 0:  # today's mapping; refused, as every budget, if the rules force changes on it
             SearchSpace.of(problem, delta=base.get("delta", 1.5), n_threads=None, start=start, max_changes=0)
             runs.append((0, Mapping(baseline, problem), None))
             continue
-        res = run(
+        res = m.run(
             problem,
-            config_cls(**base, start=start, max_changes=k),
+            m.make_config(**base, start=start, max_changes=k),
             out=None if folder is None else folder / f"k{k:03d}",
             progress=progress,
         )
         runs.append((k, res.best, res.run_dir))
     if full:
-        res = run(
+        res = m.run(
             problem,
-            config_cls(**base, start=start),
+            m.make_config(**base, start=start),
             out=None if folder is None else folder / "full",
             progress=progress,
         )

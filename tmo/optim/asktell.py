@@ -8,8 +8,7 @@ the batch, evaluated as :attr:`Optimizer.request` says), another simulator, or a
     opt = tmo.optim.optimizer("screened-ea", problem, seed=0)
     while not opt.finished:
         thetas = opt.ask()                              # [B, M] int64, every row a valid mapping
-        values = my_objective(thetas)                   # [B] or [B, S] (S simulations each)
-        opt.tell(values)
+        opt.tell(my_objective(thetas))                  # [B] or [B, S] values (S simulations each)
     print(opt.best.estimate, opt.best.mapping)
 
 tmo's ``run_*`` functions are this loop over tmo's simulator, with a run folder, progress and resume
@@ -177,6 +176,8 @@ class Optimizer(ABC, Generic[_C]):
         self._told: list[Told] = []
         self._t0 = self._asked_at = 0.0
         self._sim_s = 0.0
+        #: The history row of the last iteration that ended (None before the first).
+        self.last_row: dict[str, Any] | None = None
         if state is not None:
             missing = [k for k in self.STATE_KEYS if k not in state.data]
             if missing:
@@ -272,7 +273,11 @@ class Optimizer(ABC, Generic[_C]):
 
     @property
     def request(self) -> Request | None:
-        """The batch :meth:`ask` returned and :meth:`tell` waits for (None when none is pending)."""
+        """The batch :meth:`ask` returned and :meth:`tell` waits for.
+
+        None when none is pending: before the first :meth:`ask` and after the :meth:`tell` that ends an
+        iteration (the next :meth:`ask` begins the next iteration).
+        """
         return self._pending
 
     def ask(self) -> IntArray:
@@ -295,7 +300,7 @@ class Optimizer(ABC, Generic[_C]):
         assert self._pending is not None
         return self._pending.thetas
 
-    def tell(self, values: BatchResult | npt.ArrayLike) -> dict[str, Any] | None:
+    def tell(self, values: BatchResult | npt.ArrayLike) -> None:
         """Gives the values of the batch :meth:`ask` returned.
 
         Args:
@@ -303,8 +308,8 @@ class Optimizer(ABC, Generic[_C]):
                 per-simulation throughputs are the values, and the noise controls when recorded), or finite
                 values ``[B]`` (one per mapping) or ``[B, S]`` (S simulations each; higher is better).
 
-        Returns:
-            The iteration's history row when this batch ended an iteration, else None.
+        When this batch ends an iteration, :attr:`request` is None afterwards and :attr:`last_row` holds the
+        iteration's history row; otherwise :attr:`request` is the iteration's next batch.
 
         Raises:
             InputError: If no batch is pending, or ``values`` does not fit the batch or is not finite.
@@ -321,15 +326,15 @@ class Optimizer(ABC, Generic[_C]):
             raise InputError(
                 f"tell() got values for {told.values.shape[0]} mappings; the batch has {len(request.thetas)}"
             )
-        return self._send(told)
+        self._send(told)
 
-    def _send(self, told: Told) -> dict[str, Any] | None:
+    def _send(self, told: Told) -> None:
         assert self._gen is not None
         self._pending = None
         self._told.append(told)
         try:
             self._pending = self._gen.send(told)
-            return None
+            return
         except StopIteration as stop:
             row: dict[str, Any] = stop.value
         self._gen, self._told = None, []
@@ -340,7 +345,7 @@ class Optimizer(ABC, Generic[_C]):
         row.update({k: v for k, v in timing.items() if k in row})
         self._sim_s = 0.0
         self._snapshot = self._state()
-        return row
+        self.last_row = row
 
     def state(self) -> OptimizerState:
         """The state now: restores an equal optimiser (``type(opt)(problem, config, state=opt.state())``).

@@ -19,11 +19,13 @@ from numbers import Integral, Real
 from typing import Any, ClassVar, TypeVar
 
 from tmo.errors import ConfigError
+from tmo.runs.checkpoint import OPERATIONS_DEFAULTS
 
 __all__ = [
     "OPERATIONS_DEFAULTS",
     "OperationsFields",
     "OptimConfig",
+    "StudyBudget",
     "check_bool",
     "check_int",
     "check_real",
@@ -124,6 +126,24 @@ def check_threads(owner: str, value: object) -> None:
         check_int(owner, "n_threads", value, 1, "use at least 1 thread, or None for all cores")
 
 
+@dataclass(frozen=True)
+class StudyBudget:
+    """A budget stated the study's way: ``n_evals`` mappings, ``n_sims`` simulations each, ``lam`` a batch.
+
+    Each optimiser's configuration translates it into its own terms (:meth:`OptimConfig.from_budget`) and
+    back (:meth:`OptimConfig.study_budget`).
+
+    Attributes:
+        n_evals: Mappings evaluated (N_eval).
+        n_sims: Simulations per mapping (N_e).
+        lam: Mappings per iteration (lambda), or None for the optimiser's own default.
+    """
+
+    n_evals: int
+    n_sims: int
+    lam: int | None = None
+
+
 class OptimConfig:
     """The JSON round trip of an optimiser's configuration (a frozen dataclass deriving from this).
 
@@ -132,6 +152,36 @@ class OptimConfig:
     """
 
     OWNER: ClassVar[str] = "optimiser"
+
+    @classmethod
+    def from_budget(cls: type[_C], horizon: int, budget: StudyBudget, **fields: Any) -> _C:
+        """The configuration that spends ``budget`` (the default: its ``n_evals``, ``n_sims`` and ``lam``).
+
+        Args:
+            horizon: The problem's horizon T (what one simulation costs in timesteps).
+            budget: The budget.
+            **fields: Other fields of the configuration.
+
+        Raises:
+            ConfigError: If a value is out of range.
+        """
+        values: dict[str, Any] = {"n_evals": budget.n_evals, "n_sims": budget.n_sims}
+        if budget.lam is not None:
+            values["lam"] = budget.lam
+        return cls(**values, **fields)
+
+    def study_budget(self, horizon: int) -> StudyBudget:
+        """The budget this configuration spends, stated the study's way (:meth:`from_budget` inverted)."""
+        values = self.__dict__
+        return StudyBudget(int(values["n_evals"]), int(values["n_sims"]), int(values["lam"]))
+
+    def fields(self) -> dict[str, Any]:
+        """The configuration's fields and values, as given to its class (tuples stay tuples)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+
+    def budget_note(self, horizon: int) -> str | None:
+        """A line on how the optimiser counts its budget, where it differs from the study's (else None)."""
+        return None
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as JSON-ready values (as stored in the run folder's ``config.json``)."""
@@ -214,8 +264,3 @@ class OperationsFields:
             Objective.parse(self.objective)
         except ConfigError as e:
             raise invalid(owner, "objective", self.objective, str(e)) from None
-
-
-#: The day-to-day fields and their defaults: a run identity leaves them out while they are at the default, so
-#: that runs without them keep the identity they had before the fields existed.
-OPERATIONS_DEFAULTS: dict[str, Any] = {"start": None, "max_changes": None, "objective": "mean"}

@@ -398,23 +398,18 @@ class MapElites(Optimizer[MapElitesConfig]):
         mapping, objective = archive_best(self.archive, self.problem)
         return Best(mapping, objective)
 
-    def tell(
-        self, values: BatchResult | npt.ArrayLike, measures: npt.ArrayLike | None = None
-    ) -> dict[str, Any] | None:
+    def tell(self, values: BatchResult | npt.ArrayLike, measures: npt.ArrayLike | None = None) -> None:
         """Gives the batch's values (see :meth:`tmo.optim.asktell.Optimizer.tell`) and, optionally, measures.
 
         Args:
             values: The batch's :class:`tmo.BatchResult`, or values ``[B]`` or ``[B, S]``.
             measures: ``[B, 2]`` measures of the batch's mappings (None: their AMDW and ACD).
 
-        Returns:
-            The iteration's history row.
-
         Raises:
             InputError: If no batch is pending or the values or measures do not fit it.
         """
         self._measures = None if measures is None else _checked_measures(measures, self.request)
-        return super().tell(values)
+        super().tell(values)
 
     def _iteration(self) -> Iteration:
         """One batch: ask the scheduler, receive the values, tell the archive; returns its history row."""

@@ -65,8 +65,8 @@ def run(
         desc, unit = opt.describe(), cls.UNIT
         with session.progress(opt.total, opt.spent, unit=unit, desc=desc, enabled=progress) as bar:
             while not opt.finished:
-                spent, row = opt.spent, None
-                while row is None:
+                spent = opt.spent
+                while True:  # the batches of one iteration
                     thetas = opt.ask()
                     request = opt.request
                     assert request is not None
@@ -79,8 +79,11 @@ def run(
                         record_usage=request.record_usage,
                         objective=objective,
                     )
-                    row = opt.tell(res)
-                session.history.append({"iteration": len(session.history), **row})
+                    opt.tell(res)
+                    if opt.request is None:
+                        break
+                assert opt.last_row is not None
+                session.history.append({"iteration": len(session.history), **opt.last_row})
                 checkpoint = opt.state()
                 session.checkpoint(checkpoint.data, checkpoint.arrays or None)
                 opt.write_outputs(session.folder, final=False)

@@ -4,6 +4,6 @@ See :mod:`tmo.optim.screened.loop` for the algorithm and :class:`ScreenedEAConfi
 """
 
 from tmo.optim.screened.config import ScreenedEAConfig
-from tmo.optim.screened.loop import KIND, ScreenedResult, run_screened_ea
+from tmo.optim.screened.loop import KIND, ScreenedEA, ScreenedResult, run_screened_ea
 
-__all__ = ["KIND", "ScreenedEAConfig", "ScreenedResult", "run_screened_ea"]
+__all__ = ["KIND", "ScreenedEA", "ScreenedEAConfig", "ScreenedResult", "run_screened_ea"]

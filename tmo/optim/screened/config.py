@@ -7,11 +7,12 @@ incumbent's re-evaluation and the close-lead check) are fixed: measurement found
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from tmo.optim.config import (
     OperationsFields,
     OptimConfig,
+    StudyBudget,
     check_bool,
     check_int,
     check_real,
@@ -141,3 +142,30 @@ class ScreenedEAConfig(OptimConfig, OperationsFields):
     def budget_of(n_evals: int, n_sims: int, horizon: int) -> int:
         """The timesteps of ``n_evals`` mappings x ``n_sims`` simulations x ``horizon`` (the EA's budget)."""
         return int(n_evals) * int(n_sims) * int(horizon)
+
+    @classmethod
+    def from_budget(cls, horizon: int, budget: StudyBudget, **fields: Any) -> ScreenedEAConfig:
+        """The configuration with the simulated timesteps of the EA at ``budget`` (:meth:`budget_of`).
+
+        Args:
+            horizon: The problem's horizon T.
+            budget: The EA's budget (``lam`` None: this method's own default).
+            **fields: Other fields.
+
+        Raises:
+            ConfigError: If a value is out of range.
+        """
+        values: dict[str, Any] = {"budget": cls.budget_of(budget.n_evals, budget.n_sims, horizon)}
+        values["n_sims"] = budget.n_sims
+        if budget.lam is not None:
+            values["lam"] = budget.lam
+        return cls(**values, **fields)
+
+    def study_budget(self, horizon: int) -> StudyBudget:
+        """The EA's budget of the same timesteps: ``budget // (n_sims * horizon)`` mappings."""
+        return StudyBudget(self.budget // (self.n_sims * horizon), self.n_sims, self.lam)
+
+    def budget_note(self, horizon: int) -> str | None:
+        """The budget in simulated timesteps, and the EA's evaluations it equals."""
+        evals = self.study_budget(horizon).n_evals
+        return f"screened-ea budget: {self.budget:,} simulated timesteps (the EA's at {evals})"

@@ -49,7 +49,6 @@ from tmo._core import Problem
 from tmo.errors import ConfigError
 from tmo.evaluate import BatchResult
 from tmo.mapping import Mapping
-from tmo.problem.objective import Objective
 from tmo.optim.asktell import Best, Iteration, Optimizer, OptimizerState, Request, Told
 from tmo.optim.folder import RunFolder
 from tmo.optim.mutation import initial_population
@@ -67,6 +66,7 @@ from tmo.optim.screened.config import (
 from tmo.optim.screened.controls import ControlVariate, noise_controls
 from tmo.optim.screened.operators import OPERATORS, Operators
 from tmo.optim.space import SearchSpace
+from tmo.problem.objective import Objective
 
 __all__ = ["KIND", "ScreenedEA", "ScreenedResult", "run_screened_ea"]
 
@@ -193,8 +193,9 @@ class ScreenedEA(Optimizer[ScreenedEAConfig]):
         self.incumbents: list[tuple[int, int, IntArray]] = []
         self.done = 0
         self.accepted = False
+        space = SearchSpace.for_config(problem, config) if space is None else space
+        self.ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation, free=space.free)
         super().__init__(problem, config, state=state, space=space, clock=clock)
-        self.ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation, free=self.space.free)
 
     @classmethod
     def prepare(cls, problem: Problem, config: ScreenedEAConfig) -> ScreenedEAConfig:
