@@ -1,15 +1,16 @@
 """The life of one optimisation run, shared by every optimiser: folder, resume, progress, checkpoints.
 
-An optimiser's ``run_*`` function does, in order::
+:func:`tmo.optim.runner.run` drives an ask/tell optimiser (:mod:`tmo.optim.asktell`) through it::
 
     config = resume_config(config, resume, kind=KIND)          # the run's own config when resuming
-    session = Session.start(KIND, config, problem, out=out, resume=resume, state_keys=..., executor=...)
-    ...restore its state from session.state, or make a new one...
-    with session.progress(total, initial, unit=..., desc=...) as bar:
-        while <budget left>:
-            ...one iteration, evaluating with session.evaluate(...)...
-            session.checkpoint(state, history)                  # atomic; history.csv follows
-            bar.update(...)
+    with Session.start(KIND, config, problem, out=out, resume=resume, state_keys=...) as session:
+        ...restore the optimiser from session.state and session.arrays, or make a new one...
+        with session.progress(total, initial, unit=..., desc=..., enabled=...) as bar:
+            while <budget left>:
+                ...the iteration's batches, each evaluated with session.evaluate(...)...
+                session.history.append(row)
+                session.checkpoint(state, arrays)               # atomic; history.csv follows
+                bar.update(...)
 
 :class:`Session` makes or reopens the run folder (:class:`tmo.optim.folder.RunFolder`), reads the checkpoint
 back, checks that it is the optimiser's own, runs batches with :func:`tmo.evaluate_batch` (a cluster failure
