@@ -10,7 +10,9 @@ imported module:
   of ``f`` must be such a class;
 - a bare ``raise``, or ``raise e`` with ``e`` the name an ``except ... as e`` clause or a parameter bound
   (an exception caught elsewhere, re-raised as it is), passes;
-- ``raise type(e)(...)`` re-raises a caught exception with more context and keeps its class, so it passes.
+- ``raise type(e)(...)`` re-raises a caught exception with more context and keeps its class, so it passes;
+- a raise inside a ``try`` body whose ``except`` clause catches that class never leaves the function (a parse
+  step signalling its own handler, which raises a tmo error), so it passes.
 
 Anything else fails, unless :data:`ALLOWED` lists it with the reason.
 """
@@ -66,6 +68,7 @@ class _Scan(ast.NodeVisitor):
         self.stack: list[str] = []  # enclosing function names
         self.bound: list[set[str]] = [set()]  # names bound by except clauses and parameters, per function
         self.local_imports: dict[str, tuple[str, str]] = {}
+        self.caught: list[type] = []  # classes the enclosing try bodies of this function catch
         self.bad: list[tuple[str, str, int]] = []
 
     def visit_FunctionDef(self, node: ast.FunctionDef | ast.AsyncFunctionDef) -> None:
@@ -73,12 +76,29 @@ class _Scan(ast.NodeVisitor):
         params = {x.arg for x in [*a.posonlyargs, *a.args, *a.kwonlyargs, a.vararg, a.kwarg] if x is not None}
         self.stack.append(node.name)
         self.bound.append(self.bound[-1] | params)
+        outer, self.caught = self.caught, []  # a nested function's raises escape the outer try
         self.generic_visit(node)
+        self.caught = outer
         self.bound.pop()
         self.stack.pop()
 
     def visit_AsyncFunctionDef(self, node: ast.AsyncFunctionDef) -> None:
         self.visit_FunctionDef(node)
+
+    def visit_Try(self, node: ast.Try) -> None:
+        caught: list[type] = []
+        for handler in node.handlers:
+            kinds = handler.type.elts if isinstance(handler.type, ast.Tuple) else [handler.type]
+            for kind in kinds:
+                obj = BaseException if kind is None else self._resolve(kind)
+                if isinstance(obj, type):
+                    caught.append(obj)
+        self.caught += caught
+        for stmt in node.body:
+            self.visit(stmt)
+        del self.caught[len(self.caught) - len(caught) :]
+        for stmt in [*node.handlers, *node.orelse, *node.finalbody]:
+            self.visit(stmt)
 
     def visit_ExceptHandler(self, node: ast.ExceptHandler) -> None:
         if node.name:
@@ -109,15 +129,16 @@ class _Scan(ast.NodeVisitor):
     def _passes(self, exc: ast.expr) -> bool:
         if isinstance(exc, ast.Name) and exc.id in self.bound[-1]:
             return True  # re-raise of a caught exception or of one passed in
-        if isinstance(exc, ast.Call):
-            f = exc.func
-            if isinstance(f, ast.Call) and isinstance(f.func, ast.Name) and f.func.id == "type":
-                return True  # type(e)(...): the caught exception's own class
-            obj = self._resolve(f)
-            if callable(obj) and not isinstance(obj, type):
-                return _is_tmo_error(typing.get_type_hints(obj).get("return"))
-            return _is_tmo_error(obj)
-        return _is_tmo_error(self._resolve(exc))
+        target = exc.func if isinstance(exc, ast.Call) else exc
+        if isinstance(target, ast.Call) and isinstance(target.func, ast.Name) and target.func.id == "type":
+            return True  # type(e)(...): the caught exception's own class
+        obj = self._resolve(target)
+        if isinstance(obj, type):
+            # a tmo error, or a class the enclosing try of this function catches
+            return _is_tmo_error(obj) or (bool(self.caught) and issubclass(obj, tuple(self.caught)))
+        if isinstance(exc, ast.Call) and callable(obj):
+            return _is_tmo_error(typing.get_type_hints(obj).get("return"))  # a function building the error
+        return False
 
     def visit_Raise(self, node: ast.Raise) -> None:
         if node.exc is not None and not self._passes(node.exc):
@@ -190,6 +211,26 @@ def bad_builtin() -> None:
 
 def bad_helper() -> None:
     raise helper()
+
+
+def caught_here(row: list[str]) -> None:
+    try:
+        if not row:
+            raise ValueError("empty")
+    except ValueError as e:
+        raise InputError(str(e)) from None
+
+
+def escapes_nested() -> None:
+    try:
+        def inner() -> None:
+            raise KeyError("x")
+    except KeyError:
+        pass
+    try:
+        pass
+    except ValueError:
+        raise KeyError("from the handler") from None
 """
     module = type(importlib)("scan_probe")
     exec(compile(source, "scan_probe", "exec"), vars(module))
@@ -199,4 +240,6 @@ def bad_helper() -> None:
         ("bad", "builtins.ValueError"),
         ("bad_builtin", "builtins.KeyError"),
         ("bad_helper", "helper"),
+        ("inner", "builtins.KeyError"),
+        ("escapes_nested", "builtins.KeyError"),
     ]
