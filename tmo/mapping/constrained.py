@@ -41,6 +41,15 @@ budget); otherwise the LP relaxation is
 solved first and, when its optimum is integral (the usual case), it is the MILP's optimum; else HiGHS's
 branch and bound solves the MILP to a zero gap.
 
+Two shortcuts give the same mappings faster. When every free chute's center entry is a destination and the
+center meets the bounds (today's mapping is valid), no point of the model is nearer to theta than the
+center's distance minus the budget ``B`` left to the free chutes, and the points at that distance are sets of
+exactly ``B`` takes (chutes moved from their center entry to their theta entry). They are enumerated while
+few: when exactly one set meets the bounds, it is the unique optimum, which the MILP would return too, and no
+solver is called. When several sets tie, the solver decides, as it always has. And a :class:`Repairer`
+(which a search uses for all its candidates) remembers each model's solution, so a candidate whose model was
+met before is not solved again.
+
 Why it is exact. Every mapping meeting the rules gives a model point of the same distance and budget
 (count, per class, the chutes at ``s``, at ``t`` and elsewhere, and where the latter land; per group
 destination, the chutes leaving and arriving). Conversely, any model point is turned into a mapping
@@ -74,10 +83,11 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo.errors import ConfigError, InternalError, MappingError
-from tmo.mapping.constrained_model import solve
+from tmo.mapping.constrained_model import SolutionCache, solve
 
 __all__ = [
     "NO_DESTINATION",
+    "Repairer",
     "Rules",
     "changes",
     "constrained_repair",
@@ -446,7 +456,8 @@ def constrained_repair(
     """The mapping nearest to ``theta`` (fewest changed entries) that meets the rules and bounds.
 
     Exact (see the module docstring); deterministic for a given input. A ``theta`` that already meets
-    everything is returned unchanged (as a copy).
+    everything is returned unchanged (as a copy). To repair many mappings under the same rules, a
+    :class:`Repairer` checks the rules once and reuses its solutions.
 
     Args:
         theta: ``[M]`` integer destinations per chute (any values; out-of-range entries count as changed).
@@ -468,11 +479,7 @@ def constrained_repair(
             change and differs from ``center`` on a free chute).
         InternalError: If the solver fails on the (always feasible) model.
     """
-    n, u = _check_bounds(n_destinations, bounds)
-    lo, hi = _check_feasible(rules, n, u)
-    budget = _check_budget(rules, n, lo, hi)
-    arr = _theta_vector(theta, rules.n_chutes)
-    return _repair_one(arr, n, u, lo, hi, budget, rules)
+    return Repairer(n_destinations, bounds, rules).repair(theta)
 
 
 def constrained_repair_batch(
@@ -495,26 +502,97 @@ def constrained_repair_batch(
         MissingExtraError: As :func:`constrained_repair`.
         InternalError: If the solver fails on the (always feasible) model.
     """
-    n, u = _check_bounds(n_destinations, bounds)
-    lo, hi = _check_feasible(rules, n, u)
-    budget = _check_budget(rules, n, lo, hi)
-    arr = np.asarray(thetas)
-    m = rules.n_chutes
-    if arr.ndim != 2 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
-        raise MappingError(
-            f"constrained_repair_batch takes an integer array [B, M], got shape {arr.shape} and dtype "
-            f"{arr.dtype}"
+    return Repairer(n_destinations, bounds, rules).repair_batch(thetas)
+
+
+class Repairer:
+    """:func:`constrained_repair` under fixed rules and bounds, for many mappings.
+
+    The rules, the bounds and the budget are checked once, at construction, and the solutions of the class
+    model are remembered (:class:`tmo.mapping.constrained_model.SolutionCache`): a search repairs thousands of
+    candidates that differ from the mapping in use today in a few chutes, and many of them give a model
+    already solved. Every result is the one :func:`constrained_repair` gives.
+
+    Args:
+        n_destinations: N.
+        bounds: ``[N]`` the bounds ``U_j`` (each >= 1).
+        rules: The disabled and pinned chutes and the optional change budget.
+        cache_size: Most class models remembered.
+
+    Raises:
+        ConfigError: As :func:`constrained_repair`, for bad bounds or rules that admit no mapping.
+
+    Example:
+        >>> import numpy as np
+        >>> repairer = Repairer(2, [1, 1], Rules.build(2, center=[0, 1], max_changes=1))
+        >>> repairer.repair_batch(np.array([[1, 0], [1, 1]])).tolist()
+        [[0, 1], [0, 1]]
+    """
+
+    def __init__(
+        self, n_destinations: int, bounds: npt.ArrayLike, rules: Rules, *, cache_size: int = 4096
+    ) -> None:
+        self.n, self.bounds = _check_bounds(n_destinations, bounds)
+        self.lo, self.hi = _check_feasible(rules, self.n, self.bounds)
+        self.budget = _check_budget(rules, self.n, self.lo, self.hi)
+        self.rules = rules
+        self._free = np.flatnonzero(_free(rules))
+        self._template = _fixed(rules)
+        self._stay: IntArray | None = None
+        if self.budget is not None and rules.center is not None:
+            c = rules.center[self._free]
+            self._stay = np.where((c >= 0) & (c < self.n), c, -1)
+        self.cache = SolutionCache(cache_size)
+
+    def repair(self, theta: npt.ArrayLike) -> IntArray:
+        """:func:`constrained_repair` of ``theta`` under these rules.
+
+        Raises:
+            MappingError: If ``theta`` is not a 1-D integer array of M entries.
+            MissingExtraError: As :func:`constrained_repair`.
+            InternalError: If the solver fails on the (always feasible) model.
+        """
+        return self._repair_one(_theta_vector(theta, self.rules.n_chutes))
+
+    def repair_batch(self, thetas: npt.ArrayLike) -> IntArray:
+        """:func:`constrained_repair_batch` of ``thetas`` under these rules.
+
+        Raises:
+            MappingError: If ``thetas`` is not a 2-D integer array of M columns.
+            MissingExtraError: As :func:`constrained_repair`.
+            InternalError: If the solver fails on the (always feasible) model.
+        """
+        arr = np.asarray(thetas)
+        m = self.rules.n_chutes
+        if arr.ndim != 2 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+            raise MappingError(
+                f"constrained_repair_batch takes an integer array [B, M], got shape {arr.shape} and dtype "
+                f"{arr.dtype}"
+            )
+        if arr.shape[1] != m:
+            raise MappingError(
+                f"the mappings have {arr.shape[1]} entries but the rules cover {m} chutes; give one "
+                "destination per chute"
+            )
+        batch = arr.astype(np.int64)
+        out = np.empty_like(batch)
+        for b in range(batch.shape[0]):
+            out[b] = self._repair_one(batch[b])
+        return out
+
+    def _repair_one(self, theta: IntArray) -> IntArray:
+        n, u, rules = self.n, self.bounds, self.rules
+        if _meets(theta, n, u, rules):
+            return theta.copy()
+        t = theta[self._free]
+        t = np.where((t >= 0) & (t < n), t, -1)
+        out = self._template.copy()
+        out[self._free] = solve(
+            t if self._stay is None else self._stay, t, n, self.lo, self.hi, self.budget, self.cache
         )
-    if arr.shape[1] != m:
-        raise MappingError(
-            f"the mappings have {arr.shape[1]} entries but the rules cover {m} chutes; give one destination "
-            "per chute"
-        )
-    batch = arr.astype(np.int64)
-    out = np.empty_like(batch)
-    for b in range(batch.shape[0]):
-        out[b] = _repair_one(batch[b], n, u, lo, hi, budget, rules)
-    return out
+        if not _meets(out, n, u, rules):
+            raise InternalError("constrained repair built a mapping that breaks the rules; please report it")
+        return out
 
 
 # --- the model ----------------------------------------------------------------------------------------------
@@ -535,24 +613,3 @@ def _check_budget(rules: Rules, n: int, lo: IntArray, hi: IntArray) -> int | Non
     free = _free(rules)
     fixed = ~free
     return k - int(np.count_nonzero(rules.center[fixed] != _fixed(rules)[fixed]))
-
-
-def _repair_one(
-    theta: IntArray, n: int, u: IntArray, lo: IntArray, hi: IntArray, budget: int | None, rules: Rules
-) -> IntArray:
-    if _meets(theta, n, u, rules):
-        return theta.copy()
-    free = _free(rules)
-    idx = np.flatnonzero(free)
-    t = theta[idx]
-    t = np.where((t >= 0) & (t < n), t, -1)
-    if budget is None or rules.center is None:
-        s = t
-    else:
-        c = rules.center[idx]
-        s = np.where((c >= 0) & (c < n), c, -1)
-    out = _fixed(rules)
-    out[idx] = solve(s, t, n, lo, hi, budget)
-    if not _meets(out, n, u, rules):
-        raise InternalError("constrained repair built a mapping that breaks the rules; please report it")
-    return out

@@ -2,13 +2,19 @@
 
 :func:`solve` gives the free chutes' destinations from their stay values ``s`` and targets ``t``
 (:mod:`tmo.mapping.constrained` explains the formulation and why it is exact): a closed form when no
-destination is touched by a change, else the LP relaxation, and HiGHS branch and bound
-(``scipy.optimize.milp``) when that is fractional.
+destination is touched by a change; else, when the model's optimum is certainly unique and made of takes only
+(:func:`_unique_takes`), that point without a solver; else the LP relaxation, and HiGHS branch and bound
+(``scipy.optimize.milp``) when that is fractional. A :class:`SolutionCache` remembers the model points found,
+so that a model met again (a search draws many candidates with the same classes) needs no new solve.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
+import threading
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -17,16 +23,89 @@ import numpy.typing as npt
 from tmo.errors import InternalError
 from tmo.extras import require
 
-__all__ = ["solve"]
+__all__ = ["SolutionCache", "solve"]
 
 #: The entry of a disabled chute (as :data:`tmo.mapping.constrained.NO_DESTINATION`).
 NO_DESTINATION = -1
+#: :func:`_unique_takes` gives up (and the solver decides) above this many candidate sets of takes.
+MAX_TAKE_SETS = 4096
 
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 
 
-def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: int | None) -> IntArray:
+@dataclass(frozen=True)
+class _Point:
+    """An optimal point of the class model, aligned with its explicit classes and touched destinations.
+
+    ``stay`` and ``take`` have one entry per explicit class (0 where the class has no such choice), ``z`` one
+    per touched destination; ``total_a`` and ``total_z`` are the group's A and Z, ``distance`` the optimum.
+    """
+
+    stay: IntArray
+    take: IntArray
+    z: IntArray
+    total_a: int
+    total_z: int
+    distance: int
+
+
+class SolutionCache:
+    """Model points by model: a model met again is not solved again.
+
+    The key is the whole model (its classes and their sizes, the destinations' bounds and the budget), and
+    each model's point is the one the first solve gave, so the mapping of a candidate does not depend on what
+    was solved before it. The oldest entries go first once ``capacity`` is reached. Safe to share between
+    threads.
+
+    Args:
+        capacity: Most models kept (>= 1).
+    """
+
+    def __init__(self, capacity: int = 4096) -> None:
+        self.capacity = max(1, int(capacity))
+        self._points: dict[bytes, _Point] = {}
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._points)
+
+    def get(self, key: bytes) -> _Point | None:
+        """The point stored for ``key``, or None."""
+        return self._points.get(key)
+
+    def put(self, key: bytes, point: _Point) -> None:
+        """Stores ``point`` for ``key`` (dropping the oldest entry when full)."""
+        with self._lock:
+            if key not in self._points and len(self._points) >= self.capacity:
+                del self._points[next(iter(self._points))]
+            self._points[key] = point
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"capacity": self.capacity}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.capacity = state["capacity"]
+        self._points = {}
+        self._lock = threading.Lock()
+
+
+def _model_key(
+    keys: IntArray, sizes: IntArray, n: int, lo: IntArray, hi: IntArray, budget: int | None
+) -> bytes:
+    head = np.array([n, -1 if budget is None else budget, keys.size], dtype=np.int64)
+    return b"".join(a.tobytes() for a in (head, keys, sizes, lo, hi))
+
+
+def solve(
+    s: IntArray,
+    t: IntArray,
+    n: int,
+    lo: IntArray,
+    hi: IntArray,
+    budget: int | None,
+    cache: SolutionCache | None = None,
+) -> IntArray:
     """Destinations of the free chutes (stay values ``s``, targets ``t``, -1 = none) from the class model.
 
     Args:
@@ -36,6 +115,7 @@ def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: 
         lo: ``[N]`` least free chutes per destination.
         hi: ``[N]`` most free chutes per destination.
         budget: Most free chutes that may leave their stay value, or None.
+        cache: Where model points are remembered and looked up, or None.
 
     Returns:
         ``[F]`` destinations.
@@ -67,21 +147,20 @@ def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: 
     if not explicit.any():
         total_a, total_z, distance = _group_only(r0, (a_lo, a_hi, z_lo, z_hi, d_lo, d_hi), budget)
     else:
-        total_a, total_z, distance = _solve_milp(
-            cs,
-            ct,
-            sizes,
-            explicit,
-            touched,
-            lo,
-            hi,
-            budget,
-            r0,
-            (a_lo, a_hi, z_lo, z_hi, d_lo, d_hi),
-            stay,
-            take,
-            z_all,
-        )
+        key = _model_key(keys, sizes, n, lo, hi, budget) if cache is not None else b""
+        point = cache.get(key) if cache is not None else None
+        if point is None:
+            point = _unique_takes(cs, ct, sizes, explicit, touched, lo, hi, budget)
+            if point is None:
+                point = _solve_milp(
+                    cs, ct, sizes, explicit, touched, lo, hi, budget, r0, (a_lo, a_hi, z_lo, z_hi, d_lo, d_hi)
+                )
+            if cache is not None:
+                cache.put(key, point)
+        ex = np.flatnonzero(explicit)
+        stay[ex], take[ex] = point.stay, point.take
+        z_all[touched] = point.z
+        total_a, total_z, distance = point.total_a, point.total_z, point.distance
     a_g, z_g = _split_group(total_a, total_z, g_n, g_lo, g_hi)
     z_all[group] = z_g
     stay[grouped] = n_at[cs[grouped]] - a_g[np.searchsorted(group, cs[grouped])]
@@ -90,6 +169,85 @@ def solve(s: IntArray, t: IntArray, n: int, lo: IntArray, hi: IntArray, budget: 
     # the mapping is never worse than its model point, and not better than the model's optimum
     if int(np.count_nonzero(out != t)) != distance:
         raise InternalError("the constrained repair's mapping and model disagree; please report it")
+    return out
+
+
+def _unique_takes(
+    cs: IntArray,
+    ct: IntArray,
+    sizes: IntArray,
+    explicit: BoolArray,
+    touched: BoolArray,
+    lo: IntArray,
+    hi: IntArray,
+    budget: int | None,
+) -> _Point | None:
+    """The model's optimum when it is certainly unique and made of ``budget`` takes; else None.
+
+    When every free chute has a stay value and those values meet the bounds (the usual case: today's mapping
+    is valid), staying everywhere is feasible at distance ``D0`` (the free chutes with ``s != t``), and each
+    chute that leaves can lower the distance by at most one (a take), so no point is below ``D0 - budget``,
+    and a point at ``D0 - budget`` has exactly ``budget`` takes and no other leaver, hence no mover, no A and
+    no Z. Such points are the take vectors ``0 <= y_c <= n_c`` (over the classes with ``s != t``, both in
+    range) with ``sum y = budget`` whose destination counts stay within the bounds. They are enumerated (as
+    the ``budget`` takes, or the ``T - budget`` takes left out, whichever is fewer; at most
+    :data:`MAX_TAKE_SETS` candidate sets): when exactly one is feasible it is the model's unique optimum,
+    which any exact solver returns too. With none, several (a tie: the solver's choice decides) or too many
+    to enumerate, None.
+    """
+    if budget is None or (cs < 0).any():
+        return None
+    n = lo.size
+    counts = np.zeros(n, dtype=np.int64)
+    np.add.at(counts, cs, sizes)
+    if (counts < lo).any() or (counts > hi).any():
+        return None
+    takeable = (cs != ct) & (ct >= 0)
+    cap = sizes[takeable]
+    total = int(cap.sum())
+    if total < budget:
+        return None
+    left_out = total - budget < budget
+    sets = _take_sets(cap, total - budget if left_out else budget)
+    if sets is None:
+        return None
+    y = cap - sets if left_out else sets
+    dests = np.flatnonzero(touched)
+    col = np.searchsorted(dests, cs[takeable]), np.searchsorted(dests, ct[takeable])
+    moves = np.zeros((cap.size, dests.size), dtype=np.int64)
+    rows = np.arange(cap.size)
+    moves[rows, col[0]] -= 1
+    moves[rows, col[1]] += 1
+    after = counts[dests] + y @ moves
+    ok = np.flatnonzero(((after >= lo[dests]) & (after <= hi[dests])).all(axis=1))
+    if ok.size != 1:
+        return None
+    ex_take = np.zeros(cs.size, dtype=np.int64)
+    ex_take[takeable] = y[ok[0]]
+    ex = np.flatnonzero(explicit)
+    take = ex_take[ex]
+    distance = int(sizes[cs != ct].sum()) - budget
+    return _Point(sizes[ex] - take, take, np.zeros(dests.size, dtype=np.int64), 0, 0, distance)
+
+
+def _take_sets(cap: IntArray, r: int) -> IntArray | None:
+    """Every vector ``0 <= v <= cap`` with ``sum v = r``, as rows, or None when there may be too many."""
+    c = int(cap.size)
+    if r == 0:
+        return np.zeros((1, c), dtype=np.int64)
+    if c == 0 or math.comb(c + r - 1, r) > MAX_TAKE_SETS:
+        return None
+    sets = _multisets(c, r)
+    return sets[(sets <= cap).all(axis=1)]
+
+
+@lru_cache(maxsize=64)
+def _multisets(c: int, r: int) -> IntArray:
+    """Every multiset of ``r`` of ``c`` items, as ``[K, c]`` counts (read-only)."""
+    picks = np.asarray(list(itertools.combinations_with_replacement(range(c), r)), dtype=np.int64)
+    out = np.zeros((picks.shape[0], c), dtype=np.int64)
+    np.add.at(out, (np.repeat(np.arange(picks.shape[0]), r), picks.reshape(-1)), 1)
+    out.setflags(write=False)
     return out
 
 
@@ -183,14 +341,11 @@ def _solve_milp(
     budget: int | None,
     r0: int,
     group_bounds: tuple[int, int, int, int, int, int],
-    stay: IntArray,
-    take: IntArray,
-    z_all: IntArray,
-) -> tuple[int, int, int]:
-    """Solves the class MILP with HiGHS; fills ``stay``, ``take``, ``z_all``.
+) -> _Point:
+    """Solves the class MILP with HiGHS.
 
     Returns:
-        The group's A and Z, and the optimum: the free chutes not at theta.
+        The optimal point (the group's A and Z, and the optimum: the free chutes not at theta).
     """
     a_lo, a_hi, z_lo, z_hi, d_lo, d_hi = group_bounds
     ex = np.flatnonzero(explicit)
@@ -209,11 +364,12 @@ def _solve_milp(
     lb[c.col_z], ub[c.col_z] = z_lo, z_hi
     matrix, row_lo, row_hi = _constraints(c, lo, hi, r0, (d_lo, d_hi), budget)
     sol = _integer_optimum(cost, lb, ub, matrix, row_lo, row_hi)
-    stay[ex[c.has_x]] = sol[c.x_col[c.has_x]]
-    take[ex[c.has_y]] = sol[c.y_col[c.has_y]]
-    z_all[c.dests] = sol[c.z0 : c.z0 + c.dests.size]
+    stay = np.where(c.has_x, sol[c.x_col], 0)
+    take = np.where(c.has_y, sol[c.y_col], 0)
     distance = int(c.en.sum()) + r0 + round(float(cost @ sol))
-    return int(sol[c.col_a]), int(sol[c.col_z]), distance
+    return _Point(
+        stay, take, sol[c.z0 : c.z0 + c.dests.size].copy(), int(sol[c.col_a]), int(sol[c.col_z]), distance
+    )
 
 
 def _columns(ecs: IntArray, ect: IntArray, en: IntArray, touched: BoolArray) -> _Columns:

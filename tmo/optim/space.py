@@ -10,6 +10,7 @@ evaluates is valid, keeps every pin, leaves every disabled chute out of service 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,7 @@ import numpy.typing as npt
 from tmo._core import Problem
 from tmo.errors import ConfigError
 from tmo.mapping import check_feasible, repair_array
+from tmo.mapping.constrained import Repairer, Rules
 
 __all__ = ["SearchSpace"]
 
@@ -99,15 +101,39 @@ class SearchSpace:
         return mask
 
     def repair(self, thetas: npt.ArrayLike) -> IntArray:
-        """The exact repair of ``[B, M]`` candidates onto the space (see :func:`tmo.mapping.repair_array`)."""
-        return repair_array(
-            np.asarray(thetas, dtype=np.int64),
-            self.problem,
-            delta=self.delta,
-            n_threads=self.n_threads,
-            center=self.start if self.max_changes is not None else None,
+        """The exact repair of ``[B, M]`` candidates onto the space (see :func:`tmo.mapping.repair_array`).
+
+        Under chute rules or a budget, one :class:`tmo.mapping.constrained.Repairer` serves the whole run:
+        the rules are checked once and the solutions of its class models are reused (same results).
+        """
+        batch = np.asarray(thetas, dtype=np.int64)
+        repairer = self._repairer
+        if repairer is None:
+            return repair_array(
+                batch,
+                self.problem,
+                delta=self.delta,
+                n_threads=self.n_threads,
+                center=self.start if self.max_changes is not None else None,
+                max_changes=self.max_changes,
+            )
+        return repairer.repair_batch(batch)
+
+    @cached_property
+    def _repairer(self) -> Repairer | None:
+        """The constrained repair of this space, or None where :func:`tmo.mapping.repair_array` decides."""
+        problem = self.problem
+        budget = self.max_changes is not None
+        if (not problem.disabled and not problem.pinned and not budget) or (budget and self.start is None):
+            return None
+        rules = Rules.build(
+            problem.n_chutes,
+            disabled=problem.disabled,
+            pinned=problem.pinned,
+            center=self.start if budget else None,
             max_changes=self.max_changes,
         )
+        return Repairer(problem.n_destinations, check_feasible(problem, self.delta), rules)
 
     def first(self) -> IntArray | None:
         """The start mapping repaired onto the space (unchanged when it already meets every rule), or None."""
