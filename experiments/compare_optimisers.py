@@ -38,8 +38,8 @@ import numpy as np
 import tmo
 import tmo.optim.mutation
 from tmo.optim.ea import EAConfig, run_ea
-from tmo.optim.folder import RunFolder
 from tmo.optim.screened import ScreenedEAConfig, run_screened_ea
+from tmo.runs import RunFolder
 
 RESCORE_SEED = 2**40 + 7
 RESCORE_SIMS = 20
@@ -181,7 +181,7 @@ class Rescorer:
 
     def __call__(self, problem: tmo.Problem, theta: Any) -> float:
         arr = np.asarray(theta, dtype=np.int64)
-        desc = json.dumps(tmo.optim.folder.problem_description(problem), sort_keys=True)
+        desc = json.dumps(tmo.problem.problem_to_dict(problem), sort_keys=True)
         key = hashlib.sha256(desc.encode() + arr.tobytes()).hexdigest()
         if key not in self.cache:
             res = tmo.evaluate_batch(

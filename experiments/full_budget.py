@@ -23,14 +23,14 @@ from pathlib import Path
 from typing import Any
 
 import tmo
-from tmo.optim.folder import problem_from_description
+from tmo.runs import recorded_problem
 
 
 def summarise(run: Path, rescore: int, seed: int) -> dict[str, Any]:
     """The run's summary as a JSON-ready dict (see the module's docs)."""
     folder = tmo.RunFolder.open(run)
     config = folder.config
-    problem = problem_from_description(config["problem"])
+    problem = recorded_problem(config["problem"])
     with open(run / "history.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     n_evals = int(rows[-1]["evaluations"])

@@ -123,7 +123,7 @@ def test_the_parser_finds_what_a_document_cites(tmp_path: Path) -> None:
     }
     assert resolves("tmo.ScreenedEAConfig.budget_of")
     assert resolves("tmo.Problem.setup")
-    assert resolves("tmo.optim.folder.RunFolder")
+    assert resolves("tmo.runs.RunFolder")
     assert not resolves("tmo.ScreenedEAConfig.EARLIER")
     assert not resolves("tmo.optim.make_children")
 

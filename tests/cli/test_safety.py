@@ -61,7 +61,7 @@ def test_a_floor_name_cannot_escape_the_run_folder(tmp_path: Path) -> None:
 def test_an_edited_config_is_not_resumed(ea_run: Path, tmp_path: Path) -> None:
     run_dir = _copy(ea_run, tmp_path / "run")
     cfg = json.loads((run_dir / "config.json").read_text())
-    cfg["problem"]["sim_config"]["alpha"] = 2.0
+    cfg["problem"]["config"]["alpha"] = 2.0
     (run_dir / "config.json").write_text(json.dumps(cfg))
     one_error(run("optimize", "--resume", str(run_dir), cwd=tmp_path), "belongs to another run", "alpha")
 

@@ -14,9 +14,9 @@ import pytest
 import tmo
 from tests.helpers import RULES_BARE as BARE
 from tests.helpers import RULES_PROBLEM, RULES_START
-from tmo.optim.checkpoint import RESULT_NEUTRAL, identity_hash, run_identity
 from tmo.optim.config import OPERATIONS_DEFAULTS
 from tmo.optim.session import Session
+from tmo.runs.checkpoint import RESULT_NEUTRAL, identity_hash, run_identity
 
 RULES = RULES_PROBLEM.replace(scenarios=[("a", 1, [3, 2, 1, 1]), ("b", 1, [1, 1, 3, 1])])
 START = tuple(int(x) for x in RULES_START)

@@ -20,8 +20,8 @@ import pytest
 
 import tmo
 import tmo.optim.ea
-import tmo.optim.folder
 import tmo.optim.mutation
+import tmo.runs
 from tests.helpers import REPO, CrashError, fail_after, markdown_doctest, run_doctest
 from tmo.optim.ea import EAConfig, OptimResult, run_ea
 from tmo.optim.mutation import initial_population
@@ -264,7 +264,7 @@ def test_resume_after_an_exception_equals_an_uninterrupted_run(
         monkeypatch.undo()
         lines = (run / "history.csv").read_text().splitlines()
         assert len(lines) == 1 + crash_at
-        checkpoint = tmo.optim.folder.RunFolder.open(run).load_checkpoint()
+        checkpoint = tmo.runs.RunFolder.open(run).load_checkpoint()
         assert checkpoint is not None
         resumed = run_ea(problem, SMALL, resume=run, progress=False)
         _same(full, resumed)
@@ -272,7 +272,7 @@ def test_resume_after_an_exception_equals_an_uninterrupted_run(
 
 
 def test_resume_refuses_a_foreign_checkpoint(problem: tmo.Problem, tmp_path: Path) -> None:
-    folder = tmo.optim.folder.RunFolder.create(
+    folder = tmo.runs.RunFolder.create(
         tmp_path / "run", kind="ea", config=SMALL.to_dict(), seed=3, problem=problem
     )
     folder.save_checkpoint({"something": 1}, [])
@@ -283,7 +283,7 @@ def test_resume_refuses_a_foreign_checkpoint(problem: tmo.Problem, tmp_path: Pat
 def test_resume_without_a_checkpoint_starts_over(problem: tmo.Problem, tmp_path: Path) -> None:
     full = run_ea(problem, SMALL, out=tmp_path / "full", progress=False)
     # a run killed before its first checkpoint: only config.json
-    tmo.optim.folder.RunFolder.create(
+    tmo.runs.RunFolder.create(
         tmp_path / "run", kind="ea", config=SMALL.to_dict(), seed=3, problem=problem
     )
     _same(full, run_ea(problem, SMALL, resume=tmp_path / "run", progress=False))

@@ -1,5 +1,5 @@
-"""Run folders (tmo.optim.folder): config.json, atomic checkpoints, history.csv, the best mapping, open's
-errors."""
+"""Run folders (tmo.runs): config.json, atomic checkpoints, history.csv, the best mapping, open's errors,
+reading a folder back as arrays and a mapping, and folders written by an earlier tmo."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import tmo
-from tmo.optim.folder import HISTORY_COLUMNS, RunFolder, git_revision, problem_description
+from tmo.problem import problem_to_dict
+from tmo.runs import FORMAT, HISTORY_COLUMNS, RunFolder, git_revision
 
 CONFIG = {"lam": 4, "n_sims": 2, "dims": (3, 3), "n_threads": None}
 
@@ -41,17 +42,21 @@ def _rows(i: int) -> list[dict[str, float | int]]:
 def test_create_writes_config_json(folder: RunFolder, problem: tmo.Problem) -> None:
     data = json.loads((folder.path / "config.json").read_text())
     assert data == folder.config
+    assert data["format"] == FORMAT == 3
     assert data["kind"] == "test"
     assert data["seed"] == 7
     assert data["config"] == {"lam": 4, "n_sims": 2, "dims": [3, 3], "n_threads": None}
-    assert data["problem"] == problem_description(problem)
-    assert data["problem"]["floor"] == "sortation_small"
+    # the problem in its one JSON form, the one problem files hold
+    assert data["problem"] == problem_to_dict(problem)
+    assert data["problem"]["schema"] == 1
+    assert data["problem"]["floor"]["name"] == "sortation_small"
+    assert data["problem"]["floor"]["layout"] == list(problem.floor.layout)
     assert data["problem"]["n_destinations"] == 6
     assert data["problem"]["n_agents"] == 20
     assert data["problem"]["horizon"] == 200
     assert data["problem"]["weights"] == pytest.approx(list(problem.weights))
-    assert data["problem"]["sim_config"] == problem.config.to_dict()
-    assert re.fullmatch(r"[0-9a-f]{64}", data["problem"]["layout_sha256"])
+    assert data["problem"]["config"] == problem.config.to_dict()
+    assert re.fullmatch(r"[0-9a-f]{64}", data["problem"]["floor"]["layout_sha256"])
     assert data["versions"]["tmo"] == tmo.__version__
     assert data["versions"]["numpy"] == np.__version__
     assert set(data["versions"]) == {"tmo", "numpy", "ribs", "python"}
@@ -60,10 +65,21 @@ def test_create_writes_config_json(folder: RunFolder, problem: tmo.Problem) -> N
     assert rev == git_revision()
 
 
-def test_problem_description_tells_problems_apart(problem: tmo.Problem) -> None:
-    other = problem.replace(horizon=300)
-    assert problem_description(problem) != problem_description(other)
-    assert problem_description(problem) == problem_description(tmo.Problem(tmo.Floor.small(), 6, 20, 200))
+def test_check_matches_names_what_differs(folder: RunFolder, problem: tmo.Problem) -> None:
+    same = tmo.Problem(tmo.Floor.small(), 6, 20, 200)
+    folder.check_matches(kind="test", config=CONFIG, seed=7, problem=same)
+    with pytest.raises(tmo.ConfigError, match=r"differing: problem\.horizon \(folder 200, requested 300\)"):
+        folder.check_matches(kind="test", config=CONFIG, seed=7, problem=problem.replace(horizon=300))
+    moved = tmo.Floor.from_layout([r[::-1] for r in problem.floor.layout], name="sortation_small")
+    other = tmo.Problem(moved, 6, 20, 200)
+    with pytest.raises(
+        tmo.ConfigError, match=r"problem\.floor\.layout \(folder '\.\.\.', requested '\.\.\.'\)"
+    ) as e:
+        folder.check_matches(kind="test", config=CONFIG, seed=7, problem=other)
+    assert "problem.floor.layout_sha256" in str(e.value)
+    with pytest.raises(tmo.ConfigError, match=r"seed \(folder 7, requested 8\); problem\.disabled"):
+        folder.check_matches(kind="test", config=CONFIG, seed=8, problem=problem.replace(disabled=[1]))
+    assert folder.problem().to_dict() == problem.to_dict()
 
 
 def test_default_path_is_under_runs(
@@ -192,7 +208,12 @@ def test_open_errors(tmp_path: Path, folder: RunFolder) -> None:
     bad = tmp_path / "bad"
     bad.mkdir()
     (bad / "config.json").write_text("{not json")
-    with pytest.raises(tmo.ConfigError, match="not valid JSON"):
+    with pytest.raises(
+        tmo.TmoIOError, match=r"run configuration .*config\.json is damaged: is not valid JSON"
+    ):
+        RunFolder.open(bad)
+    (bad / "config.json").write_bytes(b"{\xff}")
+    with pytest.raises(tmo.TmoIOError, match=r"is damaged: is not UTF-8 text .*restore config\.json"):
         RunFolder.open(bad)
     (bad / "config.json").write_text("[1, 2]")
     with pytest.raises(tmo.ConfigError, match="expected a JSON object"):
@@ -249,9 +270,9 @@ def test_a_checkpoint_of_another_run_or_an_edited_config_is_refused(
     with pytest.raises(tmo.ConfigError, match=r"belongs to another run.*differing: config\.lam"):
         other.load_checkpoint()
     stored = json.loads((folder.path / "config.json").read_text())
-    stored["problem"]["sim_config"]["alpha"] = 2.0
+    stored["problem"]["config"]["alpha"] = 2.0
     (folder.path / "config.json").write_text(json.dumps(stored))
-    with pytest.raises(tmo.ConfigError, match=r"differing: problem\.sim_config\.alpha"):
+    with pytest.raises(tmo.ConfigError, match=r"differing: problem\.config\.alpha"):
         RunFolder.open(folder.path).load_checkpoint()
 
 
@@ -282,3 +303,171 @@ def test_create_refuses_a_non_empty_folder_and_sanitises_floor_names(
     assert made.path.parent == Path("runs")
     assert "/" not in made.path.name
     assert ".." not in made.path.name
+
+
+# --- reading a run folder back ------------------------------------------------------------------------------
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "runs"
+#: The run of tests/data/runs/format2-ea, written by tmo before run folder format 3 (its config.json records
+#: the revision): cut after its initial population and two iterations (their checkpoint, history and best), to
+#: be resumed. format2-ea.expected.json holds what that tmo's uninterrupted run gave; format2-map-elites is a
+#: finished MAP-Elites run of the same tmo (its archive.png left out).
+OLD_EA = tmo.EAConfig(lam=4, n_sims=2, n_evals=24, seed=7, n_threads=1)
+OLD_EA_PROBLEM = tmo.Problem(tmo.Floor.small(), 10, 40, 300, disabled=[0], pinned={1: 2})
+TIMING = ("evals_per_s", "elapsed_s", "sim_s", "iteration_s")
+
+
+def test_history_columns_are_arrays(folder: RunFolder) -> None:
+    rows = _rows(3)
+    rows[1]["archive_size"] = 2  # a column a row lacks is NaN there
+    folder.save_checkpoint({}, rows)
+    cols = folder.history_columns()
+    assert list(cols) == [*HISTORY_COLUMNS, "archive_size"]
+    assert cols["iteration"].dtype == np.int64
+    assert cols["iteration"].tolist() == [0, 1, 2]
+    assert cols["evaluations"].tolist() == [4, 8, 12]
+    assert cols["mean"].dtype == np.float64
+    assert cols["mean"].tolist() == [r["mean"] for r in rows]  # exactly: the CSV keeps full precision
+    assert cols["archive_size"].dtype == np.float64
+    np.testing.assert_array_equal(cols["archive_size"], [np.nan, 2.0, np.nan])
+
+
+def test_a_damaged_history_names_the_row(folder: RunFolder) -> None:
+    folder.save_checkpoint({}, _rows(2))
+    path = folder.path / "history.csv"
+    path.write_text(path.read_text().replace("0.5", "x", 1))
+    with pytest.raises(tmo.TmoIOError, match=r"history .* is damaged: row 2, column 'mean' holds 'x'"):
+        folder.history_columns()
+    path.write_text(",".join(HISTORY_COLUMNS) + "\n1,2\n")
+    with pytest.raises(tmo.TmoIOError, match="row 2 has 2 cells, the header 6; a resumed run rewrites it"):
+        folder.history_columns()
+    path.write_bytes(b"iteration\n\xff\n")
+    with pytest.raises(tmo.TmoIOError, match="is damaged: is not UTF-8 text"):
+        folder.history_columns()
+
+
+def test_best_is_a_mapping_of_the_runs_problem(folder: RunFolder, problem: tmo.Problem) -> None:
+    with pytest.raises(tmo.TmoIOError, match="holds no best mapping yet"):
+        folder.best()
+    best = tmo.mapping.sampled(problem, seed=1)
+    folder.write_best(best, 3.25)
+    got = folder.best()
+    assert isinstance(got, tmo.Mapping)
+    assert got == best
+    assert repr(got.problem) == repr(problem)
+    (folder.path / "best.npy").unlink()  # best.json alone (as an earlier tmo wrote it) is enough
+    assert folder.best() == best
+    np.save(folder.path / "best.npy", np.zeros(3, dtype=np.int64))
+    with pytest.raises(tmo.MappingError):
+        folder.best()
+
+
+def test_only_map_elites_has_an_archive(folder: RunFolder) -> None:
+    with pytest.raises(
+        tmo.ConfigError, match=r"is a test run; only MAP-Elites runs \(kind map-elites\) have an archive"
+    ):
+        folder.archive()
+
+
+def _old(name: str, tmp_path: Path) -> Path:
+    """A copy of a run folder that an earlier tmo wrote (tests/data/runs), safe to resume."""
+    return Path(shutil.copytree(DATA / name, tmp_path / name))
+
+
+def test_a_format_2_folder_opens_and_reads(tmp_path: Path) -> None:
+    run = RunFolder.open(_old("format2-ea", tmp_path))
+    assert run.config["format"] == 2
+    assert "sim_config" in run.config["problem"]  # the earlier description of the problem
+    problem = run.problem()
+    assert problem.to_dict() == OLD_EA_PROBLEM.to_dict()
+    cols = run.history_columns()
+    assert cols["iteration"].tolist() == [0, 1, 2]
+    assert cols["evaluations"].tolist() == [4, 8, 12]
+    best = run.best()
+    assert best.problem.disabled == [0]
+    assert best.theta[0] == -1  # the rules hold
+    assert best.theta[1] == 2
+    assert float(cols["best"][-1]) == json.loads((run.path / "summary.json").read_text())["best_throughput"]
+    run.check_matches(
+        kind="ea", config=OLD_EA.to_dict(), seed=7, problem=OLD_EA_PROBLEM, ignore=("n_threads",)
+    )
+    with pytest.raises(tmo.ConfigError, match=r"problem\.pinned"):
+        run.check_matches(
+            kind="ea", config=OLD_EA.to_dict(), seed=7, problem=OLD_EA_PROBLEM.replace(pinned={})
+        )
+
+
+def test_a_format_2_folder_resumes_to_the_result_its_tmo_gave(tmp_path: Path) -> None:
+    path = _old("format2-ea", tmp_path)
+    want = json.loads((DATA / "format2-ea.expected.json").read_text())
+    before = RunFolder.open(path).config
+    res = tmo.run_ea(OLD_EA_PROBLEM, OLD_EA, resume=path, progress=False)
+    assert res.best.theta.tolist() == want["best_theta"]
+    assert res.best_throughput == want["best_throughput"]
+    assert res.n_evals == want["n_evals"] == 24
+    strip = [{k: v for k, v in row.items() if k not in TIMING} for row in want["history"]]
+    assert [{k: v for k, v in row.items() if k not in TIMING} for row in res.history] == strip
+    # the folder stays a format 2 folder (its checkpoints keep its identity) and reads on
+    assert RunFolder.open(path).config == before
+    assert RunFolder.open(path).history_columns()["evaluations"].tolist() == [4, 8, 12, 16, 20, 24]
+    again = tmo.run_ea(OLD_EA_PROBLEM, resume=path, progress=False)  # the run's own configuration
+    assert again.best == res.best
+
+
+def test_format_2_folders_plot(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    from click.testing import CliRunner
+
+    from tmo.cli.main import cli
+
+    for name in ("format2-ea", "format2-map-elites"):
+        out = tmp_path / f"pictures-{name}"
+        result = CliRunner().invoke(cli, ["plot", str(_old(name, tmp_path)), "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        assert (out / "progress.png").stat().st_size > 0
+        assert (out / "best_mapping.png").stat().st_size > 0
+    assert (out / "archive.png").stat().st_size > 0
+
+
+def test_the_archive_from_its_csv_and_from_the_checkpoint(tmp_path: Path) -> None:
+    pytest.importorskip("ribs")
+    run = RunFolder.open(_old("format2-map-elites", tmp_path))
+    archive = run.archive()
+    assert len(archive) == 2
+    assert archive.dims == (4, 4)
+    assert archive.ranges is not None
+    assert archive.cells.tolist() == [[1, 1], [1, 2]]
+    assert archive.mappings.shape == (2, tmo.Floor.small().n_chutes)
+    assert archive.objectives.tolist() == [5.083333333333333, 5.37]
+    assert float(archive.objectives.max()) == run.history_columns()["best"][-1]
+    grid = archive.grid()
+    assert grid.shape == (4, 4)
+    assert grid[1, 2] == 5.37
+    assert int(np.isfinite(grid).sum()) == 2
+    for theta in archive.mappings:
+        tmo.Mapping(theta, run.problem())  # every elite is a valid mapping of the run's problem
+    (run.path / "archive.csv").unlink()
+    again = run.archive()  # from the checkpoint's arrays, placed in cells as pyribs places them
+    for field in ("cells", "objectives", "measures", "mappings"):
+        np.testing.assert_array_equal(getattr(again, field), getattr(archive, field))
+    assert (again.dims, again.ranges) == (archive.dims, archive.ranges)
+
+
+def test_the_archive_of_a_new_run_matches_its_checkpoint(tmp_path: Path) -> None:
+    pytest.importorskip("ribs")
+    problem = tmo.Problem(tmo.Floor.small(), 10, 40, 200)
+    config = tmo.MapElitesConfig(lam=8, n_sims=1, n_evals=40, dims=(5, 5), seed=3, n_threads=1)
+    res = tmo.run_map_elites(problem, config, out=tmp_path / "qd", progress=False)
+    run = RunFolder.open(tmp_path / "qd")
+    archive = run.archive()
+    assert len(archive) == int(run.history_columns()["archive_size"][-1]) >= 2
+    assert float(archive.objectives.max()) == res.best_throughput
+    assert run.best() == res.best
+    (run.path / "archive.csv").unlink()
+    again = run.archive()
+    np.testing.assert_array_equal(again.cells, archive.cells)
+    np.testing.assert_array_equal(again.mappings, archive.mappings)
+    (run.path / "checkpoint.npz").unlink()
+    (run.path / "history.csv").unlink()
+    with pytest.raises(tmo.TmoIOError, match="holds no archive yet"):
+        run.archive()

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 import tmo
-import tmo.optim.folder
 import tmo.optim.map_elites as qd
+import tmo.runs
 from tests.helpers import REPO, fail_after, markdown_doctest, run_doctest
 from tmo.optim.emitter import make_scheduler
 from tmo.optim.map_elites import MapElitesConfig, QDResult, default_ranges, floor_bounds, run_map_elites
@@ -237,7 +237,7 @@ def test_resume_of_a_finished_run_evaluates_nothing(
 
 def test_resume_refuses_a_foreign_checkpoint(problem: tmo.Problem, tmp_path: Path) -> None:
     run_map_elites(problem, dataclasses.replace(CONFIG, n_evals=8), out=tmp_path / "r", progress=False)
-    folder = tmo.optim.folder.RunFolder.open(tmp_path / "r")
+    folder = tmo.runs.RunFolder.open(tmp_path / "r")
     loaded = folder.load_checkpoint()
     assert loaded is not None
     state, history = loaded.state, loaded.history

@@ -29,7 +29,6 @@ from tmo.cli.common import (
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
-from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
 from tmo.optim import DEFAULT_METHOD, METHODS, Method, StudyBudget, method_of_run
 from tmo.optim import method as named_method
@@ -243,7 +242,7 @@ def _operations(problem: Problem, p: dict[str, Any]) -> dict[str, Any]:
 def _work_order(result: Any, n_sims: int, threads: int | None, progress: bool) -> list[Any] | None:
     """With a start mapping: the work order, estimated, written to the run folder and summarised."""
     from tmo.operations.work_order import work_order, write_work_order
-    from tmo.optim.folder import RunFolder
+    from tmo.runs import RunFolder
 
     run = RunFolder.open(result.run_dir).config["config"]
     if run.get("start") is None:
@@ -305,15 +304,13 @@ def _run_problem(config: dict[str, Any], floor_file: Path | None) -> Problem:
 
     A ``--floor FILE`` given too must have the run's layout (a check, not a source).
     """
-    from tmo.optim.folder import problem_from_description
+    from tmo.runs import recorded_problem
 
-    problem = problem_from_description(config["problem"])
+    problem = recorded_problem(config["problem"])
     if floor_file is not None and load_floor(floor_file).layout != problem.floor.layout:
         raise click.UsageError(
             f"{floor_file} is not the run's floor {problem.floor.name!r} (its layout differs)"
         )
-    if "layout" not in config["problem"] and problem.floor.name not in bundled_floors():
-        raise click.UsageError(f"the run's floor {problem.floor.name!r} is not recorded in its folder")
     return problem
 
 
@@ -327,7 +324,7 @@ def _resume(
     executor: Executor | None,
 ) -> tuple[Any, int]:
     """Resumes the run in ``path``; options given on the command line must agree with its configuration."""
-    from tmo.optim import folder as runs
+    import tmo.runs as runs
 
     config = runs.RunFolder.open(path).config
     problem = _run_problem(config, floor_file)
@@ -384,7 +381,7 @@ def _resume(
 )
 def plot(run_dir: Path, out: Path | None, floor: Path | None) -> None:
     """Draw a run: progress.png, best_mapping.png and, for MAP-Elites, archive.png."""
-    from tmo.optim import folder as runs
+    import tmo.runs as runs
 
     config = runs.RunFolder.open(run_dir).config
     problem = _run_problem(config, floor)

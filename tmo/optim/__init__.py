@@ -8,7 +8,7 @@
   the ``qd`` extra, pyribs, which :mod:`tmo.optim.emitter` loads when a MAP-Elites optimiser is made).
 - :mod:`tmo.optim.mutation`: the study's initial population and mutation, used by all three.
 - The scaffold: :mod:`tmo.optim.config` (parameter checks, budgets, the JSON round trip),
-  :mod:`tmo.optim.folder` (run folders), :mod:`tmo.optim.session` (creating or resuming a run, evaluation,
+  :mod:`tmo.runs` (run folders), :mod:`tmo.optim.session` (creating or resuming a run, evaluation,
   progress, checkpoints), :mod:`tmo.optim.runner` (the run loop over an ask/tell optimiser) and
   :mod:`tmo.optim.result` (:class:`OptimResult`).
 
@@ -28,10 +28,10 @@ from tmo.errors import ConfigError as _ConfigError
 from tmo.optim.asktell import Best, Optimizer, OptimizerState, Request
 from tmo.optim.config import OptimConfig, StudyBudget
 from tmo.optim.ea import EA, EAConfig, run_ea
-from tmo.optim.folder import RunFolder
 from tmo.optim.map_elites import MapElites, MapElitesConfig, QDResult, run_map_elites
 from tmo.optim.result import OptimResult
 from tmo.optim.screened import ScreenedEA, ScreenedEAConfig, ScreenedResult, run_screened_ea
+from tmo.runs import RunFolder
 
 __all__ = [
     "DEFAULT_METHOD",

@@ -39,9 +39,9 @@ from tmo.errors import InputError, TmoIOError
 from tmo.evaluate import BatchResult
 from tmo.mapping import Mapping
 from tmo.optim.config import OptimConfig
-from tmo.optim.folder import RunFolder
 from tmo.optim.result import OptimResult
 from tmo.optim.space import SearchSpace
+from tmo.runs import RunFolder
 
 __all__ = ["Best", "Iteration", "Optimizer", "OptimizerState", "Request", "Told"]
 

@@ -44,11 +44,11 @@ from tmo.optim.config import (
     check_threads,
     invalid,
 )
-from tmo.optim.folder import RunFolder
 from tmo.optim.mutation import geometric_mutation, initial_population
 from tmo.optim.result import OptimResult
 from tmo.optim.runner import run
 from tmo.optim.space import SearchSpace
+from tmo.runs import RunFolder
 
 __all__ = ["EA", "KIND", "EAConfig", "run_ea"]
 

@@ -11,7 +11,7 @@ elites, mutates each with :func:`tmo.optim.mutation.geometric_mutation` and repa
 :func:`tmo.mapping.repair_array`. The objective is the mean throughput over ``n_sims`` simulations
 (:func:`tmo.evaluate_batch`, mapping ``i`` of the run using the random streams of index ``i``).
 
-Every iteration writes its run folder (:class:`tmo.optim.folder.RunFolder`, through
+Every iteration writes its run folder (:class:`tmo.runs.RunFolder`, through
 :class:`tmo.optim.session.Session`): the checkpoint (pyribs scheduler with its
 archive and emitter, every random generator state, the evaluation count and the history), ``history.csv``,
 ``archive.csv`` and the best mapping. ``resume=DIR`` continues a run and ends with exactly the result of an
@@ -59,11 +59,11 @@ from tmo.optim.config import (
     check_threads,
     invalid,
 )
-from tmo.optim.folder import RunFolder
 from tmo.optim.mutation import initial_population
 from tmo.optim.result import OptimResult
 from tmo.optim.runner import run
 from tmo.optim.space import SearchSpace
+from tmo.runs import RunFolder
 
 if TYPE_CHECKING:
     from ribs.archives import GridArchive

@@ -21,7 +21,7 @@ class OptimResult(SummaryMixin):
             it was evaluated with).
         n_evals: Mappings evaluated (initial population included).
         history: One dict per iteration (iteration 0 = the initial population) with the columns of
-            :data:`tmo.optim.folder.HISTORY_COLUMNS` and the optimiser's own, among them ``sim_s`` (seconds
+            :data:`tmo.runs.HISTORY_COLUMNS` and the optimiser's own, among them ``sim_s`` (seconds
             spent simulating) where the optimiser records it.
         run_dir: The run folder.
     """

@@ -12,7 +12,7 @@
                 session.checkpoint(state, arrays)               # atomic; history.csv follows
                 bar.update(...)
 
-:class:`Session` makes or reopens the run folder (:class:`tmo.optim.folder.RunFolder`), reads the checkpoint
+:class:`Session` makes or reopens the run folder (:class:`tmo.runs.RunFolder`), reads the checkpoint
 back, checks that it is the optimiser's own, runs batches with :func:`tmo.evaluate_batch` (a cluster failure
 becomes a :class:`tmo.ClusterError` that says how to resume) and keeps the run's wall-clock time across
 resumes.
@@ -36,10 +36,10 @@ from tqdm import tqdm
 from tmo._core import Problem
 from tmo.errors import ClusterError, Interrupted, TmoIOError
 from tmo.evaluate import BatchResult, evaluate_batch
-from tmo.optim.checkpoint import RESULT_NEUTRAL, Checkpoint
 from tmo.optim.config import OptimConfig
-from tmo.optim.folder import History, RunFolder
 from tmo.optim.lock import RunLock
+from tmo.runs import History, RunFolder
+from tmo.runs.checkpoint import RESULT_NEUTRAL, Checkpoint
 
 __all__ = ["RESULT_NEUTRAL", "Session", "resume_config"]
 

@@ -1,9 +1,14 @@
 """Finished study steps as JSON files, written atomically, so that a re-run skips them.
 
-Each file holds ``{"format", "key", "elapsed_s", "created", "result"}``: ``key`` says what was computed (the
-problem, the mapping's hash, the seeds, the number of simulations...), ``result`` what came out. A file
-whose ``key`` differs from the requested one is an error (the output folder holds another study), never
-silently overwritten; a missing file means the step has not finished.
+Each file holds ``{"format", "key", "elapsed_s", "created", "result"}``: ``key`` says what was computed
+(the problem, named by the hash of its one JSON form :func:`tmo.problem.problem_to_dict`, the mapping's hash,
+the seeds, the number of simulations...), ``result`` what came out. A file whose ``key`` differs from the
+requested one is an error (the output folder holds another study), never silently overwritten; a missing file
+means the step has not finished.
+
+Files of cache format 1 named the problem by the hash of an earlier description of it, which this tmo cannot
+recompute: such a file whose other key entries all match is a step of the same study, recomputed (with the
+same seeds, to the same result) and rewritten; one that differs elsewhere is an error as above.
 """
 
 from __future__ import annotations
@@ -21,11 +26,15 @@ import numpy.typing as npt
 
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError, TmoIOError
+from tmo.textfile import read_json
 
 __all__ = ["CACHE_FORMAT", "cached", "read_cached", "theta_sha"]
 
-#: Layout version of the cache files.
-CACHE_FORMAT = 1
+#: Layout version of the cache files (2: the problem named by the hash of its one JSON form).
+CACHE_FORMAT = 2
+#: The cache format before the problem record had one JSON form; its problem hashes are of another form.
+_EARLIER_FORMAT = 1
+_DELETE = "delete it and re-run to recompute that step"
 
 
 def theta_sha(theta: npt.ArrayLike) -> str:
@@ -46,34 +55,34 @@ def read_cached(path: Path, key: dict[str, Any]) -> dict[str, Any] | None:
         key: What the step computes; must equal the stored key.
 
     Returns:
-        The record (``result``, ``elapsed_s``, ...) or None when ``path`` does not exist.
+        The record (``result``, ``elapsed_s``, ...), or None when the step has not finished: there is no file,
+        or a file of cache format 1 of this step (to be recomputed).
 
     Raises:
         ConfigError: If the file holds another step (its key differs): the message names both keys' differing
             entries and the fix.
-        TmoIOError: If the file cannot be read or is not a cache file.
+        TmoIOError: If the file cannot be read, is damaged or is not a cache file.
     """
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
+    if not path.exists():
         return None
-    except OSError as e:
-        raise TmoIOError(f"cannot read {path}: {e}") from e
-    try:
-        record = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise TmoIOError(f"{path} is damaged ({e}); delete it and re-run to recompute that step") from e
-    if not isinstance(record, dict) or record.get("format") != CACHE_FORMAT or "result" not in record:
-        raise TmoIOError(f"{path} is not a tmo study cache file; delete it and re-run to recompute that step")
-    want = _json_ready(key)
-    stored = record.get("key")
-    if stored != want:
-        stored_d = stored if isinstance(stored, dict) else {}
-        diffs = [
-            f"{k} (file {stored_d.get(k, '<missing>')!r}, requested {want.get(k, '<missing>')!r})"
-            for k in sorted(set(stored_d) | set(want))
-            if stored_d.get(k) != want.get(k)
-        ]
+    record = read_json(path, "study step", damaged=_DELETE)
+    formats = (CACHE_FORMAT, _EARLIER_FORMAT)
+    if (
+        not isinstance(record, dict)
+        or record.get("format") not in formats
+        or "result" not in record
+        or not isinstance(record.get("key"), dict)
+    ):
+        raise TmoIOError(f"{path} is not a tmo study cache file; {_DELETE}")
+    want, stored = _json_ready(key), record["key"]
+    diffs = [
+        f"{k} (file {stored.get(k, '<missing>')!r}, requested {want.get(k, '<missing>')!r})"
+        for k in sorted(set(stored) | set(want))
+        if stored.get(k) != want.get(k)
+    ]
+    if record["format"] == _EARLIER_FORMAT and all(d.startswith("problem ") for d in diffs):
+        return None  # the same step, its problem named the earlier way: recompute it
+    if diffs:
         raise ConfigError(
             f"{path} holds another computation than the one requested; differing: {'; '.join(diffs)}. "
             "Use another --out folder for another budget or problem, or delete the file to recompute it"

@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError
-from tmo.optim.folder import git_revision, package_versions
+from tmo.runs import git_revision, package_versions
 from tmo.study import tasks
 from tmo.study.budgets import Budget
 from tmo.study.keep import extract_kept

@@ -29,7 +29,8 @@ from tmo._core import Problem
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping, cluster, find_cbc, is_valid, min_dist, repair
 from tmo.optim.ea import EAConfig, run_ea
-from tmo.optim.folder import RunFolder, problem_description
+from tmo.problem import problem_to_dict
+from tmo.runs import RunFolder
 from tmo.study.budgets import Budget
 from tmo.study.cache import cached, theta_sha
 from tmo.study.published import METHODS
@@ -62,7 +63,7 @@ Step = Callable[[str], None]
 
 
 def _problem_sha(problem: Problem) -> str:
-    text = json.dumps(problem_description(problem), sort_keys=True)
+    text = json.dumps(problem_to_dict(problem), sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -90,7 +91,7 @@ def _finished_run(
     Reading a finished run this way leaves its folder untouched (resuming it would rewrite some files).
 
     Raises:
-        ConfigError: If ``folder`` holds another run (:meth:`tmo.optim.folder.RunFolder.check_matches`).
+        ConfigError: If ``folder`` holds another run (:meth:`tmo.runs.RunFolder.check_matches`).
     """
     if not (folder / "config.json").exists():
         return None

@@ -281,7 +281,7 @@ def _incumbent_sd(folder: Path | None) -> float | None:
     if folder is None or not (folder / "checkpoint.npz").is_file():
         return None
     from tmo.errors import TmoError
-    from tmo.optim.folder import RunFolder
+    from tmo.runs import RunFolder
 
     try:
         loaded = RunFolder.open(folder).load_checkpoint()

@@ -128,7 +128,7 @@ def test_screened_ea_with_control_variates_resumes_exactly(
         closing, dataclasses.replace(SMALL, control_variates=False), out=tmp_path / "off", progress=False
     )
     assert [r["best"] for r in full.history] != [r["best"] for r in off.history]
-    state = tmo.optim.folder.RunFolder.open(tmp_path / "full").load_checkpoint()
+    state = tmo.runs.RunFolder.open(tmp_path / "full").load_checkpoint()
     assert state is not None
     assert state.state["controls"]["dof"] >= MIN_DOF
     fail_after(monkeypatch, 20, KeyboardInterrupt)
@@ -156,6 +156,6 @@ def test_without_closure_noise_nothing_is_recorded_or_adjusted(tmp_path: Path) -
         quiet, dataclasses.replace(SMALL, control_variates=False), out=tmp_path / "off", progress=False
     )
     assert [r["best"] for r in on.history] == [r["best"] for r in off.history]
-    state = tmo.optim.folder.RunFolder.open(tmp_path / "on").load_checkpoint()
+    state = tmo.runs.RunFolder.open(tmp_path / "on").load_checkpoint()
     assert state is not None
     assert state.state["controls"] is None

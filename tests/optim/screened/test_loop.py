@@ -13,9 +13,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tmo
-import tmo.optim.folder
 import tmo.optim.screened.loop
 import tmo.optim.session
+import tmo.runs
 from tests.helpers import CrashError, fail_after
 from tests.strategies import problems
 from tmo.optim.screened.loop import ScreenedEAConfig, ScreenedResult, run_screened_ea
@@ -232,7 +232,7 @@ def test_resume_after_an_exception_equals_an_uninterrupted_run(
         with pytest.raises(CrashError):
             run_screened_ea(problem, config, out=run, progress=False)
         monkeypatch.undo()
-        before = tmo.optim.folder.RunFolder.open(run).load_checkpoint()
+        before = tmo.runs.RunFolder.open(run).load_checkpoint()
         resumed = run_screened_ea(problem, config, resume=run, progress=False)
         _same(full, resumed)
         if before is not None:
@@ -265,7 +265,7 @@ def test_a_folder_of_an_earlier_tmo_is_refused_with_the_reason(problem: tmo.Prob
 
 
 def test_resume_refuses_a_foreign_checkpoint(problem: tmo.Problem, tmp_path: Path) -> None:
-    folder = tmo.optim.folder.RunFolder.create(
+    folder = tmo.runs.RunFolder.create(
         tmp_path / "run", kind="screened-ea", config=SMALL.to_dict(), seed=3, problem=problem
     )
     folder.save_checkpoint({"something": 1}, [])

@@ -50,7 +50,6 @@ from tmo.errors import ConfigError
 from tmo.evaluate import BatchResult
 from tmo.mapping import Mapping
 from tmo.optim.asktell import Best, Iteration, Optimizer, OptimizerState, Request, Told
-from tmo.optim.folder import RunFolder
 from tmo.optim.mutation import initial_population
 from tmo.optim.result import OptimResult
 from tmo.optim.runner import run
@@ -67,6 +66,7 @@ from tmo.optim.screened.controls import ControlVariate, noise_controls
 from tmo.optim.screened.operators import OPERATORS, Operators
 from tmo.optim.space import SearchSpace
 from tmo.problem.objective import Objective
+from tmo.runs import RunFolder
 
 __all__ = ["KIND", "ScreenedEA", "ScreenedResult", "run_screened_ea"]
 

@@ -29,11 +29,11 @@ import numpy.typing as npt
 
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError, TmoIOError
-from tmo.optim.config import OPERATIONS_DEFAULTS
 
 __all__ = [
     "CHECKPOINT",
     "LEGACY_CHECKPOINT",
+    "OPERATIONS_DEFAULTS",
     "RESULT_NEUTRAL",
     "SCHEMA",
     "Checkpoint",
@@ -52,6 +52,10 @@ LEGACY_CHECKPOINT = "checkpoint.pkl"
 SCHEMA = 1
 #: Configuration fields that never change a run's result (a run may be resumed with other values).
 RESULT_NEUTRAL = ("n_threads",)
+#: The day-to-day fields of every optimiser's configuration (:class:`tmo.optim.config.OperationsFields`) and
+#: their defaults: a run identity leaves them out while they are at the default, so that runs without them
+#: keep the identity they had before the fields existed (and a folder written then, without them, resumes).
+OPERATIONS_DEFAULTS: dict[str, Any] = {"start": None, "max_changes": None, "objective": "mean"}
 _META = "__meta__"
 
 History = list[dict[str, float | int]]

@@ -1,186 +1,74 @@
-"""Run folders: the resolved configuration, atomic checkpoints, the history and the best mapping of a run.
+"""Run folders: the record of one optimisation run, its checkpoints, its history and its results.
 
-Every optimisation run (:func:`tmo.optim.ea.run_ea`, :func:`tmo.optim.map_elites.run_map_elites`) owns one
+Every optimisation run (:func:`tmo.run_screened_ea`, :func:`tmo.run_ea`, :func:`tmo.run_map_elites`) owns one
 folder::
 
-    config.json      kind, resolved config, master seed, the whole problem (floor layout, volumes, robots,
-                     horizon, simulator settings), package versions, git revision (once)
+    config.json      format, kind, resolved config, master seed, the problem (its one JSON form:
+                     tmo.problem.problem_to_dict), package versions, git revision (once)
     checkpoint.npz   the optimiser's state and the history as JSON and numpy arrays, with the run's identity
-                     (:mod:`tmo.optim.checkpoint`; every iteration; loading it runs no code)
+                     (:mod:`tmo.runs.checkpoint`; every iteration; loading it runs no code)
     history.csv      one row per iteration, rewritten from the checkpoint's history after every checkpoint
     best.json        best mapping so far, in the study's JSON format; best.npy the same as an int64 array
     summary.json     best mean throughput so far
+    archive.csv      MAP-Elites only: its archive, one row per filled cell
     run.lock         while a process runs it (:mod:`tmo.optim.lock`)
 
-The folder is self-contained: ``--resume`` and ``tmo plot`` need nothing else, on any machine.
+The folder is self-contained: resuming and drawing it need nothing else, on any machine;
+:meth:`RunFolder.problem`, :meth:`~RunFolder.history_columns`, :meth:`~RunFolder.best` and
+:meth:`~RunFolder.archive` read it back as a problem, arrays and a mapping.
 
 Every file is written atomically: to a temporary file in the same folder, flushed and ``fsync``-ed, then
 renamed over ``<name>`` with :func:`os.replace`. A process killed at any moment (``kill -9`` included)
 therefore leaves each file either old or new, never partial; since the history lives in the checkpoint and
 ``history.csv`` is derived from it, a resumed run never duplicates or loses a row relative to its checkpoint.
+
+Folders of format 2 (whose ``config.json`` describes the problem in an earlier form, :mod:`tmo.runs.record`)
+open, draw and resume; folders of format 1 (pickle checkpoints) open and draw only.
 """
 
 from __future__ import annotations
 
-import csv
-import datetime as dt
-import hashlib
-import importlib.metadata
 import io
 import json
-import math
-import platform
-import re
-import subprocess
 from collections.abc import Iterable, Sequence
 from collections.abc import Mapping as MappingABC
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
-import tmo
-from tmo._core import Floor, Problem, SimConfig
+from tmo._core import Problem
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError, TmoIOError
-from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
-from tmo.optim.checkpoint import CHECKPOINT, Checkpoint, read_checkpoint, run_identity, write_checkpoint
-from tmo.optim.config import OPERATIONS_DEFAULTS
-from tmo.problem.rules import rules_to_dict as extras_to_dict
-from tmo.problem.rules import with_extras
+from tmo.problem import problem_to_dict
+from tmo.runs.archive import ARCHIVE, Archive, archive_from_checkpoint, archive_shape, read_archive_csv
+from tmo.runs.checkpoint import (
+    CHECKPOINT,
+    OPERATIONS_DEFAULTS,
+    Checkpoint,
+    read_checkpoint,
+    run_identity,
+    write_checkpoint,
+)
+from tmo.runs.history import HISTORY, HISTORY_COLUMNS, History, history_csv, read_history_columns
+from tmo.runs.provenance import git_revision, package_versions, safe_name, utc_stamp
+from tmo.runs.record import problem_record, recorded_problem
+from tmo.textfile import read_json
 
-__all__ = [
-    "HISTORY_COLUMNS",
-    "RunFolder",
-    "git_revision",
-    "package_versions",
-    "problem_description",
-]
+__all__ = ["FORMAT", "HISTORY_COLUMNS", "READABLE_FORMATS", "RESUMABLE_FORMATS", "History", "RunFolder"]
 
-#: The first columns of ``history.csv``, in order; optimisers may add their own after these.
-HISTORY_COLUMNS = ("iteration", "evaluations", "best", "mean", "evals_per_s", "elapsed_s")
-#: Version of the run folder layout, stored in ``config.json`` and the checkpoint.
-FORMAT = 2
-#: Earlier layouts this tmo still reads (for pictures; they cannot be resumed: their checkpoints are pickles).
-READABLE_FORMATS = (1, 2)
+#: Version of the run folder layout, stored in ``config.json``: 3 records the problem in its one JSON form.
+FORMAT = 3
+#: The layouts this tmo opens and draws (1: pickle checkpoints; 2: the problem in its earlier description).
+READABLE_FORMATS = (1, 2, 3)
+#: The layouts this tmo resumes.
+RESUMABLE_FORMATS = (2, 3)
 
 _CONFIG = "config.json"
-_HISTORY = "history.csv"
 _CONFIG_KEYS = ("format", "kind", "config", "seed", "problem", "versions", "git_revision", "created")
-
-History = list[dict[str, float | int]]
-
-
-# --- what a run folder records ------------------------------------------------------------------------------
-
-
-def _layout_sha256(floor: Floor) -> str:
-    """SHA-256 of the floor's rows joined by newlines (how run folders name a layout)."""
-    return hashlib.sha256("\n".join(floor.layout).encode()).hexdigest()
-
-
-def problem_description(problem: Problem) -> dict[str, Any]:
-    """The problem as JSON-ready data: floor name, layout and its hash, N, N_a, T, weights, simulator config.
-
-    Args:
-        problem: The problem.
-
-    Returns:
-        A dict whose values are JSON types; two problems simulate identically iff their descriptions are
-        equal. :func:`problem_from_description` rebuilds the problem from it.
-    """
-    floor = problem.floor
-    return {
-        "floor": floor.name,
-        "layout": list(floor.layout),
-        "rows": floor.rows,
-        "cols": floor.cols,
-        "layout_sha256": _layout_sha256(floor),
-        "n_chutes": problem.n_chutes,
-        "n_destinations": problem.n_destinations,
-        "n_agents": problem.n_agents,
-        "horizon": problem.horizon,
-        "weights": [float(w) for w in problem.weights],
-        "sim_config": problem.config.to_dict(),
-        **extras_to_dict(problem),
-    }
-
-
-def problem_from_description(desc: MappingABC[str, Any]) -> Problem:
-    """Rebuilds the problem a run folder records (:func:`problem_description`).
-
-    Folders written before the layout was recorded name a bundled floor; their layout hash is checked.
-
-    Raises:
-        ConfigError: If the description lacks a field, names a floor that is neither recorded nor bundled, or
-            its layout does not match its hash.
-        FloorError: If the recorded layout is not a valid floor.
-    """
-    try:
-        name, layout = str(desc["floor"]), desc.get("layout")
-        if layout is not None:
-            floor = Floor.from_layout([str(r) for r in layout], name=name)
-        elif name in bundled_floors():
-            floor = bundled_floors()[name]
-        else:
-            raise ConfigError(f"the run's floor {name!r} is neither recorded in its folder nor bundled")
-        want = desc.get("layout_sha256")
-        if want is not None and _layout_sha256(floor) != want:
-            raise ConfigError(f"the run's floor layout does not match its recorded hash (floor {name!r})")
-        problem = Problem(
-            floor,
-            int(desc["n_destinations"]),
-            int(desc["n_agents"]),
-            int(desc["horizon"]),
-            weights=[float(w) for w in desc["weights"]],
-            config=SimConfig(**desc["sim_config"]),
-        )
-        return with_extras(problem, desc)
-    except (KeyError, TypeError, ValueError) as e:
-        if isinstance(e, ConfigError):
-            raise
-        raise ConfigError(
-            f"the run's recorded problem is incomplete or damaged ({type(e).__name__}: {e})"
-        ) from e
-
-
-def safe_name(name: str) -> str:
-    """``name`` as a safe path component: letters, digits, ``.``, ``_`` and ``-``; others become ``_``."""
-    out = "".join(c if c.isascii() and (c.isalnum() or c in "._-") else "_" for c in name)
-    out = re.sub(r"\.{2,}", "_", out).strip(".")
-    return out or "floor"
-
-
-def package_versions() -> dict[str, str | None]:
-    """Versions of tmo, numpy, ribs (None when not installed) and Python."""
-    try:
-        ribs: str | None = importlib.metadata.version("ribs")
-    except importlib.metadata.PackageNotFoundError:
-        ribs = None
-    return {
-        "tmo": tmo.__version__,
-        "numpy": np.__version__,
-        "ribs": ribs,
-        "python": platform.python_version(),
-    }
-
-
-def git_revision() -> str | None:
-    """``git rev-parse HEAD`` in the tmo package's directory, or None when that fails (no git, no repo)."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(tmo.__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    rev = out.stdout.strip()
-    return rev or None
+_DAMAGED = "the run folder is damaged: restore config.json, or start the run again in a new folder"
 
 
 def _json_ready(value: Any) -> Any:
@@ -188,31 +76,15 @@ def _json_ready(value: Any) -> Any:
     return json.loads(json.dumps(value))
 
 
-def _history_csv(history: Sequence[MappingABC[str, float | int]]) -> str:
-    """The history as CSV text: :data:`HISTORY_COLUMNS` first, then other keys in first-seen order."""
-    columns = list(HISTORY_COLUMNS)
-    for row in history:
-        columns.extend(k for k in row if k not in columns)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(columns)
-    for row in history:
-        writer.writerow(["" if (v := row.get(c)) is None else _cell(v) for c in columns])
-    return buf.getvalue()
-
-
-def _cell(value: float | int) -> str:
-    """A CSV cell: integers as integers, floats with full precision (``repr`` round-trips)."""
-    if isinstance(value, (bool, np.bool_)):
-        return str(int(value))
-    if isinstance(value, (int, np.integer)):
-        return str(int(value))
-    f = float(value)
-    return repr(f) if math.isfinite(f) else str(f)
-
-
-def _utc_stamp() -> str:
-    return dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+def _flat(record: MappingABC[str, Any]) -> dict[str, Any]:
+    """A problem record with its floor's entries as ``floor.<key>`` (so that a difference names the entry)."""
+    out = {k: v for k, v in record.items() if k != "floor"}
+    floor = record.get("floor")
+    if isinstance(floor, MappingABC):
+        out |= {f"floor.{k}": v for k, v in floor.items()}
+    elif floor is not None:
+        out["floor"] = floor
+    return out
 
 
 # --- the folder ---------------------------------------------------------------------------------------------
@@ -226,8 +98,9 @@ class RunFolder:
     Attributes:
         path: The folder.
         config: The parsed ``config.json``: ``format``, ``kind``, ``config`` (the optimiser's resolved
-            configuration), ``seed``, ``problem`` (:func:`problem_description`), ``versions``,
-            ``git_revision`` and ``created`` (UTC).
+            configuration), ``seed``, ``problem`` (the problem's one JSON form,
+            :func:`tmo.problem.problem_to_dict`; an earlier description in folders of format 1 and 2),
+            ``versions``, ``git_revision`` and ``created`` (UTC).
     """
 
     def __init__(self, path: Path, config: dict[str, Any]) -> None:
@@ -264,7 +137,7 @@ class RunFolder:
                 not a run, or ``config`` is not JSON data.
             TmoIOError: If the folder cannot be created or written.
         """
-        stamp = _utc_stamp()
+        stamp = utc_stamp()
         if path is None:
             base = Path("runs") / f"{safe_name(kind)}-{safe_name(problem.floor.name)}-{stamp}"
             path, n = base, 1
@@ -288,7 +161,7 @@ class RunFolder:
                 "kind": kind,
                 "config": _json_ready(dict(config)),
                 "seed": int(seed),
-                "problem": problem_description(problem),
+                "problem": problem_to_dict(problem),
                 "versions": package_versions(),
                 "git_revision": git_revision(),
                 "created": stamp,
@@ -316,25 +189,19 @@ class RunFolder:
             The run folder, with :attr:`config` read from its ``config.json``.
 
         Raises:
-            TmoIOError: If ``path`` is not a folder or has no readable ``config.json`` (not a run folder).
+            TmoIOError: If ``path`` is not a folder or has no readable ``config.json`` (not a run folder), or
+                that file is damaged (not UTF-8 JSON).
             ConfigError: If its ``config.json`` is not a run configuration written by tmo.
         """
         path = Path(path)
         if not path.is_dir():
             raise TmoIOError(f"no run folder at {path}: it does not exist or is not a directory")
         cfg = path / _CONFIG
-        try:
-            text = cfg.read_text()
-        except FileNotFoundError:
+        if not cfg.is_file():
             raise TmoIOError(
                 f"{path} is not a run folder: it has no {_CONFIG} (run folders are made by the optimisers)"
-            ) from None
-        except OSError as e:
-            raise TmoIOError(f"cannot read {cfg}: {e}") from e
-        try:
-            record = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise ConfigError(f"{cfg} is not valid JSON ({e}); the run folder is damaged") from e
+            )
+        record = read_json(cfg, "run configuration", damaged=_DAMAGED)
         if not isinstance(record, dict):
             raise ConfigError(f"{cfg} is not a run configuration (expected a JSON object)")
         missing = [k for k in _CONFIG_KEYS if k not in record]
@@ -369,8 +236,9 @@ class RunFolder:
             ignore: Configuration keys that do not change results and may differ (e.g. ``"n_threads"``).
 
         Raises:
-            ConfigError: Naming every differing key (``config.<key>``, ``problem.<key>``, ``kind``, ``seed``)
-                with the stored and the requested value.
+            ConfigError: Naming every differing key (``config.<key>``, ``problem.<key>``,
+                ``problem.floor.<key>``, ``kind``, ``seed``) with the stored and the requested value, or if
+                the stored problem is damaged.
         """
         skip = set(ignore)
         diffs: list[str] = []
@@ -380,7 +248,7 @@ class RunFolder:
             diffs.append(f"seed (folder {self.config['seed']!r}, requested {seed!r})")
         for section, stored, wanted in (
             ("config", self.config["config"], _json_ready(dict(config))),
-            ("problem", self.config["problem"], problem_description(problem)),
+            ("problem", _flat(problem_record(self.config["problem"])), _flat(problem_to_dict(problem))),
         ):
             if not isinstance(stored, dict):
                 raise ConfigError(f"{self.path / _CONFIG}: {section} is not a JSON object")
@@ -391,7 +259,7 @@ class RunFolder:
                 absent = OPERATIONS_DEFAULTS.get(key, "<missing>") if section == "config" else "<missing>"
                 a, b = stored.get(key, absent), wanted.get(key, "<missing>")
                 if a != b:
-                    shown = (a, b) if key not in ("weights", "layout") else ("...", "...")
+                    shown = (a, b) if key not in ("weights", "floor.layout") else ("...", "...")
                     diffs.append(f"{section}.{key} (folder {shown[0]!r}, requested {shown[1]!r})")
         if diffs:
             raise ConfigError(
@@ -452,7 +320,7 @@ class RunFolder:
         Raises:
             TmoIOError: If the file cannot be written.
         """
-        atomic_write(self.path / _HISTORY, _history_csv(history).encode())
+        atomic_write(self.path / HISTORY, history_csv(history).encode())
 
     def load_checkpoint(self) -> Checkpoint | None:
         """The last saved checkpoint, or None if the run has none yet (reads only).
@@ -468,18 +336,18 @@ class RunFolder:
         )
         if found is None and self._history_rows() > 0:
             raise ConfigError(
-                f"{self.path} has a history ({_HISTORY}) but no {CHECKPOINT}: resuming would start over and "
-                f"overwrite it. Restore the checkpoint, or move {_HISTORY} away to start the run again here"
+                f"{self.path} has a history ({HISTORY}) but no {CHECKPOINT}: resuming would start over and "
+                f"overwrite it. Restore the checkpoint, or move {HISTORY} away to start the run again here"
             )
         return found
 
     def resumable(self) -> RunFolder:
-        """This folder, checked to be of the layout this tmo resumes (an earlier one can only be drawn).
+        """This folder, checked to be of a layout this tmo resumes (:data:`RESUMABLE_FORMATS`).
 
         Raises:
-            ConfigError: If the folder was written by an earlier tmo.
+            ConfigError: If the folder was written by a tmo before 0.2 (format 1, a pickle checkpoint).
         """
-        if self.config["format"] != FORMAT:
+        if self.config["format"] not in RESUMABLE_FORMATS:
             raise ConfigError(
                 f"{self.path} is a run folder of an earlier tmo (format {self.config['format']}, with a "
                 "pickle checkpoint); it can be drawn (tmo plot) but not resumed: start the run again in a "
@@ -489,7 +357,7 @@ class RunFolder:
 
     def _history_rows(self) -> int:
         try:
-            lines = (self.path / _HISTORY).read_text(errors="replace").splitlines()
+            lines = (self.path / HISTORY).read_text(errors="replace").splitlines()
         except OSError:
             return 0
         return max(len([line for line in lines if line.strip()]) - 1, 0)
@@ -510,7 +378,7 @@ class RunFolder:
         buf = io.BytesIO()
         np.save(buf, np.asarray(mapping.theta, dtype=np.int64))
         atomic_write(self.path / "best.npy", buf.getvalue())
-        summary = {"best_throughput": float(throughput), "written": _utc_stamp()}
+        summary = {"best_throughput": float(throughput), "written": utc_stamp()}
         atomic_write(self.path / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
 
     def write_text(self, name: str, text: str) -> None:
@@ -590,6 +458,78 @@ class RunFolder:
             f"resume it with `tmo optimize --resume {self.path}` (add `--scheduler ADDRESS` to use a cluster "
             f"again), or from Python with resume={str(self.path)!r}"
         )
+
+    # --- reading ------------------------------------------------------------------------------------------
+
+    def problem(self) -> Problem:
+        """The problem of the run, rebuilt from ``config.json`` (whichever format wrote it).
+
+        Raises:
+            ConfigError: If the recorded problem is incomplete or damaged (the message names the field).
+            FloorError: If the recorded layout is not a valid floor.
+        """
+        return recorded_problem(self.config["problem"])
+
+    def history_columns(self) -> dict[str, npt.NDArray[np.generic]]:
+        """The history (``history.csv``) as columns: ``{column: [n_iterations] array}``, in file order.
+
+        Every optimiser's history has :data:`HISTORY_COLUMNS` (``iteration``, ``evaluations``, ``best``,
+        ``mean``, ``evals_per_s``, ``elapsed_s``), then its own (MAP-Elites' ``coverage``, the screened EA's
+        ``timesteps``, ...). A column is int64 where every entry is an integer, else float64 (NaN where a row
+        has none).
+
+        Raises:
+            TmoIOError: If ``history.csv`` cannot be read or is damaged (the message names the row).
+        """
+        return read_history_columns(self.path / HISTORY)
+
+    def best(self) -> Mapping:
+        """The best mapping the run has written (``best.npy``, else ``best.json``), of :meth:`problem`.
+
+        Raises:
+            TmoIOError: If the run has written no best mapping yet, or the file cannot be read.
+            MappingError: If the file is not a mapping of the run's problem (it was replaced or damaged).
+        """
+        problem = self.problem()
+        npy, js = self.path / "best.npy", self.path / "best.json"
+        if npy.is_file():
+            try:
+                theta = np.load(npy, allow_pickle=False)
+            except (OSError, ValueError) as e:
+                raise TmoIOError(f"{npy} is damaged or not a mapping ({e}); a resumed run rewrites it") from e
+            return Mapping(np.asarray(theta, dtype=np.int64), problem)
+        if js.is_file():
+            return Mapping.load(js, problem)
+        raise TmoIOError(f"{self.path} holds no best mapping yet (no best.npy or best.json)")
+
+    def archive(self) -> Archive:
+        """MAP-Elites' archive as arrays: from ``archive.csv``, else from the checkpoint's arrays.
+
+        Returns:
+            The elites in cell order, with the archive's ``dims`` and ``ranges`` where ``config.json`` records
+            them (:class:`tmo.runs.archive.Archive`).
+
+        Raises:
+            ConfigError: If the run is not a MAP-Elites run, or its checkpoint holds no archive.
+            TmoIOError: If the run has no archive yet, or a file cannot be read or is damaged.
+        """
+        kind = self.config["kind"]
+        if kind != "map-elites":
+            raise ConfigError(
+                f"{self.path} is a {kind} run; only MAP-Elites runs (kind map-elites) have an archive"
+            )
+        inner = self.config["config"]
+        dims, ranges = archive_shape(inner if isinstance(inner, MappingABC) else {})
+        if (self.path / ARCHIVE).is_file():
+            return read_archive_csv(self.path / ARCHIVE, dims, ranges)
+        loaded = self.load_checkpoint()
+        if loaded is None:
+            raise TmoIOError(f"{self.path} holds no archive yet (no {ARCHIVE} and no {CHECKPOINT})")
+        if dims is None or ranges is None:
+            raise ConfigError(
+                f"{self.path / _CONFIG} records no archive dims and ranges to place the elites by"
+            )
+        return archive_from_checkpoint(loaded.arrays, dims, ranges)
 
     def __repr__(self) -> str:
         return f"RunFolder({str(self.path)!r}, kind={self.config.get('kind')!r})"
