@@ -14,9 +14,9 @@ from tmo import _core
 from tmo._core import Floor, Problem
 from tmo.errors import ConfigError, InputError, MappingError
 from tmo.mapping import Mapping
-from tmo.problem.objective import Objective
 from tmo.parallel import run_chunks
-from tmo.viz.summary import SummaryMixin
+from tmo.problem.objective import Objective
+from tmo.summary import SummaryMixin
 
 __all__ = ["COUNTS", "METRICS", "BatchResult", "check_positions", "evaluate", "evaluate_batch"]
 

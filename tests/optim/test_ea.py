@@ -283,9 +283,7 @@ def test_resume_refuses_a_foreign_checkpoint(problem: tmo.Problem, tmp_path: Pat
 def test_resume_without_a_checkpoint_starts_over(problem: tmo.Problem, tmp_path: Path) -> None:
     full = run_ea(problem, SMALL, out=tmp_path / "full", progress=False)
     # a run killed before its first checkpoint: only config.json
-    tmo.runs.RunFolder.create(
-        tmp_path / "run", kind="ea", config=SMALL.to_dict(), seed=3, problem=problem
-    )
+    tmo.runs.RunFolder.create(tmp_path / "run", kind="ea", config=SMALL.to_dict(), seed=3, problem=problem)
     _same(full, run_ea(problem, SMALL, resume=tmp_path / "run", progress=False))
 
 

@@ -18,13 +18,14 @@ import pytest
 import tmo
 from tests.helpers import REPO
 from tmo.errors import ConfigError, InputError
+from tmo.stats import t_quantile
 from tmo.study import TINY, Budget, parse_setups, run_study
 from tmo.study.cache import cached
 from tmo.study.keep import extract_kept, merge_kept
 from tmo.study.published import METHODS, TABLE_II
 from tmo.study.report import agreement
 from tmo.study.setups import CONFIGS, Setup
-from tmo.study.stats import fisher_interval, rankdata, spearman, spearman_interval, t_quantile
+from tmo.study.stats import fisher_interval, rankdata, spearman, spearman_interval
 from tmo.study.tasks import EVAL_SEED, OPT_SEED
 
 matplotlib.use("Agg")

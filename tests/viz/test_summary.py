@@ -1,9 +1,9 @@
-"""tmo.viz.summary: short reprs of results, never whole arrays."""
+"""tmo.summary: short reprs of results, never whole arrays."""
 
 from __future__ import annotations
 
 import tmo
-from tmo.viz.summary import SummaryMixin, summary_html, summary_line
+from tmo.summary import SummaryMixin, summary_html, summary_line
 
 
 def test_summaries_of_a_batch_result() -> None:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tmo.mapping import Mapping
-from tmo.viz.summary import SummaryMixin
+from tmo.summary import SummaryMixin
 
 __all__ = ["OptimResult"]
 

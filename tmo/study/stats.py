@@ -1,6 +1,6 @@
-"""Statistics for the study's page and the plots, from scipy.stats.
+"""Statistics for the study's page, from scipy.stats.
 
-t quantiles, Spearman's rank correlation with its interval, relative differences.
+Spearman's rank correlation with its interval, ranks, relative differences (t quantiles: :mod:`tmo.stats`).
 
 scipy comes with the ``study`` and ``viz`` extras (``pip install 'tmo[study]'``).
 """
@@ -8,13 +8,12 @@ scipy comes with the ``study`` and ``viz`` extras (``pip install 'tmo[study]'``)
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from tmo.errors import InputError
-from tmo.extras import require
+from tmo.stats import scipy_stats as _sps
 
 __all__ = [
     "SPEARMAN_SE_FACTOR",
@@ -23,41 +22,12 @@ __all__ = [
     "rankdata",
     "spearman",
     "spearman_interval",
-    "t_quantile",
 ]
-
-
-def _sps() -> Any:
-    """scipy.stats, imported on first use (the ``study`` and ``viz`` extras bring scipy)."""
-    require("scipy", "tmo's statistics")
-    from scipy import stats
-
-    return stats
 
 
 #: Standard error factor of Fisher's z of a *Spearman* correlation: ``1.06 / sqrt(n - 3)`` (Fieller, Hartley
 #: and Pearson, 1957); Pearson's ``1 / sqrt(n - 3)`` is too narrow for ranks.
 SPEARMAN_SE_FACTOR = 1.06
-
-
-def t_quantile(q: float, df: int) -> float:
-    """The ``q`` quantile of Student's t with ``df`` degrees of freedom (``scipy.stats.t.ppf``).
-
-    Args:
-        q: The probability, in (0, 1) (0.975 for a two-sided 95% interval).
-        df: Degrees of freedom, at least 1.
-
-    Returns:
-        The quantile.
-
-    Raises:
-        ValueError: If ``df < 1`` or ``q`` is not in (0, 1).
-    """
-    if df < 1:
-        raise InputError(f"degrees of freedom must be at least 1, got {df}")
-    if not 0.0 < q < 1.0:
-        raise InputError(f"q must be in (0, 1), got {q}")
-    return float(_sps().t.ppf(q, df))
 
 
 def rankdata(x: npt.ArrayLike) -> npt.NDArray[np.float64]:

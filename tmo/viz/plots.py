@@ -445,7 +445,7 @@ def t_quantile_975(df: int) -> float:
         MissingExtraError: If scipy is missing (install ``tmo[viz]``).
     """
     require("scipy", "the t-interval of a plot")
-    from tmo.study.stats import t_quantile
+    from tmo.stats import t_quantile
 
     return t_quantile(0.975, df)
 
