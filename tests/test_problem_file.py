@@ -185,3 +185,13 @@ def test_a_problem_file_that_is_not_json_names_the_file(tmp_path: Path) -> None:
         tmo.Problem.load(tmp_path / "p.json")
     with pytest.raises(tmo.ConfigError, match="a problem must be a JSON object, got list"):
         problem_from_dict([1])  # type: ignore[arg-type]
+
+
+def test_the_package_example_runs() -> None:
+    import doctest
+
+    import tmo.problem
+
+    results = doctest.testmod(tmo.problem)
+    assert results.attempted >= 4
+    assert results.failed == 0
