@@ -21,6 +21,7 @@ CASES: dict[str, tuple[str, dict[str, Any]]] = {
     "ea-greedy": ("published", {"lam": 5, "n_evals": 20, "n_sims": 2, "seed": 1}),
     "map-elites": ("paper", {"lam": 8, "n_evals": 40, "n_sims": 2, "seed": 5, "dims": (6, 6)}),
     "screened-ea": ("published", {"budget": 300 * 2 * 40 * 5, "seed": 7}),
+    "factorial": ("published", {"budget": 300 * 300, "n_moves": 8, "n_start": 6, "rescore": 6, "seed": 2}),
 }
 
 
@@ -171,7 +172,9 @@ def test_methods_table_and_run_folders() -> None:
     for m in tmo.optim.METHODS.values():
         horizon = 300
         config = m.for_budget(horizon, tmo.optim.StudyBudget(200, 3, 4))
-        assert config.study_budget(horizon) == tmo.optim.StudyBudget(200, 3, 4)
+        back = config.study_budget(horizon)
+        assert (back.n_evals, back.n_sims) == (200, 3)
+        assert back.lam == 4 or not m.has_field("lam")
 
 
 def test_the_ask_tell_page_runs() -> None:

@@ -6,6 +6,7 @@
 - :mod:`tmo.optim.ea`: the study's (1 + lambda) EA (:class:`EA`, :func:`run_ea`).
 - :mod:`tmo.optim.map_elites`: the study's MAP-Elites (:class:`MapElites`, :func:`run_map_elites`; needs
   the ``qd`` extra, pyribs, which :mod:`tmo.optim.emitter` loads when a MAP-Elites optimiser is made).
+- :mod:`tmo.optim.factorial`: factorial move screening (:class:`FactorialScreening`, :func:`run_factorial`).
 - :mod:`tmo.optim.mutation`: the study's initial population and mutation, used by all three.
 - The scaffold: :mod:`tmo.optim.config` (parameter checks, budgets, the JSON round trip),
   :mod:`tmo.runs` (run folders), :mod:`tmo.optim.session` (creating or resuming a run, evaluation,
@@ -28,6 +29,7 @@ from tmo.errors import ConfigError as _ConfigError
 from tmo.optim.asktell import Best, Optimizer, OptimizerState, Request
 from tmo.optim.config import OptimConfig, StudyBudget
 from tmo.optim.ea import EA, EAConfig, run_ea
+from tmo.optim.factorial import FactorialConfig, FactorialScreening, run_factorial
 from tmo.optim.map_elites import MapElites, MapElitesConfig, QDResult, run_map_elites
 from tmo.optim.result import OptimResult
 from tmo.optim.screened import ScreenedEA, ScreenedEAConfig, ScreenedResult, run_screened_ea
@@ -39,6 +41,8 @@ __all__ = [
     "METHODS",
     "Best",
     "EAConfig",
+    "FactorialConfig",
+    "FactorialScreening",
     "MapElites",
     "MapElitesConfig",
     "Method",
@@ -57,6 +61,7 @@ __all__ = [
     "method_of_run",
     "optimizer",
     "run_ea",
+    "run_factorial",
     "run_map_elites",
     "run_screened_ea",
 ]
@@ -154,6 +159,16 @@ METHODS: dict[str, Method] = {
             StudyBudget(100_000, 5, 100),
             _SMALL,
             "MAP-Elites over (AMDW, ACD)",
+        ),
+        Method(
+            "factorial",
+            FactorialScreening,
+            FactorialConfig,
+            run_factorial,
+            {},
+            StudyBudget(10_000, 5, None),
+            StudyBudget(5000, 3, None),
+            "factorial move screening (docs/optimisers.md) with the timestep budget of the EA at --evals",
         ),
     )
 }

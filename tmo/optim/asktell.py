@@ -205,10 +205,14 @@ class Optimizer(ABC, Generic[_C]):
     def _load(self, state: OptimizerState) -> None:
         """Restores the state between iterations from :meth:`_state`'s output."""
 
-    @property
     @abstractmethod
+    def _out_of_budget(self) -> bool:
+        """Whether what is left of the budget cannot pay for another iteration."""
+
+    @property
     def finished(self) -> bool:
-        """Whether the budget is spent (:meth:`ask` then refuses)."""
+        """Whether the budget is spent (:meth:`ask` then refuses); never in the middle of an iteration."""
+        return self._gen is None and self._out_of_budget()
 
     @property
     @abstractmethod

@@ -175,8 +175,7 @@ class EA(Optimizer[EAConfig]):
             }
         )
 
-    @property
-    def finished(self) -> bool:
+    def _out_of_budget(self) -> bool:
         """Whether ``n_evals`` mappings are evaluated."""
         return self.done >= self.config.n_evals
 

@@ -373,8 +373,7 @@ class MapElites(Optimizer[MapElitesConfig]):
         }
         return OptimizerState(data, {k: np.array(v) for k, v in arrays.items()})
 
-    @property
-    def finished(self) -> bool:
+    def _out_of_budget(self) -> bool:
         """Whether ``n_evals`` mappings are evaluated."""
         return self.done >= self.config.n_evals
 

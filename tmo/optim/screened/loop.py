@@ -68,7 +68,7 @@ from tmo.optim.space import SearchSpace
 from tmo.problem.objective import Objective
 from tmo.runs import RunFolder
 
-__all__ = ["KIND", "ScreenedEA", "ScreenedResult", "run_screened_ea"]
+__all__ = ["KIND", "ScreenedEA", "ScreenedResult", "Simulations", "incumbents_csv", "run_screened_ea"]
 
 #: The run folder kind of screened-EA runs.
 KIND = "screened-ea"
@@ -105,10 +105,16 @@ class ScreenedResult(OptimResult):
     incumbents: tuple[tuple[int, int, IntArray], ...] = ()
 
 
-class _Sims:
-    """Asks for batches of simulations on fresh streams, counts their timesteps, applies the controls."""
+class Simulations:
+    """Asks for batches of simulations on fresh streams, counts their timesteps, applies the controls.
 
-    def __init__(self, problem: Problem, config: ScreenedEAConfig, state: dict[str, Any]) -> None:
+    Args:
+        problem: The problem.
+        config: A configuration with ``control_variates``, ``objective`` and ``seed``.
+        state: The optimiser's state (``next_index``, ``timesteps``, ``controls``; empty for a new run).
+    """
+
+    def __init__(self, problem: Problem, config: Any, state: dict[str, Any]) -> None:
         self.problem, self.config = problem, config
         self.next_index, self.timesteps = int(state.get("next_index", 0)), int(state.get("timesteps", 0))
         # without closure noise the controls are all 0: nothing to record or adjust
@@ -119,6 +125,18 @@ class _Sims:
         self.per_eval = max(1, len(problem.scenarios))
         if self.cv is not None and state.get("controls") is not None:
             self.cv.load(state["controls"])
+
+    def receive(self, result: BatchResult, request: Request) -> Told:
+        """A told batch's per-simulation throughputs, and its noise controls where the method uses them."""
+        tp = np.asarray(result.throughput, dtype=np.float64)
+        if self.cv is None:
+            return Told(tp)
+        if result.chute_noise_excess is None or result.chute_noise_excess_late is None:
+            return Told(tp)  # evaluated without record_usage: no controls to use
+        x = noise_controls(
+            self.problem, request.thetas, result.chute_noise_excess, result.chute_noise_excess_late
+        )
+        return Told(tp, x)
 
     def run(self, thetas: IntArray, n_sims: int) -> Generator[Request, Told, FloatArray]:
         """Asks for ``n_sims`` simulations of each of ``thetas``; returns their ``[B, S]`` values.
@@ -151,7 +169,8 @@ def _ranked(screen: FloatArray) -> npt.NDArray[np.int64]:
     return np.argsort(-screen.mean(axis=1), kind="stable")
 
 
-def _incumbents_csv(incumbents: list[tuple[int, int, IntArray]]) -> str:
+def incumbents_csv(incumbents: list[tuple[int, int, IntArray]]) -> str:
+    """``incumbents.csv``: the timesteps, evaluations and mapping of each incumbent."""
     lines = ["timesteps,evaluations,theta"]
     lines += [f"{t},{e},{' '.join(str(int(x)) for x in th)}" for t, e, th in incumbents]
     return "\n".join(lines) + "\n"
@@ -186,7 +205,7 @@ class ScreenedEA(Optimizer[ScreenedEAConfig]):
         space: SearchSpace | None = None,
         clock: Callable[[], float] | None = None,
     ) -> None:
-        self.sims = _Sims(problem, config, {} if state is None else state.data)
+        self.sims = Simulations(problem, config, {} if state is None else state.data)
         self.rng = np.random.default_rng(config.seed)
         self.inc: IntArray = np.zeros(problem.n_chutes, dtype=np.int64)
         self.inc_sims: list[float] = []
@@ -237,18 +256,9 @@ class ScreenedEA(Optimizer[ScreenedEAConfig]):
         )
 
     def _receive(self, result: BatchResult, request: Request) -> Told:
-        tp = np.asarray(result.throughput, dtype=np.float64)
-        if self.sims.cv is None:
-            return Told(tp)
-        if result.chute_noise_excess is None or result.chute_noise_excess_late is None:
-            return Told(tp)  # evaluated without record_usage: no controls to use
-        x = noise_controls(
-            self.problem, request.thetas, result.chute_noise_excess, result.chute_noise_excess_late
-        )
-        return Told(tp, x)
+        return self.sims.receive(result, request)
 
-    @property
-    def finished(self) -> bool:
+    def _out_of_budget(self) -> bool:
         """Whether the next iteration's worst-case cost no longer fits into the budget."""
         first = not self.inc_sims
         return self.sims.timesteps + _worst_cost(self.problem, self.config, first) > self.config.budget
@@ -365,7 +375,7 @@ class ScreenedEA(Optimizer[ScreenedEAConfig]):
     def write_outputs(self, folder: RunFolder, final: bool) -> None:
         """Writes the incumbent (every iteration) and ``incumbents.csv`` (when it changed, and at the end)."""
         if self.accepted or final:
-            folder.write_text("incumbents.csv", _incumbents_csv(self.incumbents))
+            folder.write_text("incumbents.csv", incumbents_csv(self.incumbents))
         folder.write_best(self.best.mapping, self.estimate())
 
     def result(self, run_dir: Path, history: list[dict[str, Any]]) -> ScreenedResult:
