@@ -342,7 +342,7 @@ def test_bad_combinations_are_usage_errors(tmp_path: Path) -> None:
     cases = {
         ("optimize", "--setup", "1", "--floor", str(floor_path)): "give --setup or --floor, not both",
         ("greedy", "--setup", "1", "--floor", str(floor_path), "--out", "x.json"): "not both",
-        ("optimize", "--method", "nope"): "'nope' is not one of 'ea', 'ea-greedy', 'map-elites'",
+        ("optimize", "--method", "nope"): "'nope' is not one of 'ea', 'ea-greedy', 'factorial', 'map-elites'",
         ("greedy", "--method", "nope", "--out", "x.json"): "'nope' is not one of",
         ("greedy", "--no-eval"): "Missing option '--out'",
         ("optimize", "--dims", "5", "5"): "--dims is for --method map-elites",
