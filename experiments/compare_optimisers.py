@@ -140,31 +140,43 @@ def run_ea_cell(problem: tmo.Problem, d: Path, seed: int, evals: int, threads: i
 
 
 def run_new_cell(
-    problem: tmo.Problem, d: Path, seed: int, evals: int, threads: int, variant: str
+    problem: tmo.Problem,
+    d: Path,
+    seed: int,
+    evals: int,
+    threads: int,
+    variant: str,
+    method: str = "screened-ea",
 ) -> dict[str, Any]:
-    run = d / variant
-    config = ScreenedEAConfig(
-        **{
-            "budget": ScreenedEAConfig.budget_of(evals, 5, problem.horizon),
-            "seed": seed,
-            "n_threads": threads,
-        }
-        | VARIANTS[variant]
-    )
+    """One run of ``method`` (the screened EA in ``variant``) at the timesteps of ``evals`` x 5 sims."""
+    if method == "screened-ea":
+        run = d / variant
+        config: Any = ScreenedEAConfig(
+            **{
+                "budget": ScreenedEAConfig.budget_of(evals, 5, problem.horizon),
+                "seed": seed,
+                "n_threads": threads,
+            }
+            | VARIANTS[variant]
+        )
+        runner: Any = run_screened_ea
+    else:
+        m = tmo.optim.method(method)
+        run = d / method
+        config = m.for_budget(problem.horizon, tmo.optim.StudyBudget(evals, 5), seed=seed, n_threads=threads)
+        runner = m.run
     state = folder_state(run)
     if state != "done":
-        log(f"screened EA {variant} {d} ({state})")
+        log(f"{method} {variant} {d} ({state})")
         t0 = time.monotonic()
         if state == "new":
-            res = run_screened_ea(problem, config, out=run, progress=False)
+            res = runner(problem, config, out=run, progress=False)
         else:
-            res = run_screened_ea(problem, config, resume=run, progress=False)
+            res = runner(problem, config, resume=run, progress=False)
         (run / "done.json").write_text(
             json.dumps({"timesteps": res.timesteps, "best_throughput": res.best_throughput}) + "\n"
         )
-        log(
-            f"screened EA {variant} {d}: done in {time.monotonic() - t0:.0f} s, est {res.best_throughput:.4f}"
-        )
+        log(f"{method} {variant} {d}: done in {time.monotonic() - t0:.0f} s, est {res.best_throughput:.4f}")
     final = np.load(run / "best.npy")
     lines = (run / "incumbents.csv").read_text().splitlines()[1:]
     curve = [(int(t), [int(x) for x in th.split()]) for t, _, th in (ln.split(",") for ln in lines)]

@@ -65,7 +65,7 @@ def one_run(
     problem = make_problem(setup, "published")
     d = args.out / f"setup{setup}" / f"seed{seed}"
     d.mkdir(parents=True, exist_ok=True)
-    cell = run_new_cell(problem, d, seed, args.evals, args.threads, args.variant)
+    cell = run_new_cell(problem, d, seed, args.evals, args.threads, args.variant, args.method)
     final = rescore(problem, cell["final"])
     budget = 5 * args.evals * problem.horizon
     curve = curve_points(problem, cell, budget, rescore)
@@ -77,6 +77,7 @@ def one_run(
     return {
         "setup": setup,
         "seed": seed,
+        "method": args.method,
         "variant": args.variant,
         "target": target,
         "rescored": final,
@@ -162,7 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--setups", type=int, nargs="+", default=[1, 2, 3, 4], choices=sorted(TARGETS))
     ap.add_argument("--seeds", type=int, nargs="+", default=[100, 101, 102])
     ap.add_argument("--evals", type=int, default=2000, help="budget: this many mappings x 5 simulations")
-    ap.add_argument("--variant", default="default", choices=sorted(VARIANTS))
+    ap.add_argument("--method", default="screened-ea", choices=sorted(tmo.optim.METHODS))
+    ap.add_argument("--variant", default="default", choices=sorted(VARIANTS), help="of the screened EA")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("runs/published-bar"))
     ap.add_argument("--mappings", type=Path, help="write each final mapping here (study JSON)")
