@@ -121,7 +121,10 @@ def main() -> None:
     parser.add_argument("--evals", type=int, default=200)
     parser.add_argument("--sims", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0, help="the optimiser's seed")
-    parser.add_argument("--today-seed", type=int, default=7, help="seed of today's (sampled) mapping")
+    parser.add_argument(
+        "--today", choices=("sampled", "min-dist"), default="sampled", help="how today's mapping is made"
+    )
+    parser.add_argument("--today-seed", type=int, default=7, help="seed of today's sampled mapping")
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
 
@@ -130,8 +133,8 @@ def main() -> None:
         trees = {"old": make_tree(root / "old", args.base), "new": make_tree(root / "new", None)}
         today = root / "today.json"
         subprocess.run(
-            [sys.executable, "-m", "tmo.cli", "greedy", "--method", "sampled", "--seed", str(args.today_seed),
-             "--out", str(today)],
+            [sys.executable, "-m", "tmo.cli", "greedy", "--method", args.today,
+             "--seed", str(args.today_seed), "--out", str(today)],
             cwd=root, env={**os.environ, "PYTHONPATH": str(trees["new"])}, check=True, capture_output=True,
         )  # fmt: skip
         print(f"load average before: {os.getloadavg()}; cores: {os.cpu_count()}")
@@ -164,7 +167,9 @@ def report(
     args: argparse.Namespace, times: dict[tuple[str, bool], list[Timing]], calls: dict[str, tuple[int, int]]
 ) -> None:
     k = args.max_changes
-    print(f"\n{args.evals} x {args.sims}, --max-changes {k}; old and new runs identical: yes\n")
+    today = f"{args.today} (seed {args.today_seed})" if args.today == "sampled" else args.today
+    print(f"\n{args.evals} x {args.sims}, --max-changes {k}, today's mapping {today}")
+    print("old and new runs identical: yes\n")
     print("| code | run | wall s (rounds) | CPU s (rounds) | screening s (rounds) | MILP calls (LP + B&B) |")
     print("|---|---|---|---|---|---|")
     for name in ("old", "new"):

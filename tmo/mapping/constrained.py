@@ -509,8 +509,8 @@ class Repairer:
     """:func:`constrained_repair` under fixed rules and bounds, for many mappings.
 
     The rules, the bounds and the budget are checked once, at construction, and the solutions of the class
-    model are remembered (:class:`tmo.mapping.constrained_model.SolutionCache`): a search repairs thousands of
-    candidates that differ from the mapping in use today in a few chutes, and many of them give a model
+    model are remembered (:class:`tmo.mapping.constrained_model.SolutionCache`, in ``cache``): a search
+    repairs thousands of candidates a few chutes away from today's mapping, and many of them give a model
     already solved. Every result is the one :func:`constrained_repair` gives.
 
     Args:
@@ -545,23 +545,11 @@ class Repairer:
         self.cache = SolutionCache(cache_size)
 
     def repair(self, theta: npt.ArrayLike) -> IntArray:
-        """:func:`constrained_repair` of ``theta`` under these rules.
-
-        Raises:
-            MappingError: If ``theta`` is not a 1-D integer array of M entries.
-            MissingExtraError: As :func:`constrained_repair`.
-            InternalError: If the solver fails on the (always feasible) model.
-        """
+        """:func:`constrained_repair` of ``theta`` under these rules (raising as it does)."""
         return self._repair_one(_theta_vector(theta, self.rules.n_chutes))
 
     def repair_batch(self, thetas: npt.ArrayLike) -> IntArray:
-        """:func:`constrained_repair_batch` of ``thetas`` under these rules.
-
-        Raises:
-            MappingError: If ``thetas`` is not a 2-D integer array of M columns.
-            MissingExtraError: As :func:`constrained_repair`.
-            InternalError: If the solver fails on the (always feasible) model.
-        """
+        """:func:`constrained_repair_batch` of ``thetas`` under these rules (raising as it does)."""
         arr = np.asarray(thetas)
         m = self.rules.n_chutes
         if arr.ndim != 2 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):

@@ -399,61 +399,62 @@ def _constraints(
     net: tuple[int, int],
     budget: int | None,
 ) -> tuple[Any, npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """The MILP's rows: the matrix (sparse) and the rows' lower and upper bounds."""
+    """The MILP's rows: the matrix (sparse, by columns) and the rows' lower and upper bounds.
+
+    The rows: one per touched destination ``j``, ``lo_j <= sum_{s_c = j} x_c + sum_{t_c = j} y_c + z_j <=
+    hi_j``; the pool, where the movers (the explicit ones, A and the ``r0`` lost ones) are the arrivals (the
+    ``z_j`` and Z); the group, Z - A between the sums of the untouched destinations' least and most net
+    arrivals; ``x_c + y_c <= n_c`` for each class with both choices; and, with a budget, the free chutes not
+    left at their stay value, ``sum_c (n_c - x_c) + A + r0``, at most ``budget``. The matrix is built column
+    by column with ascending rows: the canonical form that HiGHS is given.
+    """
     require("scipy", "the constrained repair")
-    from scipy.sparse import csr_array
+    from scipy.sparse import csc_array
 
-    rows: list[IntArray] = []
-    cols: list[IntArray] = []
-    vals: list[npt.NDArray[np.float64]] = []
-    row_lo: list[float] = []
-    row_hi: list[float] = []
-
-    def add(r: IntArray, col: IntArray, v: float) -> None:
-        rows.append(r)
-        cols.append(col)
-        vals.append(np.full(r.size, v))
-
-    has_x, has_y, x_col, y_col, en = c.has_x, c.has_y, c.x_col, c.y_col, c.en
-    # touched destinations: lo_j <= sum_{s_c = j} x_c + sum_{t_c = j} y_c + z_j <= hi_j
-    add(c.row_of[c.ecs[has_x]], x_col[has_x], 1.0)
-    add(c.row_of[c.ect[has_y]], y_col[has_y], 1.0)
-    add(np.arange(c.dests.size), c.z0 + np.arange(c.dests.size), 1.0)
-    row_lo += lo[c.dests].astype(float).tolist()
-    row_hi += hi[c.dests].astype(float).tolist()
-    r = int(c.dests.size)
-    # pool: the movers (explicit ones, A, the r0 lost ones) are the arrivals (the z_j and Z)
-    add(np.full(c.col_a, r), np.arange(c.col_a), 1.0)  # the x, y and z_j
-    add(np.array([r]), np.array([c.col_a]), -1.0)
-    add(np.array([r]), np.array([c.col_z]), 1.0)
-    row_lo.append(float(en.sum() + r0))
-    row_hi.append(float(en.sum() + r0))
-    r += 1
-    # the group: Z - A between the sums of the untouched destinations' least and most net arrivals
-    add(np.array([r, r]), np.array([c.col_z, c.col_a]), 1.0)
-    vals[-1][1] = -1.0
-    row_lo.append(float(net[0]))
-    row_hi.append(float(net[1]))
-    r += 1
-    # classes with both choices: x_c + y_c <= n_c
+    has_x, has_y, en = c.has_x, c.has_y, c.en
+    n_d = int(c.dests.size)
+    pool, grp = n_d, n_d + 1
     both = np.flatnonzero(has_x & has_y)
-    if both.size:
-        rr = r + np.arange(both.size)
-        add(rr, x_col[both], 1.0)
-        add(rr, y_col[both], 1.0)
-        row_lo += [0.0] * both.size
-        row_hi += en[both].astype(float).tolist()
-        r += int(both.size)
-    # budget: the free chutes not left at center, sum_c (n_c - x_c) + A + r0, are at most `budget`
+    rank = np.full(en.size, -1, dtype=np.int64)
+    rank[both] = n_d + 2 + np.arange(both.size)  # each class's row x_c + y_c <= n_c
+    last = n_d + 2 + int(both.size)  # the budget's row
+    n_x, n_y = int(has_x.sum()), int(has_y.sum())
+    xs = np.stack(
+        [
+            c.row_of[c.ecs[has_x]],
+            np.full(n_x, pool),
+            rank[has_x],
+            np.full(n_x, last if budget is not None else -1),
+        ],
+        axis=1,
+    )
+    ys = np.stack([c.row_of[c.ect[has_y]], np.full(n_y, pool), rank[has_y]], axis=1)
+    zs = np.stack([np.arange(n_d), np.full(n_d, pool)], axis=1)
+    a_rows = [pool, grp, last] if budget is not None else [pool, grp]
+    blocks = [xs, ys, zs, np.array([a_rows]), np.array([[pool, grp]])]
+    counts = np.concatenate([(b >= 0).sum(axis=1) for b in blocks])
+    indices = np.concatenate([b[b >= 0] for b in blocks])
+    data = np.ones(indices.size)
+    a_start = int(counts[: c.col_a].sum())
+    data[a_start : a_start + len(a_rows)] = -1.0
+    indptr = np.concatenate(([0], np.cumsum(counts)))
+    n_rows = last + (1 if budget is not None else 0)
+    matrix = csc_array((data, indices, indptr), shape=(n_rows, c.n_var))
+    moved = float(en.sum() + r0)
+    row_lo: list[npt.NDArray[np.float64]] = [
+        lo[c.dests].astype(np.float64),
+        np.array([moved, net[0]], dtype=np.float64),
+        np.zeros(both.size),
+    ]
+    row_hi: list[npt.NDArray[np.float64]] = [
+        hi[c.dests].astype(np.float64),
+        np.array([moved, net[1]], dtype=np.float64),
+        en[both].astype(np.float64),
+    ]
     if budget is not None:
-        add(np.full(int(has_x.sum()), r), x_col[has_x], 1.0)
-        add(np.array([r]), np.array([c.col_a]), -1.0)
-        row_lo.append(float(en.sum() + r0 - budget))
-        row_hi.append(np.inf)
-        r += 1
-    data = (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols)))
-    matrix = csr_array(data, shape=(r, c.n_var))
-    return matrix, np.asarray(row_lo), np.asarray(row_hi)
+        row_lo.append(np.array([moved - budget], dtype=np.float64))
+        row_hi.append(np.array([np.inf]))
+    return matrix, np.concatenate(row_lo), np.concatenate(row_hi)
 
 
 def _integer_optimum(
@@ -532,6 +533,17 @@ def _split_group(
     Raises:
         InternalError: If ``(total_a, total_z)`` is outside the group's polygon.
     """
+    if total_a == 0 and total_z == 0 and bool(((lo <= n) & (n <= hi)).all()):
+        # every destination keeps its chutes: the greedy split would take a_j = z_j = 0 at each
+        zeros = np.zeros(n.size, dtype=np.int64)
+        return zeros, zeros.copy()
+    return _split_greedy(total_a, total_z, n, lo, hi)
+
+
+def _split_greedy(
+    total_a: int, total_z: int, n: IntArray, lo: IntArray, hi: IntArray
+) -> tuple[IntArray, IntArray]:
+    """:func:`_split_group`, destination by destination."""
     amin, amax = np.maximum(n - hi, 0), n
     zmin, zmax = np.maximum(lo - n, 0), hi
     dmin, dmax = lo - n, hi - n
