@@ -37,7 +37,8 @@ class FactorialConfig(OptimConfig, OperationsFields):
         rescore: Re-evaluations per candidate of a round, in all (given by OCBA among the candidates and the
             incumbent).
         accept: Posterior probability above which a move joins a candidate (the candidates are the moves
-            above each of ``accept`` and the two levels halfway from it to 1).
+            above each of ``accept`` and the two levels halfway from it to 1), and with which the best
+            candidate must lead the incumbent to replace it.
         operator_weights: Probabilities (any scale) of the move kinds ``uniform, move, swap, closer``
             (:mod:`tmo.optim.screened.operators`, one elementary change each).
         control_variates: Take the closed-time noise out of every throughput (as the screened EA does).
