@@ -20,6 +20,7 @@ import numpy.typing as npt
 from tmo._core import Floor, Problem, SimConfig, load_floor
 from tmo.errors import Interrupted, MappingError, TmoError, TmoIOError
 from tmo.evaluate import BatchResult, evaluate_batch
+from tmo.extras import require
 from tmo.floors import bundled_floors
 from tmo.mapping import Mapping
 from tmo.parallel import dask_executor
@@ -321,8 +322,21 @@ threads_option = click.option(
 )
 
 
-def matplotlib_and_plots() -> tuple[Any, Any]:
-    """Pyplot on the Agg backend (no display) and tmo.viz.plots."""
+def require_plots(what: str = "a picture") -> None:
+    """Raises :class:`tmo.extras.MissingExtraError` unless matplotlib (the ``viz`` extra) is installed.
+
+    Commands call it before they simulate anything, so that a missing extra costs no budget.
+    """
+    require("matplotlib", what)
+
+
+def matplotlib_and_plots(what: str = "a picture") -> tuple[Any, Any]:
+    """Pyplot on the Agg backend (no display) and tmo.viz.plots.
+
+    Raises:
+        MissingExtraError: If matplotlib is not installed (the message says ``pip install 'tmo[viz]'``).
+    """
+    require_plots(what)
     import matplotlib
 
     matplotlib.use("Agg")

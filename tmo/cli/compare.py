@@ -10,12 +10,14 @@ from tmo.cli.common import (
     ProblemChoice,
     matplotlib_and_plots,
     problem_options,
+    require_plots,
     save_figure,
     seed_option,
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
 from tmo.compare import compare as compare_mappings
+from tmo.extras import require
 from tmo.mapping import Mapping
 
 
@@ -59,6 +61,9 @@ def compare(
     """
     if len(mappings) < 2:
         raise click.UsageError("give at least two mappings (the first is the baseline)")
+    require("scipy", "tmo compare (its paired t-test)")
+    if plot is not None:
+        require_plots("tmo compare --plot")
     problem = choice.build()
     loaded = [Mapping.load(p, problem) for p in mappings]
     result = compare_mappings(loaded, problem, n_sims=sims, seed=seed, n_threads=threads, objective=objective)

@@ -26,6 +26,7 @@ from tmo.cli.common import (
     objective_option,
     print_evaluation,
     problem_options,
+    require_plots,
     run_command,
     save_figure,
     seed_option,
@@ -39,6 +40,7 @@ from tmo.cli.optimize import optimize, plot
 from tmo.cli.replay import replay
 from tmo.cli.study import study
 from tmo.cli.tradeoff import tradeoff
+from tmo.extras import require
 from tmo.floors import bundled_floors, write_maps
 from tmo.mapping import DEFAULT_DELTA, Mapping, cluster, is_valid, min_dist, random_valid, repair, sampled
 
@@ -86,6 +88,7 @@ def floors(
     if plot is not None:
         if out is None:
             raise click.UsageError("--plot needs --out FILE.png")
+        require_plots("tmo floors --plot")
         fl = floor_named(plot)
         _plot_floor(fl, out, bare=bare)
         click.echo(f"wrote {out}")
@@ -296,6 +299,8 @@ def repair_cmd(
     """Repair MAPPING (JSON or .npy, possibly invalid) to the nearest valid mapping; write it to --out."""
     if out.exists() and out.resolve() == mapping.resolve() and not force:
         raise click.UsageError(f"--out {out} is the input mapping: add --force to overwrite it")
+    if method == "milp":
+        require("pulp", "the MILP repair (--method milp)")
     problem = choice.build()
     theta = _load_theta(mapping, problem)
     was_valid = is_valid(theta, problem, delta=delta)

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from tmo.cli.common import ProblemChoice, problem_options, seed_option
+from tmo.extras import require_all
 from tmo.mapping import Mapping, min_dist
 
 
@@ -61,6 +62,8 @@ def replay(
     """
     from tmo.viz.trace import trace
 
+    if gif:
+        require_all(("matplotlib", "PIL"), "tmo replay --gif")
     problem = choice.build()
     m = Mapping.load(mapping, problem) if mapping is not None else min_dist(problem)
     tr = trace(m, seed=seed)

@@ -9,10 +9,15 @@ import click
 
 from tmo.cli.common import open_executor, run_command, scheduler_options
 from tmo.errors import TmoError
+from tmo.extras import require_all
 from tmo.study.budgets import BUDGETS, budget_named
 from tmo.study.setups import SETUP_KEYS, parse_setups
 
-__all__ = ["main", "study"]
+__all__ = ["STUDY_MODULES", "main", "study"]
+
+#: The optional modules that ``tmo study`` needs (the ``study`` extra): MAP-Elites, the MILP reference
+#: repair, the statistics and the figures.
+STUDY_MODULES = ("ribs", "pulp", "scipy", "matplotlib")
 
 
 @click.command()
@@ -62,6 +67,7 @@ def study(
     Every EA and MAP-Elites run has its own run folder under --out and every evaluation step is cached
     there, so an interrupted study continues where it stopped when the same command is run again.
     """
+    require_all(STUDY_MODULES, "tmo study", extra="study")
     from tmo.study.runner import run_study
 
     try:

@@ -16,10 +16,12 @@ from tmo.cli.common import (
     matplotlib_and_plots,
     objective_option,
     problem_options,
+    require_plots,
     save_figure,
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
+from tmo.extras import require
 from tmo.operations.tradeoff import RESCORE_SEED
 from tmo.operations.tradeoff import tradeoff as run_tradeoff
 from tmo.optim import DEFAULT_METHOD, METHODS, StudyBudget
@@ -104,6 +106,9 @@ def tradeoff(**o: Any) -> None:
     then re-score every result and today's mapping together on the same random streams: a table (or --json)
     of throughput, the gain over today's mapping with its 95% interval, and the chutes changed.
     """
+    require("scipy", "tmo tradeoff (its change budgets and paired re-scoring)")
+    if o["plot"] is not None:
+        require_plots("tmo tradeoff --plot")
     choice: ProblemChoice = o["choice"]
     problem = choice.build()
     current = load_current(o["start_file"], problem)

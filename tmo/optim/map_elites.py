@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import sys
 from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass
@@ -45,6 +46,7 @@ import numpy.typing as npt
 from tmo._core import Problem
 from tmo.errors import ConfigError, InputError, InternalError
 from tmo.evaluate import BatchResult
+from tmo.extras import installed
 from tmo.mapping.core import Mapping
 from tmo.mapping.measures import DEFAULT_TOP_SHARE, amdw_acd, chute_workstation_distance, top_destinations
 from tmo.mapping.validity import DEFAULT_DELTA
@@ -282,7 +284,18 @@ def default_ranges(problem: Problem, top_share: float = DEFAULT_TOP_SHARE) -> Ra
 
 
 def _write_heatmap(folder: RunFolder) -> None:
-    """Writes ``archive.png`` (:func:`tmo.viz.plots.plot_archive`) atomically into the run folder."""
+    """Writes ``archive.png`` (:func:`tmo.viz.plots.plot_archive`) atomically into the run folder.
+
+    Without matplotlib (the ``viz`` extra) the picture is skipped with one line on stderr: the run and its
+    ``archive.csv`` are complete, and ``tmo plot`` draws the picture later.
+    """
+    if not installed("matplotlib"):
+        print(
+            f"archive.png not drawn: matplotlib is not installed (pip install 'tmo[viz]', then "
+            f"tmo plot {folder.path})",
+            file=sys.stderr,
+        )
+        return
     from matplotlib.figure import Figure
 
     from tmo.viz.plots import plot_archive
