@@ -29,6 +29,7 @@ from tmo.cli.common import (
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
+from tmo.extras import require
 from tmo.mapping import Mapping
 from tmo.optim import DEFAULT_METHOD, METHODS, Method, StudyBudget, method_of_run
 from tmo.optim import method as named_method
@@ -160,6 +161,10 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[
     p = ctx.params
     if p["max_changes"] is not None and p["start_file"] is None:
         raise click.UsageError("--max-changes counts changes from today's mapping: give it with --from")
+    if p["start_file"] is not None:  # the work order at the end needs scipy: say so before the run
+        require("scipy", "tmo optimize --from (its work order and change budget)")
+    if p["method"] == "map-elites":  # before the run folder is made
+        require("ribs", "MAP-Elites (--method map-elites)")
     t0 = time.perf_counter()
     progress = not p["no_progress"]
     if p["resume"] is not None:
