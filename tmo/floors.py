@@ -7,10 +7,19 @@ The project's ``maps/`` folder holds these floors as files, written by :func:`wr
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from tmo._core import Floor
 
-__all__ = ["STUDY_SETUPS", "bundled_floors", "small_floor", "study_floor", "write_maps"]
+__all__ = [
+    "STUDY_SETUPS",
+    "bundled_floors",
+    "chute_table",
+    "floor_counts",
+    "small_floor",
+    "study_floor",
+    "write_maps",
+]
 
 #: Setup number -> (floor name, N destinations incl. recirculation, robots N_a) of the study.
 STUDY_SETUPS: dict[int, tuple[str, int, int]] = {
@@ -47,3 +56,53 @@ def write_maps(folder: str | Path) -> list[Path]:
         path.write_text(floor.to_json())
         out.append(path)
     return out
+
+
+def floor_counts(floor: Floor) -> dict[str, Any]:
+    """What a floor is made of: its size and how many cells of each kind it has.
+
+    Returns:
+        ``name``, ``rows``, ``cols``, ``cells`` (rows x cols), ``chutes``, ``endpoints``, ``workstations``,
+        ``free_cells`` (plain floor, ``.``), ``obstacles`` and ``traversable`` (the cells robots may use:
+        free cells, endpoints and workstations).
+    """
+    letters = "".join(floor.layout)
+    return {
+        "name": floor.name,
+        "rows": floor.rows,
+        "cols": floor.cols,
+        "cells": floor.rows * floor.cols,
+        "chutes": floor.n_chutes,
+        "endpoints": len(floor.endpoints),
+        "workstations": len(floor.workstations),
+        "free_cells": letters.count("."),
+        "obstacles": letters.count("T"),
+        "traversable": floor.n_traversable,
+    }
+
+
+def chute_table(floor: Floor) -> list[dict[str, Any]]:
+    """One row per chute, in chute-index order: where it is and how far its nearest workstation is.
+
+    Returns:
+        Per chute: ``chute`` (its index, the position in a mapping), ``cell`` (its cell id, ``row * cols +
+        col``), ``row``, ``col``, ``endpoints`` (its drop-off cells) and ``nearest_workstation`` (the fewest
+        moves from one of its endpoints to a workstation; None if no workstation is reachable).
+    """
+    workstations = [int(w) for w in floor.workstations]
+    rows = []
+    for index, cell in enumerate(int(c) for c in floor.chutes):
+        row, col = floor.coords(cell)
+        ends = floor.endpoints_of(index)
+        found = [d for e in ends for w in workstations if (d := floor.distance(w, e)) is not None]
+        rows.append(
+            {
+                "chute": index,
+                "cell": cell,
+                "row": row,
+                "col": col,
+                "endpoints": ends,
+                "nearest_workstation": min(found) if found else None,
+            }
+        )
+    return rows

@@ -24,6 +24,44 @@ def tmo_cli(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+def test_floors_show_counts_and_chutes_of_a_floor_file() -> None:
+    hall = REPO / "docs" / "data" / "walkthrough" / "hall.map"
+    out = tmo_cli("floors", "--show", str(hall), "--chutes")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[1] == (
+        "chutes 6, endpoints 20, workstations 4, free cells 105, obstacles 0 (129 cells robots may use)"
+    )
+    table = [line.split() for line in lines[-6:]]
+    assert [(int(r[0]), int(r[1]), int(r[2]), int(r[3])) for r in table] == [
+        (0, 35, 2, 5), (1, 37, 2, 7), (2, 39, 2, 9), (3, 95, 6, 5), (4, 97, 6, 7), (5, 99, 6, 9)
+    ]  # fmt: skip
+    assert [int(r[4]) for r in table] == [4, 6, 4, 4, 6, 4]
+
+
+def test_floors_show_json() -> None:
+    out = tmo_cli("floors", "--show", "sortation_small", "--chutes", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    fl = tmo.Floor.small()
+    assert data["cells"] == fl.rows * fl.cols
+    assert data["chutes"] == fl.n_chutes == len(data["chute_table"])
+    assert data["free_cells"] + data["endpoints"] + data["workstations"] == data["traversable"]
+    assert (
+        data["free_cells"] + data["endpoints"] + data["workstations"] + data["chutes"] + data["obstacles"]
+        == (data["cells"])
+    )
+    assert data["layout"] == fl.layout
+    for row in data["chute_table"]:
+        assert fl.chutes[row["chute"]] == row["cell"] == row["row"] * fl.cols + row["col"]
+        assert row["nearest_workstation"] >= 1
+    plain = json.loads(tmo_cli("floors", "--show", "sortation_small", "--json").stdout)
+    assert "chute_table" not in plain
+    refused = tmo_cli("floors", "--chutes")
+    assert refused.returncode == 2
+    assert "--show" in refused.stderr
+
+
 def test_floors_lists_the_bundled_floors() -> None:
     out = tmo_cli("floors")
     assert out.returncode == 0, out.stderr
@@ -35,7 +73,10 @@ def test_floors_lists_the_bundled_floors() -> None:
 def test_floors_show_and_write(tmp_path: Path) -> None:
     out = tmo_cli("floors", "--show", "sortation_small")
     assert out.returncode == 0, out.stderr
-    assert out.stdout.splitlines() == tmo.Floor.small().layout
+    lines = out.stdout.splitlines()
+    assert lines[0] == "sortation_small: 17 x 23 = 391 cells"
+    assert lines[1].startswith("chutes 40, endpoints 93, workstations 14, free cells 228, obstacles 16")
+    assert lines[2:] == tmo.Floor.small().layout
     out = tmo_cli("floors", "--write", str(tmp_path / "maps"))
     assert out.returncode == 0, out.stderr
     written = sorted(p.stem for p in (tmp_path / "maps").glob("*.json"))
@@ -128,7 +169,7 @@ def test_floors_plot(tmp_path: Path) -> None:
     floor_path.write_text(tmo.Floor.small().to_json())
     out = tmo_cli("floors", "--show", str(floor_path))
     assert out.returncode == 0, out.stderr
-    assert out.stdout.splitlines() == tmo.Floor.small().layout
+    assert out.stdout.splitlines()[2:] == tmo.Floor.small().layout
 
 
 def test_greedy_writes_valid_mappings_and_evaluates_them(tmp_path: Path) -> None:

@@ -41,7 +41,7 @@ from tmo.cli.replay import replay
 from tmo.cli.study import study
 from tmo.cli.tradeoff import tradeoff
 from tmo.extras import require
-from tmo.floors import bundled_floors, write_maps
+from tmo.floors import bundled_floors, chute_table, floor_counts, write_maps
 from tmo.mapping import DEFAULT_DELTA, Mapping, cluster, is_valid, min_dist, random_valid, repair, sampled
 
 
@@ -68,22 +68,40 @@ def cli() -> None:
     is_flag=True,
     help="--plot: the floor only (default: a study floor with its setup's min-dist mapping).",
 )
+@click.option(
+    "--chutes",
+    is_flag=True,
+    help="--show: also the chute table (index, cell id, row, column, nearest workstation).",
+)
+@json_option
 def floors(
-    write: Path | None, show: str | None, plot: str | None, out: Path | None, bare: bool = False
+    write: Path | None,
+    show: str | None,
+    plot: str | None,
+    out: Path | None,
+    bare: bool = False,
+    chutes: bool = False,
+    as_json: bool = False,
 ) -> None:
-    """List the bundled floors (or write them, or show or draw one)."""
+    """List the bundled floors (or write them, or show or draw one).
+
+    --show NAME prints the floor's counts (cells, chutes, endpoints, workstations, free cells, obstacles) and
+    its letters; with --chutes, one row per chute: its index (its position in a mapping), its cell id
+    (row * columns + column), row, column and the fewest moves from a workstation to one of its endpoints.
+    """
     if sum(x is not None for x in (write, show, plot)) > 1:
         raise click.UsageError("give at most one of --write, --show, --plot")
     if out is not None and plot is None:
         raise click.UsageError("--out goes with --plot NAME")
+    if (chutes or as_json) and show is None:
+        raise click.UsageError("--chutes and --json go with --show NAME")
     bundled = bundled_floors()
     if write is not None:
         for p in write_maps(write):
             click.echo(f"wrote {p}")
         return
     if show is not None:
-        fl = floor_named(show)
-        click.echo("\n".join(fl.layout))
+        _show_floor(floor_named(show), chutes=chutes, as_json=as_json)
         return
     if plot is not None:
         if out is None:
@@ -97,6 +115,28 @@ def floors(
         click.echo(
             f"{name:30s} {f.rows}x{f.cols}  chutes {f.n_chutes:4d}  workstations {len(f.workstations):3d}"
         )
+
+
+def _show_floor(fl: Floor, *, chutes: bool, as_json: bool) -> None:
+    """``tmo floors --show``: the counts and the letters, and with ``chutes`` the chute table."""
+    counts = floor_counts(fl)
+    table = chute_table(fl) if chutes else None
+    if as_json:
+        emit(counts | {"layout": fl.layout} | ({"chute_table": table} if table is not None else {}))
+        return
+    c = counts
+    click.echo(f"{c['name']}: {c['rows']} x {c['cols']} = {c['cells']} cells")
+    click.echo(
+        f"chutes {c['chutes']}, endpoints {c['endpoints']}, workstations {c['workstations']}, "
+        f"free cells {c['free_cells']}, obstacles {c['obstacles']} ({c['traversable']} cells robots may use)"
+    )
+    click.echo("\n".join(fl.layout))
+    if table is None:
+        return
+    click.echo(f"{'chute':>6} {'cell':>7} {'row':>5} {'column':>6}  nearest workstation (moves)")
+    for r in table:
+        near = "unreachable" if r["nearest_workstation"] is None else str(r["nearest_workstation"])
+        click.echo(f"{r['chute']:>6} {r['cell']:>7} {r['row']:>5} {r['col']:>6}  {near}")
 
 
 def _setup_of(fl: Floor) -> int | None:
