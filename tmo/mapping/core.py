@@ -17,7 +17,8 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo._core import Problem, mapping_violations
-from tmo.errors import ConfigError, MappingError, TmoIOError
+from tmo.errors import ConfigError, MappingError, TmoError, TmoIOError
+from tmo.textfile import check_regular_file, parse_json, read_text
 
 __all__ = ["Mapping", "random_valid"]
 
@@ -182,30 +183,53 @@ class Mapping:
         return cls(theta, problem)
 
     @classmethod
-    def from_json(cls, text: str, problem: Problem) -> Mapping:
-        """Parses the study's JSON text (see :meth:`from_dict`)."""
+    def from_json(cls, text: str, problem: Problem, *, source: str = "<text>") -> Mapping:
+        """Parses the study's JSON text (see :meth:`from_dict`).
+
+        Args:
+            text: The JSON text.
+            problem: The problem the mapping belongs to.
+            source: Where the text came from, for messages (a file name).
+
+        Raises:
+            MappingError: If the text is not JSON (nested too deep, NaN, huge integers included), not an
+                object, or not a valid mapping of ``problem``.
+        """
         try:
-            data = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise MappingError(f"mapping is not valid JSON: {e}") from e
+            data = parse_json(text, "mapping", source)
+        except TmoError as e:
+            raise MappingError(str(e)) from None
         if not isinstance(data, dict):
             raise MappingError('a JSON mapping is an object {"<destination>": [chute cell ids]}')
         return cls.from_dict(data, problem)
 
     @classmethod
     def load(cls, path: str | Path, problem: Problem) -> Mapping:
-        """Reads a mapping file: ``.npy`` as an array, anything else as the study's JSON."""
+        """Reads a mapping file: ``.npy`` as an array, anything else as the study's JSON.
+
+        Args:
+            path: The file (a regular file: a folder, a FIFO or a device is refused before it is opened).
+            problem: The problem the mapping belongs to.
+
+        Returns:
+            The mapping.
+
+        Raises:
+            TmoIOError: If the file cannot be read or is not a regular file.
+            MappingError: If it is larger than a mapping of ``problem`` can be, is not UTF-8 JSON or a valid
+                ``.npy`` array of integers (damaged or empty header, pickled objects), or is not a valid
+                mapping of ``problem``.
+        """
         path = Path(path)
+        if path.suffix == ".npy":
+            return cls(load_npy(path, problem.n_chutes), problem)
         try:
-            if path.suffix == ".npy":
-                return cls(np.load(path), problem)
-            return cls.from_json(_text(path), problem)
-        except OSError as e:
-            raise TmoIOError(f"cannot read mapping {path}: {e}") from e
-        except ValueError as e:  # numpy's "not an .npy file", pickled arrays refused
-            if isinstance(e, MappingError):
-                raise
-            raise MappingError(f"mapping {path} is not a valid .npy array: {e}") from None
+            text = read_text(path, "mapping")
+        except TmoIOError:
+            raise
+        except TmoError as e:
+            raise MappingError(str(e)) from None
+        return cls.from_json(text, problem, source=str(path))
 
     def __len__(self) -> int:
         return int(self._theta.size)
@@ -237,15 +261,43 @@ def _cell_id(key: object, cell: object) -> int:
         raise MappingError(f"mapping entry {key!r} holds {cell!r}, which is not a cell id") from None
 
 
-def _text(path: Path) -> str:
-    """A text file's UTF-8 content; a byte-order mark is named, and text that is not UTF-8 is refused."""
-    data = path.read_bytes()
-    if data.startswith(b"\xef\xbb\xbf"):
-        data = data[3:]  # a UTF-8 byte-order mark (some editors write one): harmless, skipped
+#: The most bytes a ``.npy`` header may take (numpy writes 128 for a mapping; it reads at most 10,000).
+_NPY_HEADER_BYTES = 10_000
+
+
+def load_npy(path: str | Path, n_chutes: int) -> npt.NDArray[Any]:
+    """A ``.npy`` mapping's array, read without pickles and only if its size fits a mapping of ``n_chutes``.
+
+    The file is checked to be a regular file and no larger than ``n_chutes`` 8-byte entries and a header
+    before it is opened; any damage numpy reports (a bad or empty header, a short file) is a
+    :class:`tmo.MappingError`. The array's shape and dtype are the caller's to check.
+
+    Args:
+        path: The file.
+        n_chutes: The chutes of the mapping's floor.
+
+    Raises:
+        TmoIOError: If the file cannot be read or is not a regular file.
+        MappingError: If it is too large or not a ``.npy`` array numpy can read without pickles.
+    """
+    path = Path(path)
+    size = check_regular_file(path, "mapping")
+    limit = _NPY_HEADER_BYTES + 16 * max(n_chutes, 1)
+    if size > limit:
+        raise MappingError(
+            f"mapping {path} has {size} bytes, more than a .npy mapping of {n_chutes} chutes can have "
+            f"({limit}); is it the right file?"
+        )
     try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise MappingError(f"mapping {path} is not UTF-8 text ({e})") from None
+        return np.asarray(np.load(path, allow_pickle=False))
+    except OSError as e:
+        raise TmoIOError(f"cannot read mapping {path}: {e}") from e
+    except Exception as e:  # numpy's header parser raises many kinds on a damaged header
+        detail = str(e) or type(e).__name__
+        raise MappingError(
+            f"mapping {path} is not a valid .npy array ({detail}); write it again with numpy.save or "
+            "Mapping.save"
+        ) from None
 
 
 def random_valid(problem: Problem, seed: int = 0) -> Mapping:

@@ -104,7 +104,7 @@ def _chute(kind: str, value: int, floor: Floor, where: str) -> int:
                 f"{where}: chute {value} does not exist (floor {floor.name} has chutes 0 to {top})"
             )
         return value
-    index = floor.chute_index(value) if value >= 0 else None
+    index = floor.chute_index(value) if 0 <= value < 2**63 else None  # larger: no cell id, and no C long
     if index is None:
         raise ConfigError(f"{where}: cell {value} is not a chute of floor {floor.name}")
     return int(index)

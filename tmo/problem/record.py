@@ -50,7 +50,7 @@ from tmo.errors import ConfigError
 from tmo.floors import bundled_floors
 from tmo.problem.files import read_volumes
 from tmo.problem.rules import RULE_KEYS, rules_to_dict, with_extras
-from tmo.textfile import read_json
+from tmo.textfile import check_regular_file, read_json
 
 __all__ = [
     "SCHEMA",
@@ -123,18 +123,27 @@ def _floor(spec: object, base: Path | None) -> Floor:
             f"give {', '.join(_FLOOR_CHECKS)}; got {sorted(spec)}"
         )
     if "path" in spec:
-        p = Path(str(spec["path"]))
-        floor = load_floor(p if p.is_absolute() or base is None else base / p)
+        if not isinstance(spec["path"], str):
+            raise ConfigError(f"a problem's floor path must be a string, got {spec['path']!r}")
+        p = Path(spec["path"])
+        p = p if p.is_absolute() or base is None else base / p
+        check_regular_file(p, "floor")  # before the core opens it: a FIFO would block forever
+        floor = load_floor(p)
     elif "bundled" in spec:
-        name, floors = str(spec["bundled"]), bundled_floors()
+        name, floors = spec["bundled"], bundled_floors()
+        if not isinstance(name, str):
+            raise ConfigError(f"a problem's floor 'bundled' must be a floor's name, got {name!r}")
         if name not in floors:
             raise ConfigError(f"no bundled floor {name!r}; bundled: {', '.join(floors)}")
         floor = floors[name]
     else:
         layout = spec["layout"]
+        name = spec.get("name", "floor")
         if not isinstance(layout, list) or not all(isinstance(r, str) for r in layout):
             raise ConfigError("an inline floor's 'layout' must be a list of row strings")
-        floor = Floor.from_layout(layout, name=str(spec.get("name", "floor")))
+        if not isinstance(name, str):
+            raise ConfigError(f"a problem's floor name must be a string, got {name!r}")
+        floor = Floor.from_layout(layout, name=name)
     facts = _floor_record(floor)
     for key in _FLOOR_CHECKS:
         if key in spec and spec[key] != facts[key]:
@@ -153,10 +162,30 @@ def _config(data: MappingABC[str, Any]) -> SimConfig:
     changes = data.get("config", {})
     if not isinstance(changes, MappingABC):
         raise ConfigError(f"a problem's 'config' must be an object of SimConfig fields, got {changes!r}")
+    fields = config.to_dict()
+    for key, value in changes.items():
+        if key not in fields:
+            raise ConfigError(
+                f"a problem's config.{key} is not a SimConfig field; the fields: {', '.join(fields)}"
+            )
+        _check_type(f"config.{key}", value, type(fields[key]))
     try:
         return config.replace(**dict(changes)) if changes else config
-    except TypeError as e:
-        raise ConfigError(f"a problem's 'config' holds a field that is not a SimConfig field: {e}") from None
+    except (TypeError, OverflowError) as e:
+        raise ConfigError(f"a problem's 'config' holds a value of the wrong type: {e}") from None
+
+
+def _check_type(name: str, value: object, kind: type) -> None:
+    """Refuses a setting whose JSON type is not the field's (an integer is accepted for a float)."""
+    if kind is bool:
+        ok = isinstance(value, bool)
+    elif kind is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    else:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not ok:
+        want = {bool: "true or false", int: "an integer"}.get(kind, "a number")
+        raise ConfigError(f"a problem's {name} must be {want}, got {value!r}")
 
 
 def _count(data: MappingABC[str, Any], key: str) -> int | None:
@@ -175,7 +204,7 @@ def _weights(data: MappingABC[str, Any], n: int | None, base: Path | None) -> li
     if weights is None:
         return None
     if isinstance(weights, str):
-        p = Path(weights)
+        p = Path(weights)  # read_volumes checks that it is a regular file before opening it
         return read_volumes(p if p.is_absolute() or base is None else base / p, n)
     if not isinstance(weights, list) or not all(
         isinstance(w, (int, float)) and not isinstance(w, bool) for w in weights
@@ -183,7 +212,12 @@ def _weights(data: MappingABC[str, Any], n: int | None, base: Path | None) -> li
         raise ConfigError(
             f"a problem's 'volumes' or 'weights' must be a CSV file or a list of N numbers, got {weights!r}"
         )
-    return [float(w) for w in weights]
+    try:
+        return [float(w) for w in weights]
+    except OverflowError:
+        raise ConfigError(
+            "a problem's 'volumes' or 'weights' hold an integer too large for a float"
+        ) from None
 
 
 def _schema(data: MappingABC[str, Any]) -> None:

@@ -70,12 +70,25 @@ def _scenarios(value: object, problem: Problem, path_of: PathOf) -> list[Scenari
         return read_scenarios(path_of(value), problem.n_destinations)
     if not isinstance(value, list) or not all(isinstance(x, MappingABC) for x in value):
         raise ConfigError(f"a problem's 'scenarios' must be a CSV file or a list of objects, got {value!r}")
-    try:
-        return [(str(x["name"]), float(x.get("probability", 1.0)), list(x["weights"])) for x in value]
-    except (KeyError, TypeError, ValueError) as e:
+    return [_scenario(k, x) for k, x in enumerate(value)]
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _scenario(k: int, x: MappingABC[str, Any]) -> Scenario:
+    """One scenario object: a string ``name``, a list of numbers ``weights``, a number ``probability``."""
+    name, p, w = x.get("name"), x.get("probability", 1.0), x.get("weights")
+    if not isinstance(name, str) or not _real(p) or not isinstance(w, list) or not all(map(_real, w)):
         raise ConfigError(
-            f"a scenario needs 'name' and 'weights' (and may give 'probability'), got {value!r}: {e}"
-        ) from None
+            f"a problem's scenario {k} needs 'name' and 'weights' (a string and a list of numbers; "
+            f"'probability', if given, a number), got {dict(x)!r}"
+        )
+    try:
+        return name, float(p), [float(v) for v in w]
+    except OverflowError:
+        raise ConfigError(f"a problem's scenario {k} holds an integer too large for a float") from None
 
 
 def with_extras(

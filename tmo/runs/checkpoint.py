@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import zipfile
 from collections.abc import Mapping as MappingABC
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -29,6 +28,7 @@ import numpy.typing as npt
 
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError, TmoIOError
+from tmo.textfile import check_regular_file, parse_json
 
 __all__ = [
     "CHECKPOINT",
@@ -178,24 +178,10 @@ def read_checkpoint(path: Path, *, kind: str, identity: MappingABC[str, Any]) ->
             "since loading one can run any code. Finish the run with the tmo that started it, or start it "
             "again in a new folder (its config.json records its settings)"
         )
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            members = {name: np.asarray(npz[name]) for name in npz.files}
-    except FileNotFoundError:
+    members = _members(path)
+    if members is None:
         return None
-    except OSError as e:
-        raise TmoIOError(f"cannot read {path}: {e}") from e
-    except (ValueError, zipfile.BadZipFile, EOFError) as e:
-        raise TmoIOError(f"{path} is damaged or not a tmo checkpoint: {e}") from e
-    try:
-        meta = json.loads(members.pop(_META).tobytes().decode())
-    except (KeyError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise TmoIOError(f"{path} is not a tmo checkpoint (no readable {_META}: {e})") from e
-    if (
-        not isinstance(meta, dict)
-        or not {"schema", "kind", "identity", "run", "state", "history"} <= meta.keys()
-    ):
-        raise TmoIOError(f"{path} is not a tmo checkpoint")
+    meta = _meta(path, members)
     if meta["schema"] != SCHEMA:
         raise ConfigError(f"{path} has checkpoint schema {meta['schema']!r}; this tmo reads schema {SCHEMA}")
     if meta["kind"] != kind:
@@ -208,3 +194,57 @@ def read_checkpoint(path: Path, *, kind: str, identity: MappingABC[str, Any]) ->
             "from another run, cannot be resumed: start a new run"
         )
     return Checkpoint(state=meta["state"], history=meta["history"], arrays=members)
+
+
+#: The largest checkpoint read (4 GiB): far above any optimiser's state, below what would exhaust memory.
+MAX_CHECKPOINT_BYTES = 4 * 2**30
+_META_TYPES = {"schema": int, "kind": str, "identity": dict, "run": str, "state": dict}
+
+
+def _members(path: Path) -> dict[str, npt.NDArray[Any]] | None:
+    """The arrays of a checkpoint file (None if there is none), read without pickles."""
+    if not path.exists() and not path.is_symlink():
+        return None
+    size = check_regular_file(path, "checkpoint")
+    if size > MAX_CHECKPOINT_BYTES:
+        raise TmoIOError(
+            f"{path} has {size} bytes, more than a checkpoint can have ({MAX_CHECKPOINT_BYTES}): it is "
+            "damaged or not a tmo checkpoint"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if not hasattr(npz, "files"):
+                raise TmoIOError(f"{path} is not a tmo checkpoint (a .npy array, not an .npz archive)")
+            return {name: np.asarray(npz[name]) for name in npz.files}
+    except FileNotFoundError:
+        return None
+    except TmoIOError:
+        raise
+    except OSError as e:
+        raise TmoIOError(f"cannot read {path}: {e}") from e
+    except Exception as e:  # numpy and zipfile raise many kinds on a damaged archive
+        raise TmoIOError(f"{path} is damaged or not a tmo checkpoint: {e or type(e).__name__}") from e
+
+
+def _meta(path: Path, members: dict[str, npt.NDArray[Any]]) -> dict[str, Any]:
+    """A checkpoint's ``__meta__`` record, checked to hold every field with its type."""
+    raw = members.pop(_META, None)
+    if raw is None or raw.dtype != np.uint8 or raw.ndim != 1:
+        raise TmoIOError(f"{path} is not a tmo checkpoint (no readable {_META})")
+    try:
+        text = raw.tobytes().decode()
+    except UnicodeDecodeError as e:
+        raise TmoIOError(f"{path} is not a tmo checkpoint (no readable {_META}: {e})") from e
+    meta = parse_json(text, "checkpoint", path, damaged="start the run again in a new folder")
+    if not isinstance(meta, dict) or not _META_TYPES.keys() <= meta.keys():
+        raise TmoIOError(f"{path} is not a tmo checkpoint")
+    for key, kind in _META_TYPES.items():
+        if not isinstance(meta[key], kind) or isinstance(meta[key], bool):
+            raise TmoIOError(
+                f"{path} is damaged: its {key} is {type(meta[key]).__name__}, not {kind.__name__}; start the "
+                "run again in a new folder"
+            )
+    history = meta.get("history")
+    if meta["schema"] == 1 and not (isinstance(history, list) and all(isinstance(r, dict) for r in history)):
+        raise TmoIOError(f"{path} is damaged: its history is not a list of objects; start the run again")
+    return meta
