@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import tmo
+from tests.helpers import RULES_BARE, RULES_N
 from tests.helpers import RULES_PROBLEM as PROBLEM
 from tests.helpers import RULES_START as START
 from tmo.operations.tradeoff import RESCORE_SEED, TradeoffPoint, tradeoff
@@ -98,3 +99,21 @@ def test_budget_below_the_forced_changes(tmp_path: Path) -> None:
         with pytest.raises(tmo.ConfigError, match="allow at least 4 changes"):
             tradeoff(PROBLEM, START, [k], config=TINY, out=tmp_path / "r", progress=False)
     assert not (tmp_path / "r").exists()
+
+
+def test_k0_is_today_as_it_is_outside_the_volume_bounds(tmp_path: Path) -> None:
+    bare = tmo.mapping.min_dist(RULES_BARE).theta
+    today = bare.copy()
+    today[np.flatnonzero(bare == 0)[:3]] = RULES_N - 1  # four recirculation chutes, its bound is 2
+    over = [v for v in tmo.mapping.violations(today, RULES_BARE, delta=1.5) if v.kind == "over_bound"]
+    assert [(v.destination, v.count, v.bound) for v in over] == [(RULES_N - 1, 4, 2)]
+    found = tradeoff(RULES_BARE, today, [0, 3], config=TINY, rescore_sims=2, out=tmp_path, progress=False)
+    zero, three = found
+    np.testing.assert_array_equal(zero.mapping.theta, today)  # not repaired
+    assert (zero.changed, zero.gain, zero.gain_low, zero.gain_high) == (0, 0.0, 0.0, 0.0)
+    assert zero.run_dir is None
+    assert 2 <= three.changed <= 3  # the bound forces two of them
+    assert tmo.mapping.is_valid(three.mapping.theta, RULES_BARE, delta=1.5)
+    base = tmo.evaluate_batch(today[None], RULES_BARE, n_sims=2, seed=RESCORE_SEED).throughput[0]
+    tp = tmo.evaluate_batch(three.mapping.theta[None], RULES_BARE, n_sims=2, seed=RESCORE_SEED).throughput[0]
+    assert three.gain == pytest.approx(float((tp - base).mean()), abs=1e-12)  # gained over today as it is

@@ -39,6 +39,7 @@ from tmo.cli.jsonout import emit, evaluation, json_option, problem_fields
 from tmo.cli.optimize import optimize, plot
 from tmo.cli.replay import replay
 from tmo.cli.study import study
+from tmo.cli.today import chute_name, repair_changes, warn_over_bounds
 from tmo.cli.tradeoff import tradeoff
 from tmo.extras import require
 from tmo.floors import bundled_floors, chute_table, floor_counts, write_maps
@@ -194,6 +195,7 @@ def evaluate(
     objective = checked_objective(problem, objective) or "mean"
     m = Mapping.load(mapping, problem) if mapping is not None else random_valid(problem, seed=seed)
     what = str(mapping) if mapping is not None else f"a random valid mapping (seed {seed})"
+    warn_over_bounds(m, what)
     if not as_json:
         click.echo(f"{problem!r}\nevaluating {what} with {sims} simulations ...")
     res, seconds = timed_evaluation(m, sims, seed, threads, check_plan, objective)
@@ -347,15 +349,20 @@ def repair_cmd(
     fixed = repair(theta, problem, method="milp" if method == "milp" else "flow", delta=delta)
     assert isinstance(fixed, Mapping)
     fixed.save(out)
-    changed = int((fixed.theta != theta).sum())
+    changes = repair_changes(theta, fixed.theta, problem, delta)
     state = "valid" if was_valid else "invalid"
     if as_json:
         emit({"problem": problem_fields(problem), "mapping": str(mapping), "was_valid": was_valid,
-              "method": method, "delta": delta, "changed": changed, "out": str(out),
+              "method": method, "delta": delta, "changed": len(changes), "changes": changes, "out": str(out),
               "theta": [int(x) for x in fixed.theta]})  # fmt: skip
         return
     how = "exact repair keeping the chute rules" if problem.disabled or problem.pinned else f"{method} repair"
-    click.echo(f"{mapping} was {state}: {changed} of {problem.n_chutes} chutes changed ({how})")
+    click.echo(f"{mapping} was {state}: {len(changes)} of {problem.n_chutes} chutes changed ({how})")
+    for c in changes:
+        to = "no destination (out of service)" if c["to"] < 0 else f"destination {c['to']}"
+        click.echo(
+            f"  {chute_name(problem.floor, c['chute'])}: destination {c['from']} -> {to}: {c['reason']}"
+        )
     click.echo(f"wrote {out}")
 
 

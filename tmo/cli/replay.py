@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from tmo.cli.common import ProblemChoice, problem_options, seed_option
+from tmo.cli.today import warn_over_bounds
 from tmo.extras import require_all
 from tmo.mapping import Mapping, min_dist
 
@@ -66,6 +67,7 @@ def replay(
         require_all(("matplotlib", "PIL"), "tmo replay --gif")
     problem = choice.build()
     m = Mapping.load(mapping, problem) if mapping is not None else min_dist(problem)
+    warn_over_bounds(m, str(mapping) if mapping is not None else "the min-dist mapping")
     tr = trace(m, seed=seed)
     if gif:
         from tmo.viz.replay import animate

@@ -21,7 +21,10 @@ from tmo.cli.common import (
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
+from tmo.cli.today import warn_over_bounds
+from tmo.errors import MappingError
 from tmo.extras import require
+from tmo.mapping import Mapping
 from tmo.operations.tradeoff import RESCORE_SEED
 from tmo.operations.tradeoff import tradeoff as run_tradeoff
 from tmo.optim import DEFAULT_METHOD, METHODS, StudyBudget
@@ -112,6 +115,8 @@ def tradeoff(**o: Any) -> None:
     choice: ProblemChoice = o["choice"]
     problem = choice.build()
     current = load_current(o["start_file"], problem)
+    with contextlib.suppress(MappingError):  # one that breaks the chute rules is repaired onto them
+        warn_over_bounds(Mapping(current, problem), str(o["start_file"]))
     method = o["method"] or DEFAULT_METHOD
     m = named_method(method)
     base = m.small if choice.small else m.study

@@ -1,8 +1,9 @@
 """Throughput against the number of changed chutes: one re-optimisation per change budget, re-scored together.
 
 For each budget ``K`` the optimiser runs from the mapping in use today with ``max_changes = K`` (``K = 0`` is
-today's mapping itself; a budget below the changes that the chute rules force on it is refused); optionally a
-run without a budget shows what a full re-optimisation reaches. Every resulting mapping is then re-scored on
+today's mapping itself, as it is, even where it breaks the volume bounds; a budget below the changes that the
+chute rules force on it is refused); optionally a run without a budget shows what a full re-optimisation
+reaches. Every resulting mapping is then re-scored on
 common random numbers against today's (:func:`tmo.compare.compare`, a master seed no optimiser run uses), so
 the points differ only by their mappings: each has its throughput, the paired gain over today's mapping with a
 95% t-interval, and the number of chutes it changes.
@@ -19,7 +20,7 @@ import numpy as np
 
 from tmo._core import Problem
 from tmo.compare import compare
-from tmo.errors import ConfigError
+from tmo.errors import ConfigError, MappingError
 from tmo.mapping import Mapping
 from tmo.optim.space import SearchSpace
 
@@ -87,8 +88,10 @@ def tradeoff(
 
     Args:
         problem: The problem (its chute rules and scenarios included).
-        current: ``[M]`` the mapping in use today (it may break the chute rules; the re-scoring's baseline is
-            then today's mapping with the changes they force).
+        current: ``[M]`` the mapping in use today. It may break the volume bounds: it is then the baseline and
+            the point K = 0 as it is, and every run's first candidate is its repair. It may break the chute
+            rules (a disabled chute with a destination, a pin moved): the baseline is then today's mapping
+            with the changes they force, and K = 0 is refused.
         budgets: The change budgets K, each >= 0, listed once.
         method: The optimiser (a :data:`tmo.optim.METHODS` name).
         config: Fields of the optimiser's configuration other than ``start`` and ``max_changes`` (its budget,
@@ -112,9 +115,9 @@ def tradeoff(
     start = tuple(int(x) for x in np.asarray(current, dtype=np.int64))
     base = {k: v for k, v in (config or {}).items() if k not in ("start", "max_changes")}
     base["n_threads"] = n_threads
-    baseline = _repaired(problem, start, base)
+    baseline, as_is = _baseline(problem, start, base)
     folder = None if out is None else Path(out)
-    runs = _runs(problem, start, ks, full, method, base, folder, progress, baseline)
+    runs = _runs(problem, start, ks, full, method, base, folder, progress, baseline, as_is)
     cmp = compare(
         [baseline, *[m.theta for _, m, _ in runs]],
         problem,
@@ -160,15 +163,19 @@ def _runs(
     folder: Path | None,
     progress: bool,
     baseline: np.ndarray[Any, Any],
+    as_is: bool,
 ) -> list[tuple[int | None, Mapping, Path | None]]:
-    """One run per budget (K = 0: today's mapping), then the full run if asked."""
+    """One run per budget (K = 0: today's mapping, as it is when ``as_is``), then the full run if asked."""
     from tmo.optim import method as named_method
 
     m = named_method(method)
     runs: list[tuple[int | None, Mapping, Path | None]] = []
     for k in ks:
-        if k == 0:  # today's mapping; refused, as every budget, if the rules force changes on it
-            SearchSpace.of(problem, delta=base.get("delta", 1.5), n_threads=None, start=start, max_changes=0)
+        if k == 0:  # today's mapping; refused, as every budget, if the chute rules force changes on it
+            if not as_is:
+                SearchSpace.of(
+                    problem, delta=base.get("delta", 1.5), n_threads=None, start=start, max_changes=0
+                )
             runs.append((0, Mapping(baseline, problem), None))
             continue
         res = m.run(
@@ -189,8 +196,24 @@ def _runs(
     return runs
 
 
+def _baseline(
+    problem: Problem, start: tuple[int, ...], base: dict[str, Any]
+) -> tuple[np.ndarray[Any, Any], bool]:
+    """The baseline of the re-scoring, and whether it is today's mapping as it is.
+
+    Today's mapping as it is whenever it can be simulated (its volume bounds may be broken); else, when it
+    breaks the chute rules, its repair onto them.
+    """
+    theta = np.asarray(start, dtype=np.int64)
+    try:
+        Mapping(theta, problem)
+    except MappingError:
+        return _repaired(problem, start, base), False
+    return theta, True
+
+
 def _repaired(problem: Problem, start: tuple[int, ...], base: dict[str, Any]) -> np.ndarray[Any, Any]:
-    """Today's mapping repaired onto the chute rules (the baseline of the re-scoring)."""
+    """Today's mapping repaired onto the chute rules and the volume bounds."""
     space = SearchSpace.of(
         problem, delta=base.get("delta", 1.5), n_threads=None, start=start, max_changes=None
     )

@@ -1,0 +1,104 @@
+"""Today's mapping outside the volume bounds: evaluated as it is with a warning, repaired chute by chute."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tmo
+from tests.helpers import REPO
+from tmo.problem import load_problem
+
+DATA = REPO / "docs" / "data" / "walkthrough"
+#: Two recirculation chutes (cells 95 and 99) where destination 3's bound allows one.
+TODAY = {"0": [35, 37], "1": [39], "2": [97], "3": [95, 99]}
+WARNING = (
+    "warning: today.json: destination 3 (recirculation) has 2 chutes, more than its volume bound U = 1 "
+    "(delta 1.5); evaluated as it is"
+)
+
+
+@pytest.fixture
+def hall(tmp_path: Path) -> Path:
+    work = tmp_path / "hall"
+    shutil.copytree(DATA, work)
+    (work / "today.json").write_text(json.dumps(TODAY))
+    return work
+
+
+def _tmo(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "tmo", *args, "--problem", "problem.json"],
+        cwd=cwd, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+
+
+def _warnings(out: subprocess.CompletedProcess[str]) -> list[str]:
+    return [line for line in out.stderr.splitlines() if line.startswith("warning: ")]
+
+
+def test_evaluate_warns_and_simulates_today_as_it_is(hall: Path) -> None:
+    out = _tmo(hall, "evaluate", "today.json", "--sims", "2", "--json")
+    assert out.returncode == 0, out.stderr
+    [warning] = _warnings(out)
+    assert warning.startswith(WARNING)
+    problem = load_problem(hall / "problem.json")
+    theta = tmo.Mapping.load(hall / "today.json", problem).theta
+    expected = tmo.evaluate_batch(theta[None], problem, n_sims=2, seed=0).throughput[0]
+    assert json.loads(out.stdout)["throughput"]["per_sim"] == pytest.approx(expected.tolist(), abs=1e-12)
+    assert _warnings(_tmo(hall, "evaluate", "current.json", "--sims", "1")) == []
+
+
+def test_compare_and_replay_warn_too(hall: Path) -> None:
+    out = _tmo(hall, "compare", "today.json", "current.json", "--sims", "2")
+    assert out.returncode == 0, out.stderr
+    assert [w[: len(WARNING)] for w in _warnings(out)] == [WARNING]
+    out = _tmo(hall, "replay", "today.json", "--horizon", "20", "--out", "r.html")
+    assert out.returncode == 0, out.stderr
+    assert [w[: len(WARNING)] for w in _warnings(out)] == [WARNING]
+
+
+def test_repair_names_each_chute_it_changed_and_why(hall: Path) -> None:
+    out = _tmo(hall, "repair", "today.json", "--out", "fixed.json")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == "today.json was invalid: 1 of 6 chutes changed (flow repair)"
+    assert lines[1].startswith("  chute ")
+    assert lines[1].endswith(": destination 3 (recirculation) had 2 chutes, more than its volume bound U = 1")
+    out = _tmo(hall, "repair", "today.json", "--out", "fixed.json", "--json")
+    [change] = json.loads(out.stdout)["changes"]
+    assert change["cell"] in (95, 99)
+    assert change["cell"] == change["row"] * 15 + change["col"]
+    assert change["from"] == 3
+    assert (
+        f"chute {change['chute']} (cell {change['cell']}, row {change['row']}, column {change['col']})"
+        in (lines[1])
+    )
+
+
+def test_repair_says_why_a_disabled_chute_changed(hall: Path) -> None:
+    (hall / "off.csv").write_text("cell\n37\n")
+    out = _tmo(hall, "repair", "current.json", "--disabled", "off.csv", "--out", "fixed.json")
+    assert out.returncode == 0, out.stderr
+    assert "  chute 1 (cell 37, row 2, column 7): destination 0 -> no destination (out of service): it is " \
+        "disabled" in out.stdout  # fmt: skip
+
+
+def test_tradeoff_k0_is_today_as_it_is(hall: Path) -> None:
+    out = _tmo(hall, "tradeoff", "--from", "today.json", "--changes", "0,2", "--evals", "30", "--sims", "1",
+               "--rescore-sims", "2", "--out", "runs", "--no-progress", "--json")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert [w[: len(WARNING)] for w in _warnings(out)] == [WARNING]
+    zero, two = json.loads(out.stdout)["points"]
+    assert (zero["max_changes"], zero["changed_chutes"], zero["gain"], zero["run_dir"]) == (0, 0, 0.0, None)
+    problem = load_problem(hall / "problem.json")
+    theta = tmo.Mapping.load(hall / "today.json", problem).theta
+    tp = tmo.evaluate_batch(theta[None], problem, n_sims=2, seed=987_654_321).throughput[0]
+    assert zero["throughput"] == pytest.approx(float(np.mean(tp)), abs=1e-12)
+    assert 1 <= two["changed_chutes"] <= 2

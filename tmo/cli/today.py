@@ -1,0 +1,114 @@
+"""Today's mapping as the command line reports it: chute names, volume-bound warnings, repair reasons.
+
+A mapping from a real floor often breaks tmo's volume bounds (two recirculation chutes where the bound allows
+one): ``evaluate``, ``compare`` and ``replay`` simulate it as it is and warn, one line per destination over
+its bound; ``repair`` names every chute it changed and the violation that forced the change. A chute is named
+by its index (its position in a mapping) and its cell (id, row and column): either way of counting finds it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import click
+import numpy as np
+import numpy.typing as npt
+
+from tmo._core import Floor, Problem
+from tmo.mapping import DEFAULT_DELTA, Mapping, Violation, violations
+
+__all__ = ["chute_name", "repair_changes", "warn_over_bounds"]
+
+
+def chute_name(floor: Floor, index: int) -> str:
+    """``chute I (cell C, row R, column K)``: a chute by its index and its cell."""
+    cell = int(floor.chutes[index])
+    row, col = floor.coords(cell)
+    return f"chute {index} (cell {cell}, row {row}, column {col})"
+
+
+def _destination(problem: Problem, d: int) -> str:
+    return f"destination {d}{' (recirculation)' if d == problem.n_destinations - 1 else ''}"
+
+
+def over_bounds(
+    theta: Mapping | npt.ArrayLike, problem: Problem, delta: float = DEFAULT_DELTA
+) -> list[Violation]:
+    """The destinations of ``theta`` with more chutes than their volume bound ``U_j`` (at ``delta``)."""
+    return [v for v in violations(theta, problem, delta=delta) if v.kind == "over_bound"]
+
+
+def warn_over_bounds(m: Mapping, what: str, delta: float = DEFAULT_DELTA) -> None:
+    """Warns on stderr, one line per destination of ``m`` over its volume bound; ``m`` is used as it is.
+
+    Args:
+        m: The mapping (valid: every destination has a chute, the chute rules are kept).
+        what: The mapping's name for the message (its file).
+        delta: The slack of the bounds.
+    """
+    for v in over_bounds(m, m.problem, delta):
+        click.echo(
+            f"warning: {what}: {_destination(m.problem, int(v.destination or 0))} has {v.count} chutes, more "
+            f"than its volume bound U = {v.bound} (delta {delta:g}); evaluated as it is (tmo repair changes "
+            "the fewest chutes to keep the bounds)",
+            err=True,
+        )
+
+
+def _reason(problem: Problem, i: int, before: int, after: int, found: list[Violation]) -> str:
+    """Why repair changed chute ``i`` from ``before`` to ``after``: the violation that forced it."""
+    for v in found:
+        if v.chute == i:
+            if v.kind == "out_of_range":
+                return f"its destination {before} is out of range (N = {problem.n_destinations})"
+            if v.kind == "disabled_assigned":
+                return "it is disabled"
+            if v.kind == "pin_moved":
+                return f"it is pinned to destination {v.bound}"
+    for v in found:
+        if v.kind == "over_bound" and v.destination == before:
+            return (
+                f"{_destination(problem, before)} had {v.count} chutes, more than its volume bound "
+                f"U = {v.bound}"
+            )
+    for v in found:
+        if v.kind == "no_chute" and v.destination == after:
+            return f"{_destination(problem, after)} had no chute"
+    return "to keep the volume bounds with the fewest changes"
+
+
+def repair_changes(
+    theta: npt.NDArray[np.int64], fixed: npt.NDArray[np.int64], problem: Problem, delta: float
+) -> list[dict[str, Any]]:
+    """Every chute that a repair changed, with the violation of ``theta`` that forced it.
+
+    Args:
+        theta: ``[M]`` the mapping before the repair (possibly invalid).
+        fixed: ``[M]`` the repaired mapping.
+        problem: The problem.
+        delta: The slack of the volume bounds the repair kept.
+
+    Returns:
+        One row per changed chute, by index: ``chute``, ``cell``, ``row``, ``col``, ``from``, ``to`` and
+        ``reason`` (text).
+    """
+    found = violations(theta, problem, delta=delta)
+    fl = problem.floor
+    rows = []
+    for i in np.flatnonzero(np.asarray(fixed) != np.asarray(theta)):
+        index = int(i)
+        cell = int(fl.chutes[index])
+        row, col = fl.coords(cell)
+        before, after = int(theta[index]), int(fixed[index])
+        rows.append(
+            {
+                "chute": index,
+                "cell": cell,
+                "row": row,
+                "col": col,
+                "from": before,
+                "to": after,
+                "reason": _reason(problem, index, before, after, found),
+            }
+        )
+    return rows
