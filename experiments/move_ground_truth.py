@@ -230,15 +230,16 @@ def compatible(problem: tmo.Problem, theta: IntArray, ranked: list[State], k: in
 
 
 def rescore(problem: tmo.Problem, theta: IntArray, state: State, args: argparse.Namespace) -> None:
-    """The best moves alone and the best 5 and 10 compatible ones together, on fresh streams."""
+    """On fresh streams: the best moves and the top 5 alone, then the best 5 and 10 compatible together."""
     ranked = effects(state)
     fresh = state.setdefault("fresh", {"candidates": {}})
     if "parent" not in fresh:
         res = simulate(problem, theta, args.rescore_sims, args.fresh_seed, args.threads)
         fresh["parent"] = np.asarray(res.throughput)[0].tolist()
         save(state, args.out)
-    wanted = {f"single:{r['key']}": [r] for r in ranked[: args.singles]}
-    wanted |= {f"top{k}": compatible(problem, theta, ranked, k) for k in COMBOS}
+    combos = {f"top{k}": compatible(problem, theta, ranked, k) for k in COMBOS}
+    alone = ranked[: args.singles] + [m for m in combos["top5"] if m not in ranked[: args.singles]]
+    wanted = {f"single:{r['key']}": [r] for r in alone} | combos
     for name, group in wanted.items():
         keys = [m["key"] for m in group]
         if fresh["candidates"].get(name, {}).get("moves") == keys:
@@ -354,6 +355,28 @@ def design(sigma: float, beta2: float, mean_effect: float, targets: dict[str, fl
     return out
 
 
+def design_fixed_k(sigma: float, mean_effect: float, targets: dict[str, float]) -> list[State]:
+    """Factorial screening of K given moves: the children a least-squares fit needs, against one at a time.
+
+    The children (one simulation each) for 80% power at z > 2 on every move's effect, ``n = sigma^2 z^2 /
+    (p (1-p) delta^2) + K + 1``; one move at a time, each child simulated until its mean has standard error
+    ``delta / z`` against a parent measured with many simulations (no gain from common streams): ``K sigma^2
+    z^2 / delta^2`` simulations.
+    """
+    z, out = 2.0 + 0.8416, []
+    for name, delta in targets.items():
+        if not name.startswith(("best, fresh", "mean of the fresh")):
+            continue
+        one = int(np.ceil(sigma**2 * z**2 / delta**2))
+        for k in (10, 20, 50, 100):
+            for p in (0.1, 0.2, 0.5):
+                n = int(np.ceil(sigma**2 * z**2 / (p * (1 - p) * delta**2) + k + 1))
+                row: State = {"target": name, "delta": delta, "K": k, "p": p, "children": n}
+                row |= {"moves_per_child": k * p, "child_mean_shift": k * p * mean_effect}
+                out.append(row | {"one_at_a_time_sims": k * one})
+    return out
+
+
 def summarise(problem: tmo.Problem, theta: IntArray, prior: Prior, state: State) -> None:
     """Recomputes ``state["summary"]`` from the measured moves and re-scores."""
     rows = effects(state)
@@ -370,12 +393,18 @@ def summarise(problem: tmo.Problem, theta: IntArray, prior: Prior, state: State)
     best_fresh = [r for r in summary["fresh"] if r["name"] == f"single:{rows[0]['key']}"]
     if best_fresh:
         targets["best, fresh re-score"] = best_fresh[0]["effect"]
+    singles = [r["effect"] for r in summary["fresh"] if r["name"].startswith("single:")]
+    if singles:
+        targets["mean of the fresh singles"] = float(np.mean(singles))
     top5 = [r for r in summary["fresh"] if r["name"] == "top5"]
     if top5:
         targets["top-5 combined, fresh, per move"] = top5[0]["effect"] / top5[0]["moves"]
-    targets["setup 1's best estimate"] = SETUP1_BEST
+    if rows[0]["effect"] <= 0:
+        targets["setup 1's best estimate"] = SETUP1_BEST
     beta2 = max(0.0, summary["all"]["mean_square_true_effect"])
-    summary["design"] = design(summary["parent_sd"], beta2, summary["all"]["mean_effect"], targets)
+    sigma, shift = summary["parent_sd"], summary["all"]["mean_effect"]
+    summary["design"] = design(sigma, beta2, shift, targets)
+    summary["design_fixed_k"] = design_fixed_k(sigma, shift, targets)
     state["summary"] = summary
 
 
@@ -454,7 +483,17 @@ def markdown(state: State) -> str:
         rows[-1] += [f"{r['moves_per_child']:.1f}", f"{r['child_mean_shift']:+.3f}"]
     header = ["p", "target", "delta", "K (z=2, ideal)", "K (80%, ideal)", "K (80%, least squares)"]
     header += ["K (80%, diff. of means)", "moves per child (least sq.)", "child mean shift"]
-    return "\n".join(lines + table(header, rows))
+    lines += [*table(header, rows), ""]
+    rows = []
+    for r in s.get("design_fixed_k", []):
+        rows.append([r["target"], f"{r['delta']:+.4f}", str(r["K"]), str(r["p"]), str(r["children"])])
+        rows[-1] += [
+            f"{r['moves_per_child']:.0f}",
+            f"{r['child_mean_shift']:+.3f}",
+            str(r["one_at_a_time_sims"]),
+        ]
+    header = ["target", "delta", "K", "p", "children (least squares, 80%)", "moves per child"]
+    return "\n".join(lines + table([*header, "child mean shift", "one at a time: simulations"], rows))
 
 
 def main(argv: list[str] | None = None) -> int:
