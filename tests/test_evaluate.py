@@ -156,3 +156,34 @@ def test_public_api() -> None:
         assert hasattr(tmo, name), name
     assert isinstance(tmo.__version__, str)
     assert tmo.__version__.count(".") == 2
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"horizon": 61}, "horizon"),
+        ({"n_agents": 31}, "n_agents"),
+        ({"config": tmo.SimConfig(alpha=3.0)}, "config.alpha"),
+        ({"pinned": {0: 1}}, "pinned"),
+        ({"weights": np.arange(1.0, 11.0)}, "weights"),
+    ],
+)
+def test_mappings_of_different_problems_are_refused_naming_the_field(
+    small_problem: tmo.Problem, change: dict[str, object], field: str
+) -> None:
+    first = tmo.mapping.random_valid(small_problem, seed=0)
+    second = tmo.mapping.random_valid(small_problem.replace(**change), seed=1)
+    with pytest.raises(tmo.InputError, match=rf"mapping 1 belongs to another problem .* in {field} \("):
+        tmo.evaluate_batch([first, second], n_sims=1)
+    # given a problem, every mapping is simulated under it: that is asked for, not silent
+    res = tmo.evaluate_batch([first, second], small_problem, n_sims=1)
+    assert res.horizon == small_problem.horizon
+
+
+def test_equal_problems_in_different_objects_are_one_problem(small_problem: tmo.Problem) -> None:
+    a = tmo.mapping.random_valid(small_problem, seed=0)
+    b = tmo.mapping.random_valid(small_problem.replace(horizon=small_problem.horizon), seed=1)
+    assert b.problem is not a.problem
+    together = tmo.evaluate_batch([a, b], n_sims=2, seed=4)
+    alone = tmo.evaluate_batch(np.stack([a.theta, b.theta]), small_problem, n_sims=2, seed=4)
+    np.testing.assert_array_equal(together.pickups, alone.pickups)

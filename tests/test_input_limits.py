@@ -8,6 +8,8 @@ allocation, or quietly repeat random streams; and a hypothesis test drives the c
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import tmo
+from tmo.evaluate import memory_budget, recorded_bytes
+from tmo.viz.trace import trace, trace_bytes
 
 
 @pytest.fixture(scope="module")
@@ -173,3 +177,84 @@ def test_arbitrary_generator_arguments_give_floors_or_tmo_errors(
         return
     assert floor.rows == rows
     assert floor.cols == cols
+
+
+# --- memory sized up front on the Python side ---------------------------------------------------------------
+
+
+def test_recorded_bytes_are_what_the_arrays_hold(problem: tmo.Problem, theta: np.ndarray) -> None:
+    res = tmo.evaluate_batch(
+        np.repeat(theta, 2, axis=0), problem, n_sims=3, record_visits=True, record_positions=True,
+        record_usage=True,
+    )  # fmt: skip
+    need = recorded_bytes(problem, 6, record_visits=True, record_positions=True, record_usage=True)
+    assert res.visits is not None
+    assert res.positions is not None
+    assert need["visits"] == res.visits.nbytes
+    assert need["positions"] == res.positions.nbytes
+    usage = ("dest_recirculated", "chute_drops", "chute_closed_steps", "chute_noise_excess",
+             "chute_noise_excess_late")  # fmt: skip
+    assert need["usage"] == sum(getattr(res, k).nbytes for k in usage)
+
+
+def test_recorded_visits_past_the_budget_are_refused_before_simulating(
+    problem: tmo.Problem, theta: np.ndarray, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("TMO_MEMORY_BUDGET_MB", "1")
+    cells = problem.floor.rows * problem.floor.cols
+    n_sims = 2**20 // (4 * cells) + 1  # one simulation more than 1 MiB of visits holds
+    tmo.evaluate_batch(theta, problem, n_sims=n_sims - 1, record_visits=True)
+    with pytest.raises(
+        tmo.ConfigError,
+        match=r"recorded visits of this batch would need 2 MiB, more than tmo's budget of 1 MiB; record "
+        rf"fewer mappings \(1\), simulations \({n_sims} each\).*TMO_MEMORY_BUDGET_MB to at least 2",
+    ):
+        tmo.evaluate_batch(theta, problem, n_sims=n_sims, record_visits=True)
+
+
+def test_usage_past_the_budget_is_refused(
+    problem: tmo.Problem, theta: np.ndarray, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("TMO_MEMORY_BUDGET_MB", "1")
+    per_sim = recorded_bytes(problem, 1, record_usage=True)["usage"]
+    with pytest.raises(tmo.ConfigError, match="recorded usage of this batch would need"):
+        tmo.evaluate_batch(theta, problem, n_sims=2**20 // per_sim + 1, record_usage=True)
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "lots", "1.5", ""])
+def test_a_bad_budget_variable_is_a_config_error(
+    problem: tmo.Problem, theta: np.ndarray, monkeypatch: pytest.MonkeyPatch, value: str
+) -> None:
+    monkeypatch.setenv("TMO_MEMORY_BUDGET_MB", value)
+    with pytest.raises(tmo.ConfigError, match="TMO_MEMORY_BUDGET_MB"):
+        memory_budget()
+
+
+def test_a_trace_past_the_budget_is_refused_before_simulating(
+    problem: tmo.Problem, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    mapping = tmo.mapping.random_valid(problem, seed=0)
+    small = trace(mapping, horizon=40)
+    held = small.positions.nbytes + small.carrying.nbytes + small.chute_open.nbytes
+    assert trace_bytes(small.mapping.problem) == held
+    monkeypatch.setenv("TMO_MEMORY_BUDGET_MB", "1")
+    rows = 2**20 // (12 * problem.n_agents + problem.n_chutes)  # the most rows 1 MiB holds
+    trace(mapping, horizon=rows - 1)
+    with pytest.raises(tmo.ConfigError, match=r"a trace of \d+ steps .* would need 2 MiB.*shorter horizon"):
+        trace(mapping, horizon=rows)
+
+
+def test_replay_of_a_horizon_past_the_budget_is_refused(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from click.testing import CliRunner
+
+    from tmo.cli.main import cli
+
+    monkeypatch.delenv("TMO_MEMORY_BUDGET_MB", raising=False)
+    monkeypatch.chdir(tmp_path)
+    out = CliRunner().invoke(cli, ["replay", "--horizon", "3600000", "--out", "never.html"])
+    assert isinstance(out.exception, tmo.ConfigError)
+    assert re.search(r"a trace of 3600000 steps .* would need \d+ MiB, more than tmo's budget of 2048 MiB",
+                     str(out.exception))  # fmt: skip
+    assert not Path("never.html").exists()

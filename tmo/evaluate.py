@@ -1,7 +1,13 @@
-"""Batch evaluation of mappings: many simulations in parallel in the Rust core, results as numpy arrays."""
+"""Batch evaluation of mappings: many simulations in parallel in the Rust core, results as numpy arrays.
+
+What a batch records besides its counts (visits, positions, usage) is sized before anything is simulated and
+refused past tmo's memory budget (:func:`memory_budget`: 2048 MiB, or the environment variable
+``TMO_MEMORY_BUDGET_MB``), the budget the core holds its own allocations to.
+"""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
@@ -15,15 +21,33 @@ from tmo._core import Floor, Problem
 from tmo.errors import ConfigError, InputError, MappingError
 from tmo.mapping import Mapping
 from tmo.parallel import run_chunks
+from tmo.problem import problem_to_dict
 from tmo.problem.objective import Objective
 from tmo.summary import SummaryMixin
 
-__all__ = ["COUNTS", "METRICS", "BatchResult", "check_positions", "evaluate", "evaluate_batch"]
+__all__ = [
+    "COUNTS",
+    "DEFAULT_MEMORY_BUDGET_MB",
+    "MEMORY_BUDGET_VAR",
+    "METRICS",
+    "BatchResult",
+    "check_memory",
+    "check_positions",
+    "evaluate",
+    "evaluate_batch",
+    "memory_budget",
+    "recorded_bytes",
+]
 
 #: Raw per-simulation counts of a :class:`BatchResult` (integer arrays ``[B, n_sims]``).
 COUNTS = ("pickups", "sorted", "recirculated", "closures", "closed_chute_steps")
 #: Derived per-simulation metrics of a :class:`BatchResult` (float arrays ``[B, n_sims]``).
 METRICS = ("throughput", "recirculation_rate", "sorted_per_step", "recirculated_share")
+
+#: tmo's memory budget in MiB when :data:`MEMORY_BUDGET_VAR` is not set (the core's default, 2 GiB).
+DEFAULT_MEMORY_BUDGET_MB = 2048
+#: The environment variable that sets the memory budget: a whole number of MiB, at least 1.
+MEMORY_BUDGET_VAR = "TMO_MEMORY_BUDGET_MB"
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -161,6 +185,101 @@ class BatchResult(SummaryMixin):
         return "\n".join(lines)
 
 
+def memory_budget() -> int:
+    """The memory budget, bytes: :data:`MEMORY_BUDGET_VAR` MiB if set, else :data:`DEFAULT_MEMORY_BUDGET_MB`.
+
+    It is read at every call, as the core reads it, so a process may change it between calls.
+
+    Raises:
+        ConfigError: If the variable is set to something other than a whole number of MiB of at least 1.
+    """
+    raw = os.environ.get(MEMORY_BUDGET_VAR)
+    if raw is None:
+        return DEFAULT_MEMORY_BUDGET_MB << 20
+    text = raw.strip()
+    if not text.isdigit() or len(text) > 12 or int(text) < 1:
+        raise ConfigError(
+            f"invalid environment variable {MEMORY_BUDGET_VAR} = {raw!r}: give a whole number of MiB, at "
+            f"least 1 (unset: {DEFAULT_MEMORY_BUDGET_MB})"
+        )
+    return int(text) << 20
+
+
+def check_memory(what: str, need: int, fix: str) -> None:
+    """Refuses, before anything is allocated, ``what`` if its ``need`` bytes exceed :func:`memory_budget`.
+
+    Args:
+        what: What would be allocated (``"the recorded visits of this batch"``).
+        need: Its size in bytes.
+        fix: How to need less (``"record fewer simulations"``).
+
+    Raises:
+        ConfigError: Naming ``what``, the MiB needed and allowed, ``fix``, and the budget that would allow it.
+    """
+    budget = memory_budget()
+    if need > budget:
+        need_mb = -(-need // 2**20)
+        raise ConfigError(
+            f"{what} would need {need_mb} MiB, more than tmo's budget of {budget >> 20} MiB; {fix}, or raise "
+            f"the budget: set the environment variable {MEMORY_BUDGET_VAR} to at least {need_mb} (MiB)"
+        )
+
+
+def recorded_bytes(
+    problem: Problem,
+    n_simulations: int,
+    *,
+    record_visits: bool = False,
+    record_positions: bool = False,
+    record_usage: bool = False,
+) -> dict[str, int]:
+    """The bytes each array a batch of ``n_simulations`` records will hold (0 for those not recorded).
+
+    Args:
+        problem: The problem simulated (with scenarios, usage is recorded under each and combined).
+        n_simulations: Mappings times simulations per mapping.
+        record_visits: Whether visits are recorded: ``rows * cols`` uint32 per simulation.
+        record_positions: Whether positions are recorded: ``(T + 1) * N_a`` uint32 per simulation.
+        record_usage: Whether usage is recorded: ``N + 2 M`` uint32 and ``2 M`` float64 per simulation, per
+            scenario, and the scenarios' float64 combination.
+
+    Returns:
+        ``{"visits": ..., "positions": ..., "usage": ...}`` in bytes.
+    """
+    floor, m, n = problem.floor, problem.n_chutes, problem.n_destinations
+    usage = 4 * (n + 2 * m) + 16 * m
+    if problem.scenarios:
+        usage = usage * len(problem.scenarios) + 8 * (n + 4 * m)
+    return {
+        "visits": n_simulations * floor.rows * floor.cols * 4 if record_visits else 0,
+        "positions": n_simulations * (problem.horizon + 1) * problem.n_agents * 4 if record_positions else 0,
+        "usage": n_simulations * usage if record_usage else 0,
+    }
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _problem_difference(a: Problem, b: Problem) -> str | None:
+    """The first field (in the problem record's order) where two problems differ, with both values."""
+    if a is b:
+        return None
+    if a.floor != b.floor:
+        return f"floor ({a.floor.name!r}, {b.floor.name!r})"
+    da, db = problem_to_dict(a), problem_to_dict(b)
+    for key in [*da, *(k for k in db if k not in da)]:
+        va, vb = da.get(key), db.get(key)
+        if key == "floor" or va == vb:
+            continue
+        if isinstance(va, dict) and isinstance(vb, dict):
+            sub = next(k for k in [*va, *vb] if va.get(k) != vb.get(k))
+            key, va, vb = f"{key}.{sub}", va.get(sub), vb.get(sub)
+        return f"{key} ({_short(va)}, {_short(vb)})"
+    return None
+
+
 def _as_thetas(
     mappings: Sequence[Mapping] | npt.ArrayLike, problem: Problem | None
 ) -> tuple[IntArray, Problem]:
@@ -173,6 +292,14 @@ def _as_thetas(
                 raise MappingError(
                     f"mapping {i} belongs to floor {m.problem.floor.name}, not {prob.floor.name}"
                 )
+            if problem is None:
+                differs = _problem_difference(prob, m.problem)
+                if differs is not None:
+                    raise InputError(
+                        f"mapping {i} belongs to another problem than mapping 0: they differ in {differs}. A "
+                        "batch is simulated under one problem: evaluate each problem's mappings in a call of "
+                        "their own, or pass problem= to simulate all of them under that one"
+                    )
         return np.stack([m.theta for m in maps]).astype(np.int64), prob
     if problem is None:
         raise InputError("evaluate_batch(array) needs problem=: pass a tmo.Problem, or a list of tmo.Mapping")
@@ -214,9 +341,18 @@ def evaluate_batch(
     any number of threads or workers, and a batch split into chunks with matching ``index_offset`` gives the
     same results.
 
+    A batch is simulated under one problem. A list of :class:`tmo.Mapping` without ``problem`` is simulated
+    under their problem, which must be the same for all (equal robots, horizon, weights, settings, chute rules
+    and scenarios): mappings of different problems are refused, naming the first field that differs, rather
+    than simulated under the first one's. With ``problem`` given, every mapping is simulated under it (their
+    own problems must share its floor).
+
+    What is recorded besides the counts is sized first (:func:`recorded_bytes`) and refused past
+    :func:`memory_budget` before anything is simulated: visits, positions and usage together.
+
     Args:
-        mappings: A list of :class:`tmo.Mapping` (then ``problem`` may be omitted) or an integer array
-            ``[B, M]`` (or ``[M]`` for one mapping) of destinations.
+        mappings: A list of :class:`tmo.Mapping` of one problem (then ``problem`` may be omitted) or an
+            integer array ``[B, M]`` (or ``[M]`` for one mapping) of destinations.
         problem: The problem; required for arrays.
         n_sims: Simulations per mapping (the study's N_e = 5).
         seed: Master seed.
@@ -241,12 +377,28 @@ def evaluate_batch(
 
     Raises:
         MappingError: If a mapping is invalid (the message names the first invalid one).
+        InputError: If the mappings of a list belong to different problems and ``problem`` is not given.
         ConfigError: If ``n_sims``, ``n_threads`` or ``chunk_size`` is not positive, ``objective`` is unknown,
-            or visits or positions are asked of a problem with scenarios.
+            visits or positions are asked of a problem with scenarios, or what would be recorded exceeds
+            the memory budget (the message gives the MiB needed and allowed).
         ClusterError: If the executor cannot run the chunks (see :func:`tmo.parallel.run_chunks`).
     """
     thetas, prob = _as_thetas(mappings, problem)
     _check_options(n_sims, n_threads, seed, index_offset)
+    if prob.scenarios and (record_visits or record_positions):
+        raise ConfigError(
+            "visits and positions are recorded for one volume profile at a time; evaluate "
+            "problem.scenario_problem(k) for scenario k"
+        )
+    sims = thetas.shape[0] * n_sims
+    need = recorded_bytes(
+        prob, sims, record_visits=record_visits, record_positions=record_positions, record_usage=record_usage
+    )
+    check_memory(
+        f"the recorded {' and '.join(k for k, v in need.items() if v)} of this batch",
+        sum(need.values()),
+        f"record fewer mappings ({thetas.shape[0]}), simulations ({n_sims} each), robots or steps",
+    )
     flags = {
         "record_visits": record_visits,
         "record_positions": record_positions,
@@ -277,11 +429,6 @@ def evaluate_batch(
     if not prob.scenarios:
         return simulate(prob)
     combine = objective if isinstance(objective, Objective) else Objective.parse(objective)
-    if record_visits or record_positions:
-        raise ConfigError(
-            "visits and positions are recorded for one volume profile at a time; evaluate "
-            "problem.scenario_problem(k) for scenario k"
-        )
     parts = tuple(simulate(prob.scenario_problem(k)) for k in range(len(prob.scenarios)))
     return _combine_scenarios(prob, combine, parts)
 

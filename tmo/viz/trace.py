@@ -22,9 +22,11 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo import _core
+from tmo._core import Problem
+from tmo.evaluate import check_memory
 from tmo.mapping import Mapping
 
-__all__ = ["Trace", "trace"]
+__all__ = ["Trace", "trace", "trace_bytes"]
 
 IntArray = npt.NDArray[np.int64]
 
@@ -91,6 +93,15 @@ class Trace:
         return np.divide(done, steps, out=np.zeros_like(done), where=steps > 0)
 
 
+def trace_bytes(problem: Problem) -> int:
+    """The bytes a trace of ``problem`` holds in its rows, computed before anything is simulated.
+
+    Per row: every robot's position (uint32) and carried destination (int64), and every chute's state (bool).
+    The tasks (six int64 each, far fewer than robots times steps) are not counted.
+    """
+    return (problem.horizon + 1) * (12 * problem.n_agents + problem.n_chutes)
+
+
 def trace(mapping: Mapping, *, horizon: int | None = None, seed: int = 0) -> Trace:
     """Simulates a mapping once and records its :class:`Trace`.
 
@@ -103,10 +114,18 @@ def trace(mapping: Mapping, *, horizon: int | None = None, seed: int = 0) -> Tra
         The trace.
 
     Raises:
-        ConfigError: If ``(T + 1) x max(N_a, M)`` is too large to keep.
+        ConfigError: If the trace's rows would exceed tmo's memory budget
+            (:func:`tmo.evaluate.memory_budget`; refused before anything is simulated, with the MiB needed and
+            allowed), or ``(T + 1) x max(N_a, M)`` is too large to keep.
     """
     if horizon is not None:
         mapping = Mapping(mapping.theta, mapping.problem.replace(horizon=horizon))
+    problem = mapping.problem
+    check_memory(
+        f"a trace of {problem.horizon} steps of {problem.n_agents} robots and {problem.n_chutes} chutes",
+        trace_bytes(problem),
+        "trace a shorter horizon (--horizon)",
+    )
     raw = _core.trace_simulation(mapping.problem, np.asarray(mapping.theta, dtype=np.int64), seed=seed)
     counts = {k: int(raw[k]) for k in ("pickups", "sorted", "recirculated", "closures", "closed_chute_steps")}
     return Trace(
