@@ -258,3 +258,19 @@ def test_replay_of_a_horizon_past_the_budget_is_refused(
     assert re.search(r"a trace of 3600000 steps .* would need \d+ MiB, more than tmo's budget of 2048 MiB",
                      str(out.exception))  # fmt: skip
     assert not Path("never.html").exists()
+
+
+@pytest.mark.parametrize("n", [True, False, -1, 1.0, "7"])
+def test_seven_two_one_refuses_what_is_not_a_count(n: object) -> None:
+    with pytest.raises(tmo.ConfigError, match="n_destinations"):
+        tmo.seven_two_one(n)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("n", [10**9, 2**36, 2**70])
+def test_seven_two_one_past_the_budget_is_refused(n: int) -> None:
+    with pytest.raises(tmo.ConfigError, match=r"7:2:1 weights of \d+ entries would need \d+ MiB"):
+        tmo.seven_two_one(n)
+
+
+def test_seven_two_one_takes_numpy_integers() -> None:
+    np.testing.assert_array_equal(tmo.seven_two_one(np.int64(12)), tmo.seven_two_one(12))
