@@ -14,6 +14,7 @@ import pytest
 import tmo
 from tests.helpers import REPO
 from tmo.problem import load_problem
+from tmo.problem.files import read_disabled, read_pinned
 
 DATA = REPO / "docs" / "data" / "walkthrough"
 #: Two recirculation chutes (cells 95 and 99) where destination 3's bound allows one.
@@ -102,3 +103,35 @@ def test_tradeoff_k0_is_today_as_it_is(hall: Path) -> None:
     tp = tmo.evaluate_batch(theta[None], problem, n_sims=2, seed=987_654_321).throughput[0]
     assert zero["throughput"] == pytest.approx(float(np.mean(tp)), abs=1e-12)
     assert 1 <= two["changed_chutes"] <= 2
+
+
+@pytest.mark.parametrize(
+    "text", ["cell\n95\n", "chute\n3\n", "row,column\n6,5\n"], ids=["cell", "chute", "row-column"]
+)
+def test_a_disabled_chute_is_named_by_index_and_cell(hall: Path, text: str) -> None:
+    (hall / "off.csv").write_text(text)
+    out = _tmo(hall, "evaluate", "current.json", "--disabled", "off.csv", "--sims", "1")
+    assert out.returncode == 2
+    assert out.stderr.strip() == (
+        "error: current.json breaks the chute rules: chute 3 (cell 95, row 6, column 5) is disabled but has "
+        "destination 1; tmo repair current.json --out FILE (with the same --disabled and --pinned) changes "
+        "the fewest chutes to keep them"
+    )
+
+
+def test_chute_lists_take_rows_and_columns(hall: Path) -> None:
+    floor = tmo.load_floor(hall / "hall.map")
+    (hall / "pins.csv").write_text("row,column,destination\n2,9,3\n6,5,0\n")
+    assert read_pinned(hall / "pins.csv", floor) == {2: 3, 3: 0}
+    (hall / "off.csv").write_text("row,column\n6,9\n2,5\n")
+    assert read_disabled(hall / "off.csv", floor) == [5, 0]
+    (hall / "bad.csv").write_text("row,column\n6,6\n")
+    with pytest.raises(tmo.ConfigError, match="row 2: row 6, column 6 is not a chute of floor hall"):
+        read_disabled(hall / "bad.csv", floor)
+    (hall / "twice.csv").write_text("row,column,destination\n6,9,1\n6,9,2\n")
+    with pytest.raises(tmo.ConfigError, match=r"chute 5 \(cell 99, row 6, column 9\) is pinned twice"):
+        read_pinned(hall / "twice.csv", floor)
+    out = _tmo(hall, "repair", "current.json", "--pinned", "pins.csv", "--out", "fixed.json", "--json")
+    assert out.returncode == 0, out.stderr
+    theta = json.loads(out.stdout)["theta"]
+    assert (theta[2], theta[3]) == (3, 0)

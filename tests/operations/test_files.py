@@ -66,7 +66,8 @@ def test_disabled_errors_name_the_file_and_row(tmp_path: Path, text: str, messag
 def test_disabled_chute_listed_twice_is_refused(tmp_path: Path) -> None:
     # by index, and as the same chute under its cell id
     for text in ("chute\n4\n4\n", f"cell\n{CELLS[4]}\n{CELLS[4]}\n"):
-        with pytest.raises(tmo.ConfigError, match="row 3: chute 4 is listed twice"):
+        name = rf"chute 4 \(cell {CELLS[4]}, row \d+, column \d+\)"
+        with pytest.raises(tmo.ConfigError, match=f"row 3: {name} is listed twice"):
             read_disabled(write(tmp_path, text), FLOOR)
 
 
@@ -105,7 +106,7 @@ def test_pinned_by_chute_and_by_cell(tmp_path: Path) -> None:
         ("chute,destination\n99,0\n", "row 2: chute 99 does not exist"),
         ("cell,destination\n1,0\n", "row 2: cell 1 is not a chute of floor sortation_small"),
         ("chute,destination\n1,a\n", "row 2: 'a' is not an integer"),
-        ("chute,destination\n1,0\n2,1\n1,1\n", "row 4: chute 1 is pinned twice"),
+        ("chute,destination\n1,0\n2,1\n1,1\n", "row 4: chute 1 (cell 98, row 4, column 6) is pinned twice"),
     ],
 )
 def test_pinned_errors_name_the_file_and_row(tmp_path: Path, text: str, message: str) -> None:
@@ -115,7 +116,7 @@ def test_pinned_errors_name_the_file_and_row(tmp_path: Path, text: str, message:
 def test_pinned_twice_by_index_and_by_cell(tmp_path: Path) -> None:
     # the same chute as a cell id and again: still the same chute
     path = write(tmp_path, f"cell,destination\n{CELLS[6]},0\n{CELLS[6]},1\n")
-    with pytest.raises(tmo.ConfigError, match="row 3: chute 6 is pinned twice"):
+    with pytest.raises(tmo.ConfigError, match=rf"row 3: chute 6 \(cell {CELLS[6]}, row \d+, column \d+\) is"):
         read_pinned(path, FLOOR)
 
 

@@ -191,12 +191,13 @@ def problem_options(f: F) -> F:
         _file_option(
             "--disabled",
             _EXTRA_KEYS["disabled"],
-            "Chutes out of service, a CSV 'chute' or 'cell' (docs/formats.md): never used.",
+            "Chutes out of service, a CSV 'chute', 'cell' or 'row,column' (docs/formats.md): never used.",
         ),
         _file_option(
             "--pinned",
             _EXTRA_KEYS["pinned"],
-            "Chutes whose destination may not change, a CSV 'chute,destination' or 'cell,destination'.",
+            "Chutes whose destination may not change, a CSV 'chute,destination', 'cell,destination' or "
+            "'row,column,destination'.",
         ),
         _file_option(
             "--scenarios",

@@ -16,10 +16,9 @@ from tmo.cli.common import (
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
-from tmo.cli.today import warn_over_bounds
+from tmo.cli.today import load_mapping, warn_over_bounds
 from tmo.compare import compare as compare_mappings
 from tmo.extras import require
-from tmo.mapping import Mapping
 
 
 @click.command()
@@ -66,7 +65,7 @@ def compare(
     if plot is not None:
         require_plots("tmo compare --plot")
     problem = choice.build()
-    loaded = [Mapping.load(p, problem) for p in mappings]
+    loaded = [load_mapping(p, problem) for p in mappings]
     for path, m in zip(mappings, loaded, strict=True):
         warn_over_bounds(m, str(path))
     result = compare_mappings(loaded, problem, n_sims=sims, seed=seed, n_threads=threads, objective=objective)

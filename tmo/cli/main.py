@@ -39,7 +39,7 @@ from tmo.cli.jsonout import emit, evaluation, json_option, problem_fields
 from tmo.cli.optimize import optimize, plot
 from tmo.cli.replay import replay
 from tmo.cli.study import study
-from tmo.cli.today import chute_name, repair_changes, warn_over_bounds
+from tmo.cli.today import chute_name, load_mapping, repair_changes, warn_over_bounds
 from tmo.cli.tradeoff import tradeoff
 from tmo.extras import require
 from tmo.floors import bundled_floors, chute_table, floor_counts, write_maps
@@ -193,7 +193,7 @@ def evaluate(
     """
     problem = choice.build()
     objective = checked_objective(problem, objective) or "mean"
-    m = Mapping.load(mapping, problem) if mapping is not None else random_valid(problem, seed=seed)
+    m = load_mapping(mapping, problem) if mapping is not None else random_valid(problem, seed=seed)
     what = str(mapping) if mapping is not None else f"a random valid mapping (seed {seed})"
     warn_over_bounds(m, what)
     if not as_json:

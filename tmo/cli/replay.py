@@ -7,9 +7,9 @@ from pathlib import Path
 import click
 
 from tmo.cli.common import ProblemChoice, problem_options, seed_option
-from tmo.cli.today import warn_over_bounds
+from tmo.cli.today import load_mapping, warn_over_bounds
 from tmo.extras import require_all
-from tmo.mapping import Mapping, min_dist
+from tmo.mapping import min_dist
 
 
 @click.command()
@@ -66,7 +66,7 @@ def replay(
     if gif:
         require_all(("matplotlib", "PIL"), "tmo replay --gif")
     problem = choice.build()
-    m = Mapping.load(mapping, problem) if mapping is not None else min_dist(problem)
+    m = load_mapping(mapping, problem) if mapping is not None else min_dist(problem)
     warn_over_bounds(m, str(mapping) if mapping is not None else "the min-dist mapping")
     tr = trace(m, seed=seed)
     if gif:

@@ -8,23 +8,52 @@ by its index (its position in a mapping) and its cell (id, row and column): eith
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import click
 import numpy as np
 import numpy.typing as npt
 
-from tmo._core import Floor, Problem
+from tmo._core import Problem
+from tmo.errors import MappingError
 from tmo.mapping import DEFAULT_DELTA, Mapping, Violation, violations
+from tmo.problem.files import chute_name
 
-__all__ = ["chute_name", "repair_changes", "warn_over_bounds"]
+__all__ = ["chute_name", "load_mapping", "repair_changes", "warn_over_bounds"]
 
 
-def chute_name(floor: Floor, index: int) -> str:
-    """``chute I (cell C, row R, column K)``: a chute by its index and its cell."""
-    cell = int(floor.chutes[index])
-    row, col = floor.coords(cell)
-    return f"chute {index} (cell {cell}, row {row}, column {col})"
+def load_mapping(path: Path, problem: Problem) -> Mapping:
+    """:meth:`Mapping.load`, with the chutes named by index and cell when the mapping breaks the chute rules.
+
+    Raises:
+        MappingError: If the file is not a valid mapping of ``problem``; for a disabled chute with a
+            destination or a pin not kept, the message names each such chute and the fix.
+    """
+    try:
+        return Mapping.load(path, problem)
+    except MappingError as first:
+        if not (problem.disabled or problem.pinned):
+            raise
+        try:
+            theta = Mapping.load(path, problem.replace(disabled=[], pinned={})).theta
+        except MappingError:
+            raise first from None
+        fl = problem.floor
+        broken = [
+            f"{chute_name(fl, int(v.chute or 0))} is "
+            + ("disabled" if v.kind == "disabled_assigned" else f"pinned to {v.bound}")
+            + f" but has destination {v.destination}"
+            for v in violations(theta, problem)
+            if v.kind in ("disabled_assigned", "pin_moved")
+        ]
+        if not broken:
+            raise
+        more = f" ... ({len(broken) - 5} more)" if len(broken) > 5 else ""
+        raise MappingError(
+            f"{path} breaks the chute rules: {'; '.join(broken[:5])}{more}; tmo repair {path} --out FILE "
+            "(with the same --disabled and --pinned) changes the fewest chutes to keep them"
+        ) from None
 
 
 def _destination(problem: Problem, d: int) -> str:

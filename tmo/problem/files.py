@@ -1,11 +1,16 @@
 """A problem's CSV files: destination volumes, disabled chutes, pinned chutes and volume scenarios.
 
 - **Volumes**: a header ``destination,volume``, then one row per destination ``0 .. N-1`` (any scale).
-- **Disabled chutes**: a header ``chute`` (chute indices) or ``cell`` (the chutes' cell ids), then one a row.
-- **Pinned chutes**: a header ``chute,destination`` or ``cell,destination``, then one pin a row.
+- **Disabled chutes**: a header ``chute`` (chute indices), ``cell`` (the chutes' cell ids, ``row * columns +
+  column``) or ``row,column``, then one chute a row.
+- **Pinned chutes**: a header ``chute,destination``, ``cell,destination`` or ``row,column,destination``, then
+  one pin a row.
 - **Volume scenarios**: a header ``destination,<name>,<name>,...``; an optional row
   ``probability,<p>,<p>,...`` (any positive scale; default equal); then one row per destination
   ``0 .. N-1`` with its volume in each scenario (any scale: each column is normalised).
+
+``tmo floors --show FLOOR --chutes`` lists every chute's index, cell id, row and column; messages name a chute
+by both its index and its cell.
 
 Every file is read by :func:`tmo.textfile.read_csv` (UTF-8, a byte-order mark accepted, blank rows skipped);
 every error names the file and the row (``docs/formats.md``, section 7).
@@ -22,7 +27,7 @@ from tmo._core import Floor
 from tmo.errors import ConfigError
 from tmo.textfile import read_csv
 
-__all__ = ["Scenario", "read_disabled", "read_pinned", "read_scenarios", "read_volumes"]
+__all__ = ["Scenario", "chute_name", "read_disabled", "read_pinned", "read_scenarios", "read_volumes"]
 
 #: A volume scenario: its name, probability and volumes ``[N]``.
 Scenario = tuple[str, float, list[float]]
@@ -95,18 +100,54 @@ def read_volumes(path: str | PathLike[str], n_destinations: int | None = None) -
     return [volumes[d] for d in range(len(volumes))]
 
 
-def _chute(kind: str, value: int, floor: Floor, where: str) -> int:
-    """A chute index from a chute index or a cell id."""
-    if kind == "chute":
+#: The ways a file may name a chute: its header's first columns.
+_CHUTE_KEYS = (["chute"], ["cell"], ["row", "column"])
+
+
+def chute_name(floor: Floor, index: int) -> str:
+    """``chute I (cell C, row R, column K)``: a chute by its index and its cell."""
+    cell = int(floor.chutes[index])
+    row, col = floor.coords(cell)
+    return f"chute {index} (cell {cell}, row {row}, column {col})"
+
+
+def _chute_key(header: list[str], rest: list[str]) -> list[str] | None:
+    """The chute columns of ``header`` if it is one of :data:`_CHUTE_KEYS` followed by ``rest``."""
+    for key in _CHUTE_KEYS:
+        if header == [*key, *rest]:
+            return key
+    return None
+
+
+def _chute(key: list[str], values: list[str], floor: Floor, where: str) -> int:
+    """A chute index from a chute index, a cell id or a row and column."""
+    numbers = [_int(v, where) for v in values]
+    if key == ["chute"]:
+        value = numbers[0]
         if not 0 <= value < floor.n_chutes:
             top = floor.n_chutes - 1
             raise ConfigError(
-                f"{where}: chute {value} does not exist (floor {floor.name} has chutes 0 to {top})"
+                f"{where}: chute {value} does not exist (floor {floor.name} has chutes 0 to {top}): a "
+                "header 'cell' takes cell ids"
             )
         return value
-    index = floor.chute_index(value) if 0 <= value < 2**63 else None  # larger: no cell id, and no C long
+    if key == ["cell"]:
+        cell = numbers[0]
+        index = floor.chute_index(cell) if 0 <= cell < floor.rows * floor.cols else None
+        if index is None:
+            raise ConfigError(
+                f"{where}: cell {cell} is not a chute of floor {floor.name} (a header 'chute' takes chute "
+                "indices; tmo floors --show FLOOR --chutes lists both)"
+            )
+        return int(index)
+    row, col = numbers
+    inside = 0 <= row < floor.rows and 0 <= col < floor.cols
+    index = floor.chute_index(row * floor.cols + col) if inside else None
     if index is None:
-        raise ConfigError(f"{where}: cell {value} is not a chute of floor {floor.name}")
+        raise ConfigError(
+            f"{where}: row {row}, column {col} is not a chute of floor {floor.name} ({floor.rows} rows, "
+            f"{floor.cols} columns, counted from 0; tmo floors --show FLOOR --chutes lists the chutes)"
+        )
     return int(index)
 
 
@@ -120,17 +161,21 @@ def read_disabled(path: str | PathLike[str], floor: Floor) -> list[int]:
     """
     path, what = Path(path), "disabled chutes"
     rows = read_csv(path, what)
-    header = [c.lower() for c in rows[0][1]]
-    if header not in (["chute"], ["cell"]):
-        raise ConfigError(f"{what} {path}: the first row must be the header 'chute' or 'cell'")
+    key = _chute_key([c.lower() for c in rows[0][1]], [])
+    if key is None:
+        raise ConfigError(
+            f"{what} {path}: the first row must be the header 'chute' or 'cell' (chute indices or cell ids) "
+            "or 'row,column'"
+        )
     out: list[int] = []
     for line, row in rows[1:]:
         where = f"{what} {path}, row {line}"
-        if len(row) != 1:
-            raise ConfigError(f"{where}: expected one {header[0]}, got {row!r}")
-        chute = _chute(header[0], _int(row[0], where), floor, where)
+        if len(row) != len(key):
+            expected = f"one {key[0]}" if len(key) == 1 else f"'{','.join(key)}'"
+            raise ConfigError(f"{where}: expected {expected}, got {row!r}")
+        chute = _chute(key, row, floor, where)
         if chute in out:
-            raise ConfigError(f"{where}: chute {chute} is listed twice")
+            raise ConfigError(f"{where}: {chute_name(floor, chute)} is listed twice")
         out.append(chute)
     return out
 
@@ -146,20 +191,21 @@ def read_pinned(path: str | PathLike[str], floor: Floor) -> dict[int, int]:
     """
     path, what = Path(path), "pinned chutes"
     rows = read_csv(path, what)
-    header = [c.lower() for c in rows[0][1]]
-    if header not in (["chute", "destination"], ["cell", "destination"]):
+    key = _chute_key([c.lower() for c in rows[0][1]], ["destination"])
+    if key is None:
         raise ConfigError(
-            f"{what} {path}: the first row must be the header 'chute,destination' or 'cell,destination'"
+            f"{what} {path}: the first row must be the header 'chute,destination' or 'cell,destination' or "
+            "'row,column,destination'"
         )
     out: dict[int, int] = {}
     for line, row in rows[1:]:
         where = f"{what} {path}, row {line}"
-        if len(row) != 2:
-            raise ConfigError(f"{where}: expected '{header[0]},destination', got {row!r}")
-        chute = _chute(header[0], _int(row[0], where), floor, where)
+        if len(row) != len(key) + 1:
+            raise ConfigError(f"{where}: expected '{','.join(key)},destination', got {row!r}")
+        chute = _chute(key, row[:-1], floor, where)
         if chute in out:
-            raise ConfigError(f"{where}: chute {chute} is pinned twice")
-        out[chute] = _int(row[1], where)
+            raise ConfigError(f"{where}: {chute_name(floor, chute)} is pinned twice")
+        out[chute] = _int(row[-1], where)
     return out
 
 
