@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -370,3 +371,66 @@ def test_the_base_files_read_back() -> None:
     read_npy(_npy())
     read_run_config(run_config())
     read_checkpoint_meta(_checkpoint_meta())
+
+
+# --- the probes that used to end in a bare built-in error ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        (b"", "not a valid .npy array"),  # was EOFError, which the command line reported as interrupted
+        (b"\x93NUMPY\x01\x00\x20\x00{'descr': '<i8', 'shape': ((((((  \n", "not a valid .npy array"),
+        (b"\x93NUMPY\x01\x00", "not a valid .npy array"),
+    ],
+)
+def test_a_damaged_npy_mapping_is_a_mapping_error(tmp_path: Path, data: bytes, match: str) -> None:
+    (tmp_path / "m.npy").write_bytes(data)
+    with pytest.raises(tmo.MappingError, match=match):
+        tmo.Mapping.load(tmp_path / "m.npy", small_problem())
+
+
+def test_an_npy_larger_than_a_mapping_is_refused_before_it_is_read(tmp_path: Path) -> None:
+    path = tmp_path / "m.npy"
+    with path.open("wb") as f:
+        f.truncate(2**31)
+    with pytest.raises(tmo.MappingError, match=r"more than a \.npy mapping of 40 chutes can have"):
+        tmo.Mapping.load(path, small_problem())
+
+
+@pytest.mark.parametrize("name", ["m.npy", "m.json", "checkpoint.npz"])
+def test_a_fifo_mapping_or_checkpoint_is_refused_before_it_is_opened(tmp_path: Path, name: str) -> None:
+    os.mkfifo(tmp_path / name)
+
+    def read() -> object:
+        if name == "checkpoint.npz":
+            return read_checkpoint(tmp_path / name, kind="ea", identity=run_identity(run_config()))
+        return tmo.Mapping.load(tmp_path / name, small_problem())
+
+    with pytest.raises(tmo.TmoIOError, match="is a FIFO"):
+        read()
+
+
+def test_a_deep_json_mapping_is_a_mapping_error(tmp_path: Path) -> None:
+    (tmp_path / "m.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(tmo.MappingError, match="nests lists or objects more than 32 deep"):
+        tmo.Mapping.load(tmp_path / "m.json", small_problem())
+
+
+def test_a_deep_config_json_is_a_damaged_run_folder(tmp_path: Path) -> None:
+    (tmp_path / "config.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(tmo.TmoIOError, match="is damaged: nests lists or objects more than 32 deep"):
+        RunFolder.open(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"identity": [1]}, "its identity is list, not dict"),
+        ({"state": "x"}, "its state is str, not dict"),
+        ({"schema": True}, "its schema is bool, not int"),
+    ],
+)
+def test_a_checkpoint_meta_of_the_wrong_types_is_damaged(change: dict[str, Any], match: str) -> None:
+    with pytest.raises(tmo.TmoIOError, match=match):
+        read_checkpoint_meta(_checkpoint_meta() | change)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -195,3 +196,75 @@ def test_the_package_example_runs() -> None:
     results = doctest.testmod(tmo.problem)
     assert results.attempted >= 4
     assert results.failed == 0
+
+
+# --- hostile problem files ----------------------------------------------------------------------------------
+
+
+def _problem_file(tmp_path: Path, data: object) -> Path:
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(data) if not isinstance(data, str) else data)
+    return path
+
+
+@pytest.mark.parametrize("where", ["problem", "floor", "volumes", "disabled"])
+def test_a_fifo_is_refused_before_it_is_opened(tmp_path: Path, where: str) -> None:
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)  # opening it to read would wait for a writer forever
+    data = {**SMALL, "n_destinations": 10, "n_agents": 30}
+    if where == "problem":
+        path = fifo
+    else:
+        key = {"floor": "floor", "volumes": "volumes", "disabled": "disabled"}[where]
+        path = _problem_file(tmp_path, data | {key: "fifo"})
+    with pytest.raises(tmo.TmoIOError, match=r"is a FIFO \(named pipe\), not a regular file"):
+        tmo.problem.load_problem(path)
+
+
+def test_a_file_past_the_size_limit_is_refused_before_it_is_read(tmp_path: Path) -> None:
+    path = tmp_path / "huge.json"
+    with path.open("wb") as f:
+        f.truncate(3 * 2**30)  # 3 GB, sparse: reading it whole would exhaust memory
+    with pytest.raises(tmo.ConfigError, match=r"huge.json is larger than \d+ bytes"):
+        tmo.problem.load_problem(path)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("[" * 100_000 + "]" * 100_000, "nests lists or objects more than 32 deep"),
+        ('{"floor": {"bundled": "sortation_small"}, "weights": [NaN]}', "NaN, which is not a JSON number"),
+        ('{"horizon": Infinity}', "Infinity, which is not a JSON number"),
+        ('{"horizon": 1e400}', "1e400, a number too large for a float"),
+        ('{"horizon": ' + "9" * 5000 + "}", "an integer of 5000 digits"),
+    ],
+)
+def test_json_that_python_would_choke_on_is_a_config_error(tmp_path: Path, text: str, match: str) -> None:
+    with pytest.raises(tmo.ConfigError, match=match):
+        tmo.problem.load_problem(_problem_file(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"config": {"alpha": "high"}}, r"config.alpha must be a number, got 'high'"),
+        ({"config": {"chute_capacity": 2.5}}, r"config.chute_capacity must be an integer"),
+        ({"config": {"legacy_weights": 1}}, r"config.legacy_weights must be true or false"),
+        ({"config": {"nope": 1}}, r"config.nope is not a SimConfig field"),
+        ({"floor": {"path": 7}}, "floor path must be a string"),
+        ({"floor": {"bundled": ["x"]}}, "'bundled' must be a floor's name"),
+        ({"scenarios": [{"name": "a", "weights": ["x"] * 10}]}, "scenario 0 needs 'name' and 'weights'"),
+        ({"scenarios": [{"name": "a", "weights": [10**400] * 10}]}, "scenario 0 holds an integer too large"),
+        ({"weights": [10**400] * 10}, "integer too large for a float"),
+    ],
+)
+def test_values_of_the_wrong_type_name_the_field(change: dict[str, object], match: str) -> None:
+    data = problem_to_dict(tmo.Problem(tmo.Floor.small(), 10, 40, 300)) | change
+    with pytest.raises(tmo.ConfigError, match=match):
+        problem_from_dict(data)
+
+
+def test_a_cell_id_past_any_integer_type_is_not_a_chute(tmp_path: Path) -> None:
+    (tmp_path / "off.csv").write_text("cell\n100000000000000000000000\n")
+    with pytest.raises(tmo.ConfigError, match=r"off.csv, row 2: cell 1(0){23} is not a chute"):
+        tmo.problem.read_disabled(tmp_path / "off.csv", tmo.Floor.small())

@@ -289,7 +289,13 @@ def load_npy(path: str | Path, n_chutes: int) -> npt.NDArray[Any]:
             f"({limit}); is it the right file?"
         )
     try:
-        return np.asarray(np.load(path, allow_pickle=False))
+        with path.open("rb") as f:  # numpy leaves a file it opened open when the header is damaged
+            loaded = np.load(f, allow_pickle=False)
+            if not isinstance(loaded, np.ndarray):
+                raise MappingError(f"mapping {path} is an .npz archive, not a .npy array; save one array")
+            return loaded
+    except MappingError:
+        raise
     except OSError as e:
         raise TmoIOError(f"cannot read mapping {path}: {e}") from e
     except Exception as e:  # numpy's header parser raises many kinds on a damaged header

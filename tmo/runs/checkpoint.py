@@ -212,10 +212,12 @@ def _members(path: Path) -> dict[str, npt.NDArray[Any]] | None:
             "damaged or not a tmo checkpoint"
         )
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            if not hasattr(npz, "files"):
+        with path.open("rb") as f:  # numpy leaves a file it opened open when the archive is damaged
+            loaded = np.load(f, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):
                 raise TmoIOError(f"{path} is not a tmo checkpoint (a .npy array, not an .npz archive)")
-            return {name: np.asarray(npz[name]) for name in npz.files}
+            with loaded as npz:
+                return {name: np.asarray(npz[name]) for name in npz.files}
     except FileNotFoundError:
         return None
     except TmoIOError:
