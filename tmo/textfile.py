@@ -152,25 +152,25 @@ def json_depth(value: object, limit: int = MAX_JSON_DEPTH) -> int:
     return deepest
 
 
-class _Refused(ConfigError):
+class _RefusedValueError(ConfigError):
     """A value the JSON parser's hooks refuse (re-raised with the file's name by :func:`parse_json`)."""
 
 
 def _refuse_constant(name: str) -> float:
-    raise _Refused(f"{name}, which is not a JSON number")
+    raise _RefusedValueError(f"{name}, which is not a JSON number")
 
 
 def _bounded_int(text: str) -> int:
     digits = len(text.lstrip("-"))
     if digits > MAX_INT_DIGITS:
-        raise _Refused(f"an integer of {digits} digits (at most {MAX_INT_DIGITS})")
+        raise _RefusedValueError(f"an integer of {digits} digits (at most {MAX_INT_DIGITS})")
     return int(text)
 
 
 def _finite_float(text: str) -> float:
     x = float(text)
     if not math.isfinite(x):
-        raise _Refused(f"{text}, a number too large for a float")
+        raise _RefusedValueError(f"{text}, a number too large for a float")
     return x
 
 
@@ -202,7 +202,7 @@ def parse_json(text: str, what: str, path: str | PathLike[str], *, damaged: str 
     except RecursionError:
         problem = f"nests lists or objects more than {MAX_JSON_DEPTH} deep"
         raise _bad(what, where, problem, "is it the right file?", damaged) from None
-    except _Refused as e:
+    except _RefusedValueError as e:
         raise _bad(what, where, f"holds {e}", "give finite numbers of a sensible size", damaged) from None
     if json_depth(data) > MAX_JSON_DEPTH:
         problem = f"nests lists or objects more than {MAX_JSON_DEPTH} deep"
