@@ -20,7 +20,7 @@ def _commands() -> list[list[str]]:
 
 def test_the_page_shows_commands() -> None:
     names = [c[0] for c in _commands()]
-    assert names == ["evaluate", "optimize", "evaluate", "replay"]
+    assert names == ["evaluate", "repair", "optimize", "compare", "replay"]
 
 
 def test_every_command_of_the_page_runs(tmp_path: Path) -> None:
@@ -32,7 +32,22 @@ def test_every_command_of_the_page_runs(tmp_path: Path) -> None:
         )
         assert out.returncode == 0, (args, out.stderr)
     assert (work / "runs" / "hall" / "best.json").is_file()
+    assert (work / "repaired.json").is_file()
     page = (work / "replay.html").read_text()
     assert page.startswith("<!DOCTYPE html>") or "<html" in page[:200]
     assert "http://" not in page
     assert "https://" not in page
+
+
+def test_todays_mapping_of_the_page_is_outside_the_bounds_and_warned(tmp_path: Path) -> None:
+    work = tmp_path / "walkthrough"
+    shutil.copytree(DATA, work)
+    [evaluate] = [c for c in _commands() if c[:2] == ["evaluate", "current.json"]]
+    out = subprocess.run(
+        [sys.executable, "-m", "tmo", *evaluate], cwd=work, capture_output=True, text=True, check=False
+    )
+    assert out.returncode == 0, out.stderr
+    warning = next(line for line in PAGE.read_text().splitlines() if line.startswith("warning: "))
+    assert out.stderr.strip().splitlines() == [warning]
+    shown = next(line for line in PAGE.read_text().splitlines() if line.startswith("mapping 0: "))
+    assert shown in out.stdout

@@ -19,6 +19,8 @@ from tmo.problem.files import read_disabled, read_pinned
 DATA = REPO / "docs" / "data" / "walkthrough"
 #: Two recirculation chutes (cells 95 and 99) where destination 3's bound allows one.
 TODAY = {"0": [35, 37], "1": [39], "2": [97], "3": [95, 99]}
+#: Within the bounds.
+VALID = {"0": [35, 37], "1": [39, 95], "2": [97], "3": [99]}
 WARNING = (
     "warning: today.json: destination 3 (recirculation) has 2 chutes, more than its volume bound U = 1 "
     "(delta 1.5); evaluated as it is"
@@ -30,6 +32,7 @@ def hall(tmp_path: Path) -> Path:
     work = tmp_path / "hall"
     shutil.copytree(DATA, work)
     (work / "today.json").write_text(json.dumps(TODAY))
+    (work / "valid.json").write_text(json.dumps(VALID))
     return work
 
 
@@ -53,11 +56,11 @@ def test_evaluate_warns_and_simulates_today_as_it_is(hall: Path) -> None:
     theta = tmo.Mapping.load(hall / "today.json", problem).theta
     expected = tmo.evaluate_batch(theta[None], problem, n_sims=2, seed=0).throughput[0]
     assert json.loads(out.stdout)["throughput"]["per_sim"] == pytest.approx(expected.tolist(), abs=1e-12)
-    assert _warnings(_tmo(hall, "evaluate", "current.json", "--sims", "1")) == []
+    assert _warnings(_tmo(hall, "evaluate", "valid.json", "--sims", "1")) == []
 
 
 def test_compare_and_replay_warn_too(hall: Path) -> None:
-    out = _tmo(hall, "compare", "today.json", "current.json", "--sims", "2")
+    out = _tmo(hall, "compare", "today.json", "valid.json", "--sims", "2")
     assert out.returncode == 0, out.stderr
     assert [w[: len(WARNING)] for w in _warnings(out)] == [WARNING]
     out = _tmo(hall, "replay", "today.json", "--horizon", "20", "--out", "r.html")
@@ -85,7 +88,7 @@ def test_repair_names_each_chute_it_changed_and_why(hall: Path) -> None:
 
 def test_repair_says_why_a_disabled_chute_changed(hall: Path) -> None:
     (hall / "off.csv").write_text("cell\n37\n")
-    out = _tmo(hall, "repair", "current.json", "--disabled", "off.csv", "--out", "fixed.json")
+    out = _tmo(hall, "repair", "valid.json", "--disabled", "off.csv", "--out", "fixed.json")
     assert out.returncode == 0, out.stderr
     assert "  chute 1 (cell 37, row 2, column 7): destination 0 -> no destination (out of service): it is " \
         "disabled" in out.stdout  # fmt: skip
@@ -110,11 +113,11 @@ def test_tradeoff_k0_is_today_as_it_is(hall: Path) -> None:
 )
 def test_a_disabled_chute_is_named_by_index_and_cell(hall: Path, text: str) -> None:
     (hall / "off.csv").write_text(text)
-    out = _tmo(hall, "evaluate", "current.json", "--disabled", "off.csv", "--sims", "1")
+    out = _tmo(hall, "evaluate", "valid.json", "--disabled", "off.csv", "--sims", "1")
     assert out.returncode == 2
     assert out.stderr.strip() == (
-        "error: current.json breaks the chute rules: chute 3 (cell 95, row 6, column 5) is disabled but has "
-        "destination 1; tmo repair current.json --out FILE (with the same --disabled and --pinned) changes "
+        "error: valid.json breaks the chute rules: chute 3 (cell 95, row 6, column 5) is disabled but has "
+        "destination 1; tmo repair valid.json --out FILE (with the same --disabled and --pinned) changes "
         "the fewest chutes to keep them"
     )
 
@@ -131,7 +134,7 @@ def test_chute_lists_take_rows_and_columns(hall: Path) -> None:
     (hall / "twice.csv").write_text("row,column,destination\n6,9,1\n6,9,2\n")
     with pytest.raises(tmo.ConfigError, match=r"chute 5 \(cell 99, row 6, column 9\) is pinned twice"):
         read_pinned(hall / "twice.csv", floor)
-    out = _tmo(hall, "repair", "current.json", "--pinned", "pins.csv", "--out", "fixed.json", "--json")
+    out = _tmo(hall, "repair", "valid.json", "--pinned", "pins.csv", "--out", "fixed.json", "--json")
     assert out.returncode == 0, out.stderr
     theta = json.loads(out.stdout)["theta"]
     assert (theta[2], theta[3]) == (3, 0)

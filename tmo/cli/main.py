@@ -195,9 +195,9 @@ def evaluate(
     objective = checked_objective(problem, objective) or "mean"
     m = load_mapping(mapping, problem) if mapping is not None else random_valid(problem, seed=seed)
     what = str(mapping) if mapping is not None else f"a random valid mapping (seed {seed})"
-    warn_over_bounds(m, what)
     if not as_json:
         click.echo(f"{problem!r}\nevaluating {what} with {sims} simulations ...")
+    warn_over_bounds(m, what)
     res, seconds = timed_evaluation(m, sims, seed, threads, check_plan, objective)
     if as_json:
         emit({"problem": problem_fields(problem), "mapping": what} | evaluation(res, seconds))
