@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 import tmo
+import tmo.runs.folder
+import tmo.runs.history
 from tmo.problem import problem_to_dict
 from tmo.runs import FORMAT, HISTORY_COLUMNS, RunFolder, git_revision
 
@@ -126,11 +128,14 @@ def test_checkpoint_round_trip_and_history_csv(folder: RunFolder) -> None:
     assert rows[1][0] == "0"
     # floats keep full precision
     assert float(rows[2][3]) == _rows(3)[1]["mean"]
-    # the checkpoint is data: an npz that numpy reads without pickle, its state as JSON
+    # the checkpoint is data: an npz that numpy reads without pickle, its state as JSON; it counts the
+    # history's rows and bytes in history.csv instead of carrying them
     with np.load(folder.path / "checkpoint.npz", allow_pickle=False) as npz:
         meta = json.loads(npz["__meta__"].tobytes().decode())
-    assert meta["history"] == _rows(3)
-    assert meta["schema"] == 1
+    assert "history" not in meta
+    assert meta["history_rows"] == 3
+    assert meta["history_bytes"] == (folder.path / "history.csv").stat().st_size
+    assert meta["schema"] == 2
     assert meta["kind"] == "test"
     assert not list(folder.path.glob("*.tmp"))
 
@@ -145,14 +150,96 @@ def test_extra_history_columns_follow_the_standard_ones(folder: RunFolder) -> No
     assert header == [*HISTORY_COLUMNS, "archive_size", "coverage"]
 
 
-def test_history_csv_is_rewritten_from_the_checkpoint(folder: RunFolder) -> None:
-    folder.save_checkpoint({"k": 1}, _rows(3))
-    # a crash between the checkpoint and history.csv leaves the old history.csv: rewriting restores it
-    (folder.path / "history.csv").write_text(",".join(HISTORY_COLUMNS) + "\n")
-    loaded = folder.load_checkpoint()
+def test_history_csv_is_appended_to_and_cut_back_to_the_checkpoint(folder: RunFolder) -> None:
+    rows = _rows(6)
+    written: list[bytes] = []
+    real = tmo.runs.folder.append_bytes
+
+    def spy(path: Path, data: bytes, *, durable: bool) -> None:
+        written.append(data)
+        real(path, data, durable=durable)
+
+    tmo.runs.folder.append_bytes = spy  # type: ignore[assignment]
+    try:
+        for k in range(1, 5):
+            folder.save_checkpoint({"k": k}, rows[:k])
+    finally:
+        tmo.runs.folder.append_bytes = real  # type: ignore[assignment]
+    # after the first checkpoint, each one appends its one new row and nothing else
+    assert [len(d.splitlines()) for d in written] == [1, 1, 1]
+    assert (folder.path / "history.csv").read_text() == tmo.runs.history.history_csv(rows[:4])
+    # a run killed after appending rows, before the checkpoint that counts them: resuming cuts them off
+    with open(folder.path / "history.csv", "a") as f:
+        f.write("4,20,5.0,1.8333,10.0,0.4\n5,2")
+    again = RunFolder.open(folder.path)
+    loaded = again.load_checkpoint()
     assert loaded is not None
-    folder.write_history(loaded.history)
-    assert len((folder.path / "history.csv").read_text().splitlines()) == 4
+    assert loaded.state == {"k": 4}
+    assert loaded.history == rows[:4]
+    again.restore_history(loaded)
+    assert (folder.path / "history.csv").read_text() == tmo.runs.history.history_csv(rows[:4])
+    again.save_checkpoint({"k": 6}, [*loaded.history, *rows[4:]])
+    assert (folder.path / "history.csv").read_text() == tmo.runs.history.history_csv(rows)
+
+
+def test_a_history_cut_short_or_edited_is_refused(folder: RunFolder) -> None:
+    folder.save_checkpoint({"k": 1}, _rows(3))
+    path = folder.path / "history.csv"
+    text = path.read_text()
+    path.write_text(text[:-5])
+    with pytest.raises(tmo.TmoIOError, match=r"history\.csv lacks rows that the checkpoint stands for"):
+        folder.load_checkpoint()
+    path.write_text(text.replace("0.5", "0.50", 1)[:-1] + "\n")
+    with pytest.raises(tmo.TmoIOError, match="was not written by tmo or was edited"):
+        folder.load_checkpoint()
+    path.unlink()
+    with pytest.raises(tmo.TmoIOError, match=r"cannot read .*history\.csv"):
+        folder.load_checkpoint()
+    assert folder.load_checkpoint(history=False) is not None  # the state alone (MAP-Elites' archive)
+
+
+def test_a_checkpoint_costs_the_same_at_the_start_and_the_end_of_a_run(
+    folder: RunFolder, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    rows = [{**r, "archive_size": 3} for r in _rows(400)]
+    folder.save_checkpoint({"k": 0}, rows[:1])
+    syncs: list[int] = []
+    real = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (syncs.append(fd), real(fd))[1])
+    counts, sizes = [], {}
+    for k in range(2, 401):
+        before = len(syncs)
+        folder.save_checkpoint({"k": 0}, rows[:k])
+        counts.append(len(syncs) - before)
+        sizes[k] = (folder.path / "checkpoint.npz").stat().st_size
+    # one fsync per checkpoint (before it replaces the last one); the appended rows once every TAIL_ROWS + 1
+    every = tmo.runs.folder.TAIL_ROWS + 1
+    assert counts.count(2) == 399 // every
+    assert set(counts) == {1, 2}
+    # the checkpoint carries at most the rows not yet forced to disk, not the history: its size does not grow
+    first, last = 1 + every, 1 + every * (399 // every)  # just after the rows were forced to disk
+    assert sizes[first] <= sizes[last] <= sizes[first] + 6  # only the digits of the counts grow
+    assert max(sizes.values()) <= 1.1 * max(sizes[k] for k in range(2, 2 + every + 1))
+
+
+def test_rows_a_power_cut_lost_are_written_again_from_the_checkpoint(folder: RunFolder) -> None:
+    rows = _rows(12)
+    for k in range(1, 13):
+        folder.save_checkpoint({"k": k}, rows[:k])
+    path = folder.path / "history.csv"
+    full = path.read_bytes()
+    # the last rows were appended but not yet forced to disk: a power cut can lose them
+    path.write_bytes(full[: full.index(b"\n9,")])
+    again = RunFolder.open(folder.path)
+    loaded = again.load_checkpoint()
+    assert loaded is not None
+    assert loaded.history == rows
+    again.restore_history(loaded)
+    assert path.read_bytes() == full
+    # with more lost than the checkpoint carries, the history is refused
+    path.write_bytes(full[: full.index(b"\n1,")])
+    with pytest.raises(tmo.TmoIOError, match="lacks rows that the checkpoint stands for"):
+        RunFolder.open(folder.path).load_checkpoint()
 
 
 def test_failed_write_keeps_the_old_file(folder: RunFolder, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -281,6 +368,9 @@ def test_a_history_without_its_checkpoint_is_refused(folder: RunFolder) -> None:
     (folder.path / "checkpoint.npz").unlink()
     with pytest.raises(tmo.ConfigError, match=r"has a history .* but no checkpoint\.npz"):
         folder.load_checkpoint()
+    # one row is what a run killed between its first row and its first checkpoint leaves: it starts over
+    (folder.path / "history.csv").write_text(tmo.runs.history.history_csv(_rows(1)))
+    assert folder.load_checkpoint() is None
     (folder.path / "history.csv").unlink()
     assert folder.load_checkpoint() is None
 
@@ -339,7 +429,7 @@ def test_a_damaged_history_names_the_row(folder: RunFolder) -> None:
     with pytest.raises(tmo.TmoIOError, match=r"history .* is damaged: row 2, column 'mean' holds 'x'"):
         folder.history_columns()
     path.write_text(",".join(HISTORY_COLUMNS) + "\n1,2\n")
-    with pytest.raises(tmo.TmoIOError, match="row 2 has 2 cells, the header 6; a resumed run rewrites it"):
+    with pytest.raises(tmo.TmoIOError, match="row 2 has 2 cells, the header 6; restore it from a copy"):
         folder.history_columns()
     path.write_bytes(b"iteration\n\xff\n")
     with pytest.raises(tmo.TmoIOError, match="is damaged: is not UTF-8 text"):

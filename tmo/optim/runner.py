@@ -91,4 +91,5 @@ def run(
                 bar.set_postfix(opt.postfix(), refresh=False)
             bar.update(opt.total - opt.spent)  # the budget is spent: what is left cannot pay for an iteration
         opt.write_outputs(session.folder, final=True)
+        session.folder.sync()  # the finished run's files are all on disk
         return opt.result(session.folder.path, session.history)

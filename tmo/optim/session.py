@@ -23,9 +23,10 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import Executor
 from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -41,9 +42,29 @@ from tmo.optim.lock import RunLock
 from tmo.runs import History, RunFolder
 from tmo.runs.checkpoint import RESULT_NEUTRAL, Checkpoint
 
-__all__ = ["RESULT_NEUTRAL", "Session", "resume_config"]
+__all__ = ["RESULT_NEUTRAL", "Session", "resume_config", "run_outputs"]
 
 _C = TypeVar("_C", bound=OptimConfig)
+#: The options that new runs store as changing their other outputs (:func:`run_outputs`).
+_OUTPUTS: ContextVar[Mapping[str, Any] | None] = ContextVar("tmo_run_outputs", default=None)
+
+
+@contextmanager
+def run_outputs(**outputs: Any) -> Iterator[None]:
+    """Within the block, a new run stores ``outputs`` in its ``config.json`` (as ``outputs``).
+
+    These are options that change what is made from the run (``tmo optimize``'s work order and its
+    simulations), not the run's result; a resumed run reads them back (:meth:`tmo.runs.RunFolder.outputs`).
+
+    Example:
+        >>> with run_outputs(work_order_sims=20):  # doctest: +SKIP
+        ...     tmo.run_screened_ea(problem, config, out="runs/today")
+    """
+    token = _OUTPUTS.set(dict(outputs))
+    try:
+        yield
+    finally:
+        _OUTPUTS.reset(token)
 
 
 def resume_config(config: _C, resume: Path | str | None, *, kind: str) -> _C:
@@ -121,8 +142,12 @@ class Session:
         resume: Path | str | None,
         state_keys: Sequence[str],
         executor: Executor | None = None,
+        outputs: Mapping[str, Any] | None = None,
     ) -> Session:
         """Creates the run folder ``out``, or reopens ``resume`` and reads its last checkpoint.
+
+        The folder's lock is taken before anything is written into it: of two runs started at once on one
+        folder, the second is refused and writes nothing.
 
         Args:
             kind: The optimiser's run folder kind.
@@ -134,6 +159,8 @@ class Session:
                 problem must be the ones given.
             state_keys: Keys the optimiser's checkpointed state must have.
             executor: Where batches run.
+            outputs: For a new run: options that change its other outputs, stored in its ``config.json``
+                (None: the ones :func:`run_outputs` set, if any).
 
         Returns:
             The session; :attr:`state` is None unless a checkpoint was read.
@@ -144,17 +171,22 @@ class Session:
         """
         seed = int(config.seed)  # type: ignore[attr-defined]
         n_threads: int | None = config.n_threads  # type: ignore[attr-defined]
-        folder = RunFolder.create_or_resume(
-            None if out is None else Path(out),
-            None if resume is None else Path(resume),
-            kind=kind,
-            config=config.to_dict(),
-            seed=seed,
-            problem=problem,
-            ignore=RESULT_NEUTRAL,
-        )
-        lock = RunLock(folder.path).acquire()
+        locks: list[RunLock] = []
+        outputs = outputs if outputs is not None else _OUTPUTS.get()
         try:
+            # the lock is taken as soon as the folder exists, before anything is written into it
+            folder = RunFolder.create_or_resume(
+                None if out is None else Path(out),
+                None if resume is None else Path(resume),
+                kind=kind,
+                config=config.to_dict(),
+                seed=seed,
+                problem=problem,
+                ignore=RESULT_NEUTRAL,
+                outputs=outputs,
+                claim=lambda path: locks.append(RunLock(path).acquire()),
+            )
+            (lock,) = locks
             if resume is not None:
                 folder.remove_stale_tmp()  # with the lock held no other writer can own them
             loaded = folder.load_checkpoint() if resume is not None else None
@@ -162,7 +194,8 @@ class Session:
                 return cls(folder, None, [], executor=executor, n_threads=n_threads, lock=lock)
             return cls._resumed(folder, loaded, kind, config, state_keys, executor, n_threads, lock)
         except BaseException:
-            lock.release()
+            for held in locks:
+                held.release()
             raise
 
     @classmethod
@@ -185,7 +218,7 @@ class Session:
                 f"({type(config).OWNER}): "
                 f"it lacks {missing}"
             )
-        folder.write_history(history)  # history.csv matches the checkpoint again after a crash between them
+        folder.restore_history(loaded)  # rows a killed run appended after its checkpoint are cut off
         return cls(
             folder,
             state,

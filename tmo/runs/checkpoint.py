@@ -2,9 +2,14 @@
 
 A checkpoint is one file, ``checkpoint.npz``, written atomically: a numpy ``.npz`` archive whose member
 ``__meta__`` holds UTF-8 JSON (the schema version, the optimiser's kind, the run's identity and its hash, the
-state and the history) and whose other members are the state's arrays (MAP-Elites' archive). It is read with
-``numpy.load(..., allow_pickle=False)`` and ``json.loads``: loading a checkpoint never runs code, whoever
-wrote the file.
+state, and how many rows and bytes of ``history.csv`` it stands for) and whose other members are the state's
+arrays (MAP-Elites' archive). It is read with ``numpy.load(..., allow_pickle=False)`` and ``json.loads``:
+loading a checkpoint never runs code, whoever wrote the file.
+
+Its size does not grow with the run's length: the history is in ``history.csv``, whose first
+``history_bytes`` bytes (``history_rows`` rows) are the checkpoint's; it carries only the last rows that
+are not yet forced to disk there (``history_tail``, a bounded number). Checkpoints of schema 1 (tmo before the
+history was appended) carry the history itself, and still load.
 
 The run's *identity* is what decides its results: the optimiser's kind, its configuration (but the fields of
 :data:`RESULT_NEUTRAL`), the master seed and the problem (floor layout, volumes, robots, horizon, simulator
@@ -26,14 +31,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from tmo.atomic import atomic_write
 from tmo.errors import ConfigError, TmoIOError
+from tmo.runs.files import replace_file
 from tmo.textfile import check_regular_file, parse_json
 
 __all__ = [
     "CHECKPOINT",
     "LEGACY_CHECKPOINT",
     "OPERATIONS_DEFAULTS",
+    "READABLE_SCHEMAS",
     "RESULT_NEUTRAL",
     "SCHEMA",
     "Checkpoint",
@@ -48,8 +54,10 @@ __all__ = [
 CHECKPOINT = "checkpoint.npz"
 #: The pickle checkpoint of tmo before 0.2, refused (loading a pickle can run any code).
 LEGACY_CHECKPOINT = "checkpoint.pkl"
-#: Version of the checkpoint's layout.
-SCHEMA = 1
+#: Version of the checkpoint's layout (2: the history is counted, not carried).
+SCHEMA = 2
+#: The layouts this tmo reads (1: the history inside the checkpoint).
+READABLE_SCHEMAS = (1, 2)
 #: Configuration fields that never change a run's result (a run may be resumed with other values).
 RESULT_NEUTRAL = ("n_threads",)
 #: The day-to-day fields of every optimiser's configuration (:class:`tmo.optim.config.OperationsFields`) and
@@ -63,11 +71,24 @@ History = list[dict[str, float | int]]
 
 @dataclass
 class Checkpoint:
-    """What a checkpoint holds: the optimiser's state (JSON data), its arrays and the history."""
+    """What a checkpoint holds: the optimiser's state (JSON data), its arrays and the history.
+
+    Attributes:
+        state: The optimiser's state.
+        history: The history rows the checkpoint stands for (read from ``history.csv`` by
+            :meth:`tmo.runs.RunFolder.load_checkpoint`; carried inside checkpoints of schema 1).
+        arrays: The state's arrays.
+        history_rows: Rows of ``history.csv`` the checkpoint stands for (None: schema 1, which carries them).
+        history_bytes: Their length in bytes, header included (None: schema 1).
+        history_tail: The last of those rows, carried until ``history.csv`` has them on disk.
+    """
 
     state: dict[str, Any]
     history: History
     arrays: dict[str, npt.NDArray[Any]] = field(default_factory=dict)
+    history_rows: int | None = None
+    history_bytes: int | None = None
+    history_tail: History = field(default_factory=list)
 
 
 def run_identity(record: MappingABC[str, Any]) -> dict[str, Any]:
@@ -116,17 +137,22 @@ def write_checkpoint(
     kind: str,
     identity: MappingABC[str, Any],
     state: MappingABC[str, Any],
-    history: Sequence[MappingABC[str, float | int]],
+    history_rows: int,
+    history_bytes: int,
+    history_tail: Sequence[MappingABC[str, float | int]] = (),
     arrays: MappingABC[str, npt.NDArray[Any]] | None = None,
 ) -> None:
-    """Writes a checkpoint atomically.
+    """Writes a checkpoint atomically and durably (forced to disk before it replaces the last one).
 
     Args:
         path: The checkpoint file.
         kind: The optimiser's run folder kind.
         identity: The run's identity (:func:`run_identity`).
         state: JSON data (numbers, strings, lists, dicts).
-        history: One dict per iteration.
+        history_rows: Rows of ``history.csv`` the checkpoint stands for.
+        history_bytes: The length of those rows and the header in ``history.csv``, in bytes.
+        history_tail: The last of those rows, not yet forced to disk in ``history.csv`` (a power cut may
+            lose them there; a resumed run writes them again from the checkpoint).
         arrays: Named numpy arrays of the state (numbers only; no object arrays).
 
     Raises:
@@ -139,7 +165,9 @@ def write_checkpoint(
         "identity": dict(identity),
         "run": identity_hash(identity),
         "state": dict(state),
-        "history": [dict(r) for r in history],
+        "history_rows": int(history_rows),
+        "history_bytes": int(history_bytes),
+        "history_tail": [dict(r) for r in history_tail],
     }
     try:
         text = json.dumps(meta)
@@ -153,7 +181,7 @@ def write_checkpoint(
         members[name] = a
     buf = io.BytesIO()
     np.savez(buf, **members)  # type: ignore[arg-type]
-    atomic_write(path, buf.getvalue())
+    replace_file(path, buf.getvalue(), durable=True)
 
 
 def read_checkpoint(path: Path, *, kind: str, identity: MappingABC[str, Any]) -> Checkpoint | None:
@@ -182,8 +210,13 @@ def read_checkpoint(path: Path, *, kind: str, identity: MappingABC[str, Any]) ->
     if members is None:
         return None
     meta = _meta(path, members)
-    if meta["schema"] != SCHEMA:
-        raise ConfigError(f"{path} has checkpoint schema {meta['schema']!r}; this tmo reads schema {SCHEMA}")
+    if meta["schema"] not in READABLE_SCHEMAS:
+        raise ConfigError(
+            f"{path} has checkpoint schema {meta['schema']!r}; this tmo reads schemas {READABLE_SCHEMAS}"
+        )
+    counted = ("history_rows", "history_bytes") if meta["schema"] >= 2 else ("history",)
+    if not set(counted) <= meta.keys():
+        raise TmoIOError(f"{path} is not a tmo checkpoint (it lacks {', '.join(counted)})")
     if meta["kind"] != kind:
         raise ConfigError(f"{path} is a {meta['kind']!r} checkpoint in a {kind!r} run")
     if meta["run"] != identity_hash(identity) or meta["identity"] != json.loads(json.dumps(dict(identity))):
@@ -193,7 +226,21 @@ def read_checkpoint(path: Path, *, kind: str, identity: MappingABC[str, Any]) ->
             f"{', '.join(diff[:12])}. A config.json edited after the run started, or a checkpoint copied "
             "from another run, cannot be resumed: start a new run"
         )
-    return Checkpoint(state=meta["state"], history=meta["history"], arrays=members)
+    if meta["schema"] == 1:
+        return Checkpoint(state=meta["state"], history=meta["history"], arrays=members)
+    rows, size, tail = meta["history_rows"], meta["history_bytes"], meta.get("history_tail", [])
+    if not (isinstance(rows, int) and isinstance(size, int) and rows >= 0 and size >= 0):
+        raise TmoIOError(f"{path} is damaged: its history_rows and history_bytes are not counts")
+    if not (isinstance(tail, list) and len(tail) <= rows and all(isinstance(r, dict) for r in tail)):
+        raise TmoIOError(f"{path} is damaged: its history_tail is not a list of at most {rows} rows")
+    return Checkpoint(
+        state=meta["state"],
+        history=[],
+        arrays=members,
+        history_rows=rows,
+        history_bytes=size,
+        history_tail=tail,
+    )
 
 
 #: The largest checkpoint read (4 GiB): far above any optimiser's state, below what would exhaust memory.

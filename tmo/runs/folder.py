@@ -4,23 +4,29 @@ Every optimisation run (:func:`tmo.run_screened_ea`, :func:`tmo.run_ea`, :func:`
 folder::
 
     config.json      format, kind, resolved config, master seed, the problem (its one JSON form:
-                     tmo.problem.problem_to_dict), package versions, git revision (once)
-    checkpoint.npz   the optimiser's state and the history as JSON and numpy arrays, with the run's identity
-                     (:mod:`tmo.runs.checkpoint`; every iteration; loading it runs no code)
-    history.csv      one row per iteration, rewritten from the checkpoint's history after every checkpoint
+                     tmo.problem.problem_to_dict), package versions, git revision, and the options that
+                     change the run's other outputs (``outputs``: the work order's simulations), written once
+    checkpoint.npz   the optimiser's state as JSON and numpy arrays, with the run's identity and the number of
+                     history rows it stands for (:mod:`tmo.runs.checkpoint`; every iteration; loading it runs
+                     no code)
+    history.csv      one row per iteration, appended to before every checkpoint
     best.json        best mapping so far, in the study's JSON format; best.npy the same as an int64 array
     summary.json     best mean throughput so far
     archive.csv      MAP-Elites only: its archive, one row per filled cell
-    run.lock         while a process runs it (:mod:`tmo.optim.lock`)
+    run.lock         while a process runs it (:mod:`tmo.optim.lock`); taken before anything else is written
 
 The folder is self-contained: resuming and drawing it need nothing else, on any machine;
 :meth:`RunFolder.problem`, :meth:`~RunFolder.history_columns`, :meth:`~RunFolder.best` and
 :meth:`~RunFolder.archive` read it back as a problem, arrays and a mapping.
 
-Every file is written atomically: to a temporary file in the same folder, flushed and ``fsync``-ed, then
-renamed over ``<name>`` with :func:`os.replace`. A process killed at any moment (``kill -9`` included)
-therefore leaves each file either old or new, never partial; since the history lives in the checkpoint and
-``history.csv`` is derived from it, a resumed run never duplicates or loses a row relative to its checkpoint.
+Every file but ``history.csv`` is replaced whole: written to a temporary file in the same folder, then renamed
+over ``<name>`` with :func:`os.replace`, so that a process killed at any moment (``kill -9`` included) leaves
+it old or new, never partial. ``history.csv`` grows by one appended row per iteration; each checkpoint records
+how many rows and bytes of it are its own, and is written after them, so a resumed run cuts the file back to
+its checkpoint's rows (what a killed run appended after its last checkpoint goes) and never duplicates or
+loses a row. A checkpoint is forced to disk (``fsync``) before it replaces the previous one, and the history
+rows it counts before it; the other files follow at the run's end (:mod:`tmo.runs.files`). A checkpoint
+costs the same at the run's first iteration and at its last.
 
 Folders of format 2 (whose ``config.json`` describes the problem in an earlier form, :mod:`tmo.runs.record`)
 open, draw and resume; folders of format 1 (pickle checkpoints) open and draw only.
@@ -30,8 +36,9 @@ from __future__ import annotations
 
 import io
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from collections.abc import Mapping as MappingABC
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +46,6 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo._core import Problem
-from tmo.atomic import atomic_write
 from tmo.errors import ConfigError, TmoIOError
 from tmo.mapping import Mapping
 from tmo.problem import problem_to_dict
@@ -52,12 +58,30 @@ from tmo.runs.checkpoint import (
     run_identity,
     write_checkpoint,
 )
-from tmo.runs.history import HISTORY, HISTORY_COLUMNS, History, history_csv, read_history_columns
+from tmo.runs.files import append_bytes, cut_to, replace_file, sync_file, sync_folder
+from tmo.runs.history import (
+    HISTORY,
+    HISTORY_COLUMNS,
+    History,
+    history_csv,
+    history_header,
+    history_lines,
+    parse_history,
+    read_history_columns,
+)
 from tmo.runs.provenance import git_revision, package_versions, safe_name, utc_stamp
 from tmo.runs.record import problem_record, recorded_problem
 from tmo.textfile import read_json
 
-__all__ = ["FORMAT", "HISTORY_COLUMNS", "READABLE_FORMATS", "RESUMABLE_FORMATS", "History", "RunFolder"]
+__all__ = [
+    "FORMAT",
+    "HISTORY_COLUMNS",
+    "LOCK",
+    "READABLE_FORMATS",
+    "RESUMABLE_FORMATS",
+    "History",
+    "RunFolder",
+]
 
 #: Version of the run folder layout, stored in ``config.json``: 3 records the problem in its one JSON form.
 FORMAT = 3
@@ -67,6 +91,12 @@ READABLE_FORMATS = (1, 2, 3)
 RESUMABLE_FORMATS = (2, 3)
 
 _CONFIG = "config.json"
+#: Appended history rows wait at most this many checkpoints before they are forced to disk (carried by the
+#: checkpoint until then).
+TAIL_ROWS = 64
+_SUMMARY_KEY = "summary.json throughput"  # the throughput summary.json was last written with
+#: The lock file's name in a run folder (:class:`tmo.optim.lock.RunLock`).
+LOCK = "run.lock"
 _CONFIG_KEYS = ("format", "kind", "config", "seed", "problem", "versions", "git_revision", "created")
 _DAMAGED = "the run folder is damaged: restore config.json, or start the run again in a new folder"
 
@@ -85,6 +115,35 @@ def _flat(record: MappingABC[str, Any]) -> dict[str, Any]:
     elif floor is not None:
         out["floor"] = floor
     return out
+
+
+def _last(history: Sequence[MappingABC[str, float | int]]) -> MappingABC[str, float | int] | None:
+    return history[-1] if history else None
+
+
+@dataclass(frozen=True)
+class _Written:
+    """What ``history.csv`` holds.
+
+    Its columns, rows and size, its last row (the caller's object), how many of its bytes were forced to disk,
+    and the rows after those (which the checkpoint carries).
+    """
+
+    columns: list[str]
+    rows: int
+    size: int
+    last: MappingABC[str, float | int] | None
+    durable: int
+    tail: list[MappingABC[str, float | int]]
+
+    def follows(self, history: Sequence[MappingABC[str, float | int]]) -> bool:
+        """Whether ``history`` is these rows and new ones after them."""
+        if len(history) < self.rows:
+            return False
+        if self.rows == 0:
+            return self.last is None
+        row = history[self.rows - 1]
+        return row is self.last or row == self.last
 
 
 # --- the folder ---------------------------------------------------------------------------------------------
@@ -106,6 +165,32 @@ class RunFolder:
     def __init__(self, path: Path, config: dict[str, Any]) -> None:
         self.path = path
         self.config = config
+        self._written: _Written | None = None  # what history.csv holds, once this object wrote or cut it
+        self._synced = False  # whether the folder's names were forced to disk since history.csv was made
+        self._derived: dict[str, bytes] = {}  # the derived files this object wrote, by name
+
+    @classmethod
+    def new_path(cls, kind: str, problem: Problem) -> Path:
+        """A new, empty folder ``runs/<kind>-<floor name>-<UTC time>`` under the current directory.
+
+        ``-2``, ``-3``... is added if that exists. The folder is created here, so that two runs started at
+        once never share it.
+
+        Raises:
+            TmoIOError: If the folder cannot be created.
+        """
+        base = Path("runs") / f"{safe_name(kind)}-{safe_name(problem.floor.name)}-{utc_stamp()}"
+        path, n = base, 1
+        while True:
+            try:
+                base.parent.mkdir(parents=True, exist_ok=True)
+                path.mkdir()
+                return path
+            except FileExistsError:
+                n += 1
+                path = base.with_name(f"{base.name}-{n}")
+            except OSError as e:
+                raise TmoIOError(f"cannot create run folder {path}: {e}") from e
 
     @classmethod
     def create(
@@ -116,45 +201,60 @@ class RunFolder:
         config: MappingABC[str, Any],
         seed: int,
         problem: Problem,
+        outputs: MappingABC[str, Any] | None = None,
+        claim: Callable[[Path], object] | None = None,
     ) -> RunFolder:
         """Creates the folder of a new run and writes its ``config.json``.
 
         Args:
             path: The folder (created with its parents; it may exist, but only empty). None:
-                ``runs/<kind>-<floor name>-<UTC time>`` under the current directory (``-2``, ``-3``... added
-                if that exists).
+                ``runs/<kind>-<floor name>-<UTC time>`` under the current directory (:meth:`new_path`).
             kind: The optimiser (``"ea"``, ``"map-elites"``).
             config: The optimiser's resolved configuration (JSON types: numbers, strings, bools, None,
                 lists).
             seed: The master seed.
             problem: The problem optimised.
+            outputs: Options that change the run's other outputs but not its result (JSON data; stored as
+                ``config.json``'s ``outputs`` and checked when the run is resumed), e.g. the work order's
+                simulations.
+            claim: Called with the folder once it exists and before anything is written into it: the
+                optimisers take the folder's lock (:class:`tmo.optim.lock.RunLock`) here, so that of two runs
+                started at once on one folder the second writes nothing. Its file (``run.lock``) does not
+                count as content.
 
         Returns:
             The run folder.
 
         Raises:
             ConfigError: If ``path`` already holds a run (resume it instead), is a non-empty folder that is
-                not a run, or ``config`` is not JSON data.
+                not a run, or ``config`` is not JSON data; or what ``claim`` raises.
             TmoIOError: If the folder cannot be created or written.
         """
-        stamp = utc_stamp()
+        record = cls._record(kind, config, seed, problem, outputs)
         if path is None:
-            base = Path("runs") / f"{safe_name(kind)}-{safe_name(problem.floor.name)}-{stamp}"
-            path, n = base, 1
-            while path.exists():
-                n += 1
-                path = base.with_name(f"{base.name}-{n}")
+            path = cls.new_path(kind, problem)
         path = Path(path)
-        if (path / _CONFIG).exists():
-            raise ConfigError(
-                f"{path} already holds a run (it has a {_CONFIG}); resume it (resume={str(path)!r}, or "
-                "--resume) or choose another output folder"
-            )
-        if path.exists() and (not path.is_dir() or any(path.iterdir())):
-            raise ConfigError(
-                f"{path} is not an empty folder and holds no run: choose a new or empty output folder (tmo "
-                "does not write a run among other files)"
-            )
+        cls._check_new(path)  # before anything is made or written
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise TmoIOError(f"cannot create run folder {path}: {e}") from e
+        if claim is not None:
+            claim(path)
+            cls._check_new(path)  # what was there when the folder was claimed
+        replace_file(path / _CONFIG, (json.dumps(record, indent=2) + "\n").encode(), durable=True)
+        sync_folder(path)
+        return cls(path, record)
+
+    @staticmethod
+    def _record(
+        kind: str,
+        config: MappingABC[str, Any],
+        seed: int,
+        problem: Problem,
+        outputs: MappingABC[str, Any] | None,
+    ) -> dict[str, Any]:
+        """The ``config.json`` of a new run."""
         try:
             record = {
                 "format": FORMAT,
@@ -164,19 +264,29 @@ class RunFolder:
                 "problem": problem_to_dict(problem),
                 "versions": package_versions(),
                 "git_revision": git_revision(),
-                "created": stamp,
+                "created": utc_stamp(),
             }
+            if outputs:
+                record["outputs"] = _json_ready(dict(outputs))
         except (TypeError, ValueError) as e:
             raise ConfigError(
                 f"the run configuration must be JSON data (numbers, strings, lists): {e}"
             ) from e
-        try:
-            path.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise TmoIOError(f"cannot create run folder {path}: {e}") from e
-        folder = cls(path, record)
-        atomic_write(path / _CONFIG, (json.dumps(record, indent=2) + "\n").encode())
-        return folder
+        return record
+
+    @staticmethod
+    def _check_new(path: Path) -> None:
+        """Refuses a ``path`` that holds a run or other files (but the lock and its temporary files)."""
+        if (path / _CONFIG).exists():
+            raise ConfigError(
+                f"{path} already holds a run (it has a {_CONFIG}); resume it (resume={str(path)!r}, or "
+                "--resume) or choose another output folder"
+            )
+        if path.exists() and (not path.is_dir() or any(not p.name.startswith(LOCK) for p in path.iterdir())):
+            raise ConfigError(
+                f"{path} is not an empty folder and holds no run: choose a new or empty output folder (tmo "
+                "does not write a run among other files)"
+            )
 
     @classmethod
     def open(cls, path: Path) -> RunFolder:
@@ -290,56 +400,194 @@ class RunFolder:
         history: Sequence[MappingABC[str, float | int]],
         arrays: MappingABC[str, np.ndarray] | None = None,
     ) -> None:
-        """Saves the optimiser's state and the history atomically, then rewrites ``history.csv`` from it.
+        """Appends ``history``'s new rows to ``history.csv``, then saves the optimiser's state atomically.
+
+        The checkpoint is forced to disk before it replaces the last one; the rows are forced to disk in
+        batches, and the checkpoint carries those appended since (at most :data:`TAIL_ROWS` + 1), so the
+        work does not grow with the run (only new rows are written).
 
         Args:
             state: JSON data (numbers, strings, lists, dicts).
-            history: One dict per iteration (see :data:`HISTORY_COLUMNS`).
+            history: One dict per iteration (see :data:`HISTORY_COLUMNS`): the rows of the last call and
+                new ones after them (else ``history.csv`` is written again whole).
             arrays: Named numeric arrays of the state.
 
         Raises:
             TmoIOError: If a file cannot be written.
         """
-        rows = [dict(row) for row in history]
+        self._append_history(history)
         write_checkpoint(
             self.path / CHECKPOINT,
             kind=str(self.config["kind"]),
             identity=run_identity(self.config),
             state=state,
-            history=rows,
+            history_rows=len(history),
+            history_bytes=self._written.size if self._written is not None else 0,
+            history_tail=self._written.tail if self._written is not None else (),
             arrays=arrays,
         )
-        self.write_history(rows)
+        if not self._synced:
+            sync_folder(self.path)  # the new names (history.csv, the first checkpoint) are on disk too
+            self._synced = True
+
+    def _append_history(self, history: Sequence[MappingABC[str, float | int]]) -> None:
+        """Brings ``history.csv`` to ``history``: appends the new rows, or writes it whole (and durably).
+
+        Appended rows are forced to disk once more than :data:`TAIL_ROWS` wait; until then the checkpoint
+        carries them, so that a power cut that loses them loses nothing a resumed run needs.
+        """
+        path, done = self.path / HISTORY, self._written
+        if done is not None and done.follows(history):
+            new = history[done.rows :]
+            columns = done.columns + [c for c in history_header(new) if c not in done.columns]
+            if columns == done.columns:
+                text = history_lines(new, columns).encode()
+                tail = [*done.tail, *new]
+                durable = len(tail) > TAIL_ROWS
+                self._written = None  # unknown until the append has succeeded
+                append_bytes(path, text, durable=durable)
+                size = done.size + len(text)
+                kept = (size, []) if durable else (done.durable, tail)
+                self._written = _Written(columns, len(history), size, _last(history), *kept)
+                return
+        data = history_csv(history).encode()
+        self._written = None
+        replace_file(path, data, durable=True)
+        self._synced = False  # its new name reaches the disk with the checkpoint's
+        columns = history_header(history)
+        self._written = _Written(columns, len(history), len(data), _last(history), len(data), [])
 
     def write_history(self, history: Sequence[MappingABC[str, float | int]]) -> None:
-        """Rewrites ``history.csv`` atomically from ``history`` (:meth:`save_checkpoint` calls it).
+        """Rewrites ``history.csv`` whole and durably from ``history``.
 
-        A resumed run calls it with the checkpoint's history, so that the file matches the checkpoint again
-        after a crash between the two writes of :meth:`save_checkpoint`.
+        A run resumed from a checkpoint that carries its history (schema 1, an earlier tmo) calls it, so that
+        the file matches the checkpoint again.
 
         Raises:
             TmoIOError: If the file cannot be written.
         """
-        atomic_write(self.path / HISTORY, history_csv(history).encode())
+        self._written = None
+        self._append_history(history)
+        sync_folder(self.path)
 
-    def load_checkpoint(self) -> Checkpoint | None:
+    def load_checkpoint(self, *, history: bool = True) -> Checkpoint | None:
         """The last saved checkpoint, or None if the run has none yet (reads only).
 
+        Args:
+            history: Also read the history rows it stands for from ``history.csv`` (into
+                :attr:`Checkpoint.history`).
+
         Raises:
-            TmoIOError: If the checkpoint cannot be read or is not a tmo checkpoint.
+            TmoIOError: If the checkpoint cannot be read or is not a tmo checkpoint, or ``history.csv`` lacks
+                rows that the checkpoint counts (it was cut short or replaced).
             ConfigError: If it is of another kind or another run, is a pickle of an earlier tmo, or is missing
-                from a folder whose history has rows (resuming would start over and overwrite it).
+                from a folder whose history has more than one row (resuming would start over and overwrite
+                it; one row is what a run killed before its first checkpoint leaves).
         """
         self.resumable()
         found = read_checkpoint(
             self.path / CHECKPOINT, kind=str(self.config["kind"]), identity=run_identity(self.config)
         )
-        if found is None and self._history_rows() > 0:
+        # a run killed between its first history row and its first checkpoint left one row: it starts over
+        if found is None and self._history_rows() > 1:
             raise ConfigError(
                 f"{self.path} has a history ({HISTORY}) but no {CHECKPOINT}: resuming would start over and "
                 f"overwrite it. Restore the checkpoint, or move {HISTORY} away to start the run again here"
             )
+        if found is not None and history and found.history_bytes is not None:
+            found.history = self._history_of(found)[0]
         return found
+
+    def _history_of(self, found: Checkpoint) -> tuple[History, tuple[int, bytes] | None]:
+        """The rows of ``history.csv`` that ``found`` counts, and how to repair the file.
+
+        The repair, for a file that lacks its last rows (a power cut lost rows appended after the last forced
+        write; the checkpoint carries them), is the size to cut the file to and the bytes to append (None:
+        nothing to repair).
+        """
+        path, size, n = self.path / HISTORY, int(found.history_bytes or 0), int(found.history_rows or 0)
+        if n == 0:
+            return [], None
+        try:
+            with open(path, "rb") as f:
+                data = f.read(size)
+        except OSError as e:
+            raise TmoIOError(
+                f"cannot read {path} ({e}): the checkpoint stands for its first {n} rows; restore it from a "
+                "copy of the run, or start the run again in a new folder"
+            ) from e
+        rows = self._parsed(data, path)
+        if len(data) == size and rows is not None and len(rows) == n:
+            return rows, None
+        tail = list(found.history_tail)
+        header = data.split(b"\n", 1)[0].decode(errors="replace").split(",")
+        text = history_lines(tail, header).encode()
+        prefix = self._parsed(data[: size - len(text)], path) if tail and size > len(text) else None
+        if (prefix is None or len(prefix) != n - len(tail)) and len(data) == size:
+            parse_history(data.decode(errors="replace"), path)  # whole but damaged: says where
+        if prefix is None or len(prefix) != n - len(tail):
+            raise TmoIOError(
+                f"{path} lacks rows that the checkpoint stands for (its first {n} rows, {size} bytes; the "
+                f"file has {self._size(path)} bytes): it was cut short or replaced. Restore it from a copy "
+                "of the run, or start the run again in a new folder"
+            )
+        return [*prefix, *(dict(r) for r in tail)], (size - len(text), text)
+
+    @staticmethod
+    def _parsed(data: bytes, path: Path) -> History | None:
+        """The rows of a history file's first bytes ``data``, or None if they are not whole rows."""
+        try:
+            return parse_history(data.decode(), path)[1]
+        except (UnicodeDecodeError, TmoIOError):
+            return None
+
+    @staticmethod
+    def _size(path: Path) -> int:
+        try:
+            return path.stat().st_size
+        except OSError:
+            return 0
+
+    def restore_history(self, found: Checkpoint) -> None:
+        """Makes ``history.csv`` the checkpoint's rows again, before a resumed run appends to it.
+
+        Rows that a killed run appended after its last checkpoint are cut off, rows that a power cut lost
+        are written again from the checkpoint, and a checkpoint that carries its whole history (schema 1)
+        writes the file again from it.
+
+        Args:
+            found: The checkpoint (from :meth:`load_checkpoint`, with its history).
+
+        Raises:
+            TmoIOError: If the file cannot be cut or written, or lacks rows the checkpoint counts.
+        """
+        if found.history_bytes is None:
+            self.write_history(found.history)
+            return
+        path = self.path / HISTORY
+        if found.history_rows == 0:
+            self._written = None
+            return
+        rows, repair = self._history_of(found)
+        if repair is not None:
+            cut_to(path, repair[0])
+            append_bytes(path, repair[1], durable=True)
+        elif self._size(path) != found.history_bytes:
+            cut_to(path, found.history_bytes)
+        sync_file(path)  # what the checkpoint counts is on disk: the tail it carries is needed no more
+        size = found.history_bytes
+        self._written = _Written(history_header(rows), len(rows), size, _last(found.history), size, [])
+
+    def sync(self) -> None:
+        """Forces every file of the folder to disk (the optimisers call it when a run ends).
+
+        Raises:
+            TmoIOError: If a file cannot be forced to disk.
+        """
+        for p in sorted(self.path.iterdir()):
+            if p.is_file() and p.name != LOCK and not p.name.endswith(".tmp"):
+                sync_file(p)
+        sync_folder(self.path)
 
     def resumable(self) -> RunFolder:
         """This folder, checked to be of a layout this tmo resumes (:data:`RESUMABLE_FORMATS`).
@@ -367,6 +615,8 @@ class RunFolder:
     def write_best(self, mapping: Mapping, throughput: float) -> None:
         """Writes the best mapping (``best.json``, the study's format; ``best.npy``) and ``summary.json``.
 
+        A file whose content has not changed since this object last wrote it is left as it is.
+
         Args:
             mapping: The best mapping so far.
             throughput: Its mean throughput.
@@ -374,19 +624,21 @@ class RunFolder:
         Raises:
             TmoIOError: If a file cannot be written.
         """
-        atomic_write(self.path / "best.json", (mapping.to_json() + "\n").encode())
         buf = io.BytesIO()
         np.save(buf, np.asarray(mapping.theta, dtype=np.int64))
-        atomic_write(self.path / "best.npy", buf.getvalue())
+        if self._derive("best.npy", buf.getvalue()):
+            self._derive("best.json", (mapping.to_json() + "\n").encode(), force=True)
         summary = {"best_throughput": float(throughput), "written": utc_stamp()}
-        atomic_write(self.path / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+        if self._derived.get(_SUMMARY_KEY) != repr(float(throughput)).encode():
+            self._derive("summary.json", (json.dumps(summary, indent=2) + "\n").encode(), force=True)
+            self._derived[_SUMMARY_KEY] = repr(float(throughput)).encode()
 
     def write_text(self, name: str, text: str) -> None:
         """Writes ``text`` to the file ``name`` in the folder atomically (``archive.csv``, ...).
 
         Args:
             name: A plain file name (no folders).
-            text: The content (UTF-8).
+            text: The content (UTF-8); a file that this object last wrote with the same content is left.
 
         Raises:
             ConfigError: If ``name`` is not a plain file name.
@@ -394,7 +646,16 @@ class RunFolder:
         """
         if not name or Path(name).name != name or name in (".", ".."):
             raise ConfigError(f"write_text takes a plain file name inside the run folder, got {name!r}")
-        atomic_write(self.path / name, text.encode())
+        self._derive(name, text.encode())
+
+    def _derive(self, name: str, data: bytes, *, force: bool = False) -> bool:
+        """Replaces the derived file ``name`` with ``data`` unless it holds it already; True if written."""
+        if not force and self._derived.get(name) == data:
+            return False
+        self._derived.pop(name, None)
+        replace_file(self.path / name, data, durable=False)
+        self._derived[name] = data
+        return True
 
     @classmethod
     def create_or_resume(
@@ -407,6 +668,8 @@ class RunFolder:
         seed: int,
         problem: Problem,
         ignore: Sequence[str] = (),
+        outputs: MappingABC[str, Any] | None = None,
+        claim: Callable[[Path], object] | None = None,
     ) -> RunFolder:
         """An optimiser's folder: a new one at ``out``, or ``resume`` checked to hold the same run.
 
@@ -419,17 +682,22 @@ class RunFolder:
             seed: The master seed.
             problem: The problem.
             ignore: Configuration keys that may differ when resuming (they do not change the result).
+            outputs: For a new run: options that change its other outputs (:meth:`create`).
+            claim: Called with the folder before anything is written into it (:meth:`create`); when resuming,
+                after the folder was opened and checked (which only reads).
 
         Returns:
             The run folder.
 
         Raises:
             ConfigError: If both folders are given and differ, ``out`` already holds a run, or ``resume``
-                holds another run (:meth:`check_matches`).
+                holds another run (:meth:`check_matches`); or what ``claim`` raises.
             TmoIOError: If the folder cannot be read or written.
         """
         if resume is None:
-            return cls.create(out, kind=kind, config=config, seed=seed, problem=problem)
+            return cls.create(
+                out, kind=kind, config=config, seed=seed, problem=problem, outputs=outputs, claim=claim
+            )
         if out is not None and Path(out).resolve() != Path(resume).resolve():
             raise ConfigError(
                 f"give out or resume, not both: resume={resume} continues the run in that folder"
@@ -442,7 +710,17 @@ class RunFolder:
             problem=problem,
             ignore=ignore,
         )
+        if claim is not None:
+            claim(folder.path)
         return folder
+
+    def outputs(self) -> dict[str, Any]:
+        """The options stored as changing the run's other outputs (``config.json``'s ``outputs``).
+
+        Empty if there are none, as in folders of an earlier tmo.
+        """
+        stored = self.config.get("outputs")
+        return dict(stored) if isinstance(stored, MappingABC) else {}
 
     def resume_hint(self, n_evals: int) -> str:
         """How to continue this run after it stopped with ``n_evals`` mappings checkpointed.
@@ -522,7 +800,7 @@ class RunFolder:
         dims, ranges = archive_shape(inner if isinstance(inner, MappingABC) else {})
         if (self.path / ARCHIVE).is_file():
             return read_archive_csv(self.path / ARCHIVE, dims, ranges)
-        loaded = self.load_checkpoint()
+        loaded = self.load_checkpoint(history=False)
         if loaded is None:
             raise TmoIOError(f"{self.path} holds no archive yet (no {ARCHIVE} and no {CHECKPOINT})")
         if dims is None or ranges is None:
