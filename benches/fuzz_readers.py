@@ -9,7 +9,8 @@ Run from the repository root::
 
     .venv/bin/python benches/fuzz_readers.py --examples 20000
 
-Last measured (20,000 inputs, 2,500 per target): see benches/README.md, "Fuzzing the readers".
+Last measured on 2026-12-22: 20,000 inputs (2,500 per target), 0 untyped errors; before the readers were
+typed, 326 of 4,000 (benches/README.md, "Fuzzing the readers").
 """
 
 from __future__ import annotations

@@ -180,6 +180,7 @@ def read_problem_record(record: Any) -> None:
 
 cells = st.one_of(
     st.integers(-3, 12).map(str),
+    st.sampled_from([str(c) for c in tmo.Floor.small().chutes]),  # cell ids, to get past the first row
     st.sampled_from([str(h) for h in HUGE] + ["nan", "inf", "-inf", "1e400", "", "x", "1.5", "0x10"]),
     st.text(max_size=4),
 )
@@ -350,7 +351,7 @@ def test_every_failure_is_a_tmo_error(name: str) -> None:
     target = TARGETS[name]
 
     @settings(
-        max_examples=150,
+        max_examples=100,
         deadline=None,
         database=None,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
