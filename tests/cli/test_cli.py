@@ -215,10 +215,13 @@ def test_repair_counts_changed_chutes(tmp_path: Path) -> None:
     fixed = tmo.repair(theta, problem)
     changed = int((fixed.theta != theta).sum())
     assert changed > 0
-    assert out.stdout.splitlines() == [
-        f"{bad} was invalid: {changed} of {problem.n_chutes} chutes changed (flow repair)",
-        f"wrote {fixed_path}",
-    ]
+    lines = out.stdout.splitlines()
+    assert lines[0] == f"{bad} was invalid: {changed} of {problem.n_chutes} chutes changed (flow repair)"
+    assert lines[-1] == f"wrote {fixed_path}"
+    # one line per changed chute, each with its reason
+    listed = [int(line.split()[1]) for line in lines[1:-1]]
+    assert listed == [int(i) for i in np.flatnonzero(fixed.theta != theta)]
+    assert all(line.endswith("more than its volume bound U = 26") for line in lines[1:-1])
     assert tmo.Mapping.load(fixed_path, problem) == fixed
     # a valid mapping is left alone
     out = tmo_cli("repair", str(fixed_path), "--out", str(tmp_path / "again.npy"))
