@@ -262,13 +262,19 @@ def _short(value: object) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _problem_difference(a: Problem, b: Problem) -> str | None:
-    """The first field (in the problem record's order) where two problems differ, with both values."""
+def _problem_difference(a: Problem, b: Problem, records: dict[int, dict[str, Any]]) -> str | None:
+    """The first field (in the problem record's order) where two problems differ, with both values.
+
+    ``records`` caches problem records by ``id`` for a batch (its problems stay alive while it is checked).
+    """
     if a is b:
         return None
     if a.floor != b.floor:
         return f"floor ({a.floor.name!r}, {b.floor.name!r})"
-    da, db = problem_to_dict(a), problem_to_dict(b)
+    for p in (a, b):
+        if id(p) not in records:
+            records[id(p)] = problem_to_dict(p)
+    da, db = records[id(a)], records[id(b)]
     for key in [*da, *(k for k in db if k not in da)]:
         va, vb = da.get(key), db.get(key)
         if key == "floor" or va == vb:
@@ -287,13 +293,14 @@ def _as_thetas(
     if isinstance(mappings, Sequence) and len(mappings) > 0 and all(isinstance(m, Mapping) for m in mappings):
         maps: Sequence[Mapping] = mappings  # type: ignore[assignment]
         prob = problem if problem is not None else maps[0].problem
+        records: dict[int, dict[str, Any]] = {}
         for i, m in enumerate(maps):
             if m.problem is not prob and m.problem.floor != prob.floor:
                 raise MappingError(
                     f"mapping {i} belongs to floor {m.problem.floor.name}, not {prob.floor.name}"
                 )
             if problem is None:
-                differs = _problem_difference(prob, m.problem)
+                differs = _problem_difference(prob, m.problem, records)
                 if differs is not None:
                     raise InputError(
                         f"mapping {i} belongs to another problem than mapping 0: they differ in {differs}. A "
