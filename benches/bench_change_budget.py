@@ -6,9 +6,9 @@ tree) and "old" (the same tree with the constrained-repair files taken from ``--
 four commands alternate within each round (the order flips from round to round), so a drift of the machine's
 load hits both sides alike. For every command it records the wall time, the CPU time of the process and the
 screening time the command prints ("N mappings screened in X s"); one more run of each budgeted variant
-counts the calls of ``scipy.optimize.milp`` (LP relaxations and branch and bound). It checks that old and new
-give the same run (best mapping, history without its timing columns, incumbents, work order) and fails
-otherwise.
+counts the HiGHS solves (LP relaxations and branch and bound; the old code's ``scipy.optimize.milp`` calls).
+It checks that old and new give the same run (best mapping, history without its timing columns, incumbents,
+work order) and fails otherwise.
 
 Example:
     .venv/bin/python benches/bench_change_budget.py --base 297e26e --rounds 3 --max-changes 1
@@ -45,12 +45,20 @@ SCREENED = re.compile(r"mappings screened in ([0-9.]+) s")
 COUNTER = """
 import atexit, sys
 import scipy.optimize as so
-real = so.milp
+import tmo.mapping.constrained_model as cm
 calls = [0, 0]
-def milp(*args, **kwargs):
-    calls[0 if not kwargs.get("integrality").any() else 1] += 1
-    return real(*args, **kwargs)
-so.milp = milp
+if hasattr(cm, "_highs"):  # the new code calls HiGHS through _highs, directly or through milp
+    real_highs = cm._highs
+    def highs(*args, integer):
+        calls[int(integer)] += 1
+        return real_highs(*args, integer=integer)
+    cm._highs = highs
+else:
+    real_milp = so.milp
+    def milp(*args, **kwargs):
+        calls[0 if not kwargs.get("integrality").any() else 1] += 1
+        return real_milp(*args, **kwargs)
+    so.milp = milp
 atexit.register(lambda: print(f"MILP-CALLS {calls[0]} {calls[1]}", file=sys.stderr))
 from tmo.cli.main import main
 sys.argv = ["tmo", *sys.argv[1:]]

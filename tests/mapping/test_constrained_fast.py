@@ -26,7 +26,7 @@ from tests.mapping.test_constrained_repair import (
     instances,
 )
 from tmo.errors import ConfigError, MappingError
-from tmo.mapping import constrained, constrained_model
+from tmo.mapping import constrained, constrained_highs, constrained_model
 from tmo.mapping.constrained import Rules, changes, constrained_repair, least_changes
 
 pytest.importorskip("scipy")
@@ -131,7 +131,8 @@ def test_fast_path_answers_a_unique_optimum_and_leaves_a_tie() -> None:
         tie = constrained_repair(theta, 2, [3, 3], rules)
         assert (spy.calls, spy.found) == (1, 0)
         # U = [2, 3]: only chute 0 -> 1 fits (destination 0 cannot take a third chute)
-        with mock.patch("scipy.optimize.milp", side_effect=AssertionError("no solver for a unique optimum")):
+        no_solver = AssertionError("no solver for a unique optimum")
+        with mock.patch.object(constrained_highs, "highs", side_effect=no_solver):
             unique = constrained_repair(theta, 2, [2, 3], rules)
         assert (spy.calls, spy.found) == (2, 1)
     assert unique.tolist() == [1, 0, 1, 1]
@@ -274,3 +275,63 @@ def test_the_milp_matrix_is_its_rows_in_canonical_form(inst: Instance) -> None:
         assert np.array_equal(dense, np.stack([r[0] for r in rows]))
         assert row_lo.tolist() == [float(r[1]) for r in rows]
         assert row_hi.tolist() == [float(r[2]) for r in rows]
+
+
+def _models(problem: tmo.Problem, seeds: range) -> list[tuple[Any, ...]]:
+    """The MILPs that the repairs of some search-like cases give to HiGHS."""
+    seen: list[tuple[Any, ...]] = []
+    real = constrained_highs.integer_optimum
+
+    def spy(*args: Any) -> Any:
+        seen.append(args)
+        return real(*args)
+
+    n = problem.n_destinations
+    with mock.patch.object(constrained_highs, "integer_optimum", spy), _solver_only():
+        for seed in seeds:
+            try:
+                theta, rules, bounds = _near_center(problem, seed, rules=seed % 2 == 0)
+            except ConfigError:
+                continue
+            constrained_repair(theta, n, bounds, rules)
+    return seen
+
+
+@pytest.mark.skipif(constrained_highs.highs_core() is None, reason="no HiGHS bindings of scipy's own")
+def test_direct_highs_is_milp(problem: tmo.Problem) -> None:
+    """HiGHS called directly gives milp's answer exactly, for the LP and the integer program."""
+    models = _models(problem, range(80))
+    assert len(models) > 30
+    for args in models:
+        for integer in (False, True):
+            direct = constrained_highs.highs(*args, integer=integer)
+            with mock.patch.object(constrained_highs, "highs_core", return_value=None):
+                through_milp = constrained_highs.highs(*args, integer=integer)
+            assert direct[0] is not None
+            assert through_milp[0] is not None
+            assert np.array_equal(direct[0], through_milp[0])
+            assert direct[1] == through_milp[1]
+
+
+def test_repair_without_direct_highs_is_the_same(problem: tmo.Problem) -> None:
+    thetas, rules, bounds = _search_like_rows(problem, 31, 40)
+    n = problem.n_destinations
+    direct = constrained.Repairer(n, bounds, rules).repair_batch(thetas)
+    with mock.patch.object(constrained_highs, "highs_core", return_value=None):
+        through_milp = constrained.Repairer(n, bounds, rules).repair_batch(thetas)
+    assert np.array_equal(direct, through_milp)
+
+
+def test_an_infeasible_model_is_reported() -> None:
+    from scipy.sparse import csc_array
+
+    # x0 >= 2 and x0 <= 1: no point, whichever way HiGHS is called
+    matrix = csc_array(np.array([[1.0]]))
+    args = (np.array([1.0]), np.array([0.0]), np.array([1.0]), matrix, np.array([2.0]), np.array([np.inf]))
+    for core in (constrained_highs.highs_core(), None):
+        with mock.patch.object(constrained_highs, "highs_core", return_value=core):
+            x, _, status = constrained_highs.highs(*args, integer=False)
+            assert x is None
+            assert status
+            with pytest.raises(tmo.InternalError, match="HiGHS did not solve"):
+                constrained_highs.integer_optimum(*args)

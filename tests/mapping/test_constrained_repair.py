@@ -7,7 +7,6 @@ import itertools
 import subprocess
 import sys
 from dataclasses import dataclass
-from types import SimpleNamespace
 from typing import Any
 from unittest import mock
 
@@ -18,7 +17,7 @@ from hypothesis import strategies as st
 
 import tmo
 from tmo.errors import ConfigError, MappingError
-from tmo.mapping import constrained, constrained_model
+from tmo.mapping import constrained, constrained_highs, constrained_model
 from tmo.mapping.constrained import (
     NO_DESTINATION,
     Rules,
@@ -161,18 +160,16 @@ def test_reaches_the_brute_force_optimum(inst: Instance) -> None:
 @settings(max_examples=150, deadline=None)
 @given(inst=instances(with_center=True))
 def test_branch_and_bound_reaches_the_brute_force_optimum(inst: Instance) -> None:
-    """The same with the LP shortcut off: every model goes to HiGHS's branch and bound."""
-    import scipy.optimize
+    """The same with the LP shortcut and the fast path off: every model goes to branch and bound."""
+    real = constrained_highs.highs
 
-    real = scipy.optimize.milp
+    def no_lp(*args: Any, integer: bool) -> Any:
+        return real(*args, integer=True) if integer else (None, np.nan, "LP shortcut off")
 
-    def no_lp(*args: Any, **kwargs: Any) -> Any:
-        integrality = kwargs.get("integrality")
-        if integrality is not None and not np.any(integrality):
-            return SimpleNamespace(status=1, x=None, fun=None, message="LP shortcut off")
-        return real(*args, **kwargs)
-
-    with mock.patch("scipy.optimize.milp", no_lp):
+    with (
+        mock.patch.object(constrained_highs, "highs", no_lp),
+        mock.patch.object(constrained_model, "_unique_takes", return_value=None),
+    ):
         _check_against_brute_force(inst)
 
 
@@ -330,7 +327,8 @@ def test_without_a_budget_no_solver_is_called(problem: tmo.Problem) -> None:
     rng = np.random.default_rng(5)
     rules = Rules.build(m, disabled=[0, 5], pinned={1: 3, 2: 0})
     theta = rng.integers(-1, n + 1, size=m)
-    with mock.patch("scipy.optimize.milp", side_effect=AssertionError("no solver without a budget")):
+    no_solver = AssertionError("no solver without a budget")
+    with mock.patch.object(constrained_highs, "highs", side_effect=no_solver):
         fixed = constrained_repair(theta, n, bounds, rules)
     assert _meets(fixed, n, bounds, rules)
     assert changes(fixed, theta) == _per_chute_milp(theta, n, bounds, rules)

@@ -4,8 +4,9 @@
 (:mod:`tmo.mapping.constrained` explains the formulation and why it is exact): a closed form when no
 destination is touched by a change; else, when the model's optimum is certainly unique and made of takes only
 (:func:`_unique_takes`), that point without a solver; else the LP relaxation, and HiGHS branch and bound
-(``scipy.optimize.milp``) when that is fractional. A :class:`SolutionCache` remembers the model points found,
-so that a model met again (a search draws many candidates with the same classes) needs no new solve.
+when that is fractional (:mod:`tmo.mapping.constrained_highs`). A :class:`SolutionCache` remembers the model
+points found, so that a model met again (a search draws many candidates with the same classes) needs no new
+solve.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy.typing as npt
 
 from tmo.errors import InternalError
 from tmo.extras import require
+from tmo.mapping import constrained_highs
 
 __all__ = ["SolutionCache", "solve"]
 
@@ -363,7 +365,7 @@ def _solve_milp(
     lb[c.col_a], ub[c.col_a] = a_lo, a_hi
     lb[c.col_z], ub[c.col_z] = z_lo, z_hi
     matrix, row_lo, row_hi = _constraints(c, lo, hi, r0, (d_lo, d_hi), budget)
-    sol = _integer_optimum(cost, lb, ub, matrix, row_lo, row_hi)
+    sol = constrained_highs.integer_optimum(cost, lb, ub, matrix, row_lo, row_hi)
     stay = np.where(c.has_x, sol[c.x_col], 0)
     take = np.where(c.has_y, sol[c.y_col], 0)
     distance = int(c.en.sum()) + r0 + round(float(cost @ sol))
@@ -455,56 +457,6 @@ def _constraints(
         row_lo.append(np.array([moved - budget], dtype=np.float64))
         row_hi.append(np.array([np.inf]))
     return matrix, np.concatenate(row_lo), np.concatenate(row_hi)
-
-
-def _integer_optimum(
-    cost: npt.NDArray[np.float64],
-    lb: npt.NDArray[np.float64],
-    ub: npt.NDArray[np.float64],
-    matrix: Any,
-    row_lo: npt.NDArray[np.float64],
-    row_hi: npt.NDArray[np.float64],
-) -> IntArray:
-    """An optimal integer point of ``min cost x`` s.t. ``lb <= x <= ub``, ``row_lo <= matrix x <= row_hi``.
-
-    The LP relaxation is solved first (HiGHS simplex, about a millisecond): when its optimum is integral it
-    is an optimum of the integer program too (the LP value bounds the integer one from below). Otherwise, as
-    when the budget row cuts through the transportation polytope, HiGHS's branch and bound solves the MILP
-    to a zero gap.
-    """
-    from scipy.optimize import Bounds, LinearConstraint, milp
-
-    bounds = Bounds(lb, ub)
-    constraints = LinearConstraint(matrix, row_lo, row_hi)
-    lp = milp(cost, integrality=np.zeros(cost.size), bounds=bounds, constraints=constraints)
-    if lp.status == 0 and lp.x is not None:
-        sol: IntArray = np.rint(lp.x).astype(np.int64)
-        ax = matrix @ sol
-        if (
-            np.abs(lp.x - sol).max(initial=0.0) <= 1e-7
-            and (sol >= lb).all()
-            and (sol <= ub).all()
-            and (ax >= row_lo).all()
-            and (ax <= row_hi).all()
-            and float(cost @ sol) <= float(lp.fun) + 0.5
-        ):
-            return sol
-    res = milp(
-        cost,
-        integrality=np.ones(cost.size),
-        bounds=bounds,
-        constraints=constraints,
-        options={"mip_rel_gap": 0.0},
-    )
-    if res.status != 0 or res.x is None:
-        raise InternalError(
-            f"HiGHS did not solve the feasible constrained-repair MILP (status {res.status}: {res.message}); "
-            "please report it"
-        )
-    sol = np.asarray(np.rint(res.x), dtype=np.int64)
-    if np.abs(res.x - sol).max(initial=0.0) > 1e-6:
-        raise InternalError("HiGHS returned a fractional constrained-repair solution; please report it")
-    return sol
 
 
 def _split_group(
