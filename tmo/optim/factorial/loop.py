@@ -42,10 +42,8 @@ import numpy as np
 import numpy.typing as npt
 
 from tmo._core import Problem
-from tmo.evaluate import BatchResult
-from tmo.mapping import Mapping
 from tmo.mapping.validity import volume_bounds
-from tmo.optim.asktell import Best, Iteration, Optimizer, OptimizerState, Request, Told
+from tmo.optim.asktell import Iteration, OptimizerState, Request, Told
 from tmo.optim.factorial.config import FactorialConfig
 from tmo.optim.factorial.design import (
     apply_moves,
@@ -55,19 +53,17 @@ from tmo.optim.factorial.design import (
     holds,
     ocba_next,
 )
+from tmo.optim.incumbent import IncumbentSearch, ScreenedResult
 from tmo.optim.mutation import initial_population
 from tmo.optim.runner import run
 from tmo.optim.screened.config import NEIGHBOURS, SCREEN_SIMS
-from tmo.optim.screened.loop import ScreenedResult, Simulations
 from tmo.optim.screened.operators import Operators
 from tmo.optim.space import SearchSpace
-from tmo.runs.folder import RunFolder
 
 __all__ = ["KIND", "MAX_INCUMBENT_SIMS", "FactorialScreening", "run_factorial"]
 
 #: The run folder kind of factorial-screening runs.
 KIND = "factorial"
-_STATE_KEYS = ("incumbent", "incumbent_sims", "rng_state", "next_index", "timesteps", "n_evals", "incumbents")
 #: The incumbent's simulations kept for its estimate (the most recent).
 MAX_INCUMBENT_SIMS = 200
 #: Start mappings promoted from the start's screening.
@@ -92,7 +88,7 @@ def _levels(accept: float) -> tuple[float, float, float]:
     return (accept, mid, (1.0 + mid) / 2.0)
 
 
-class FactorialScreening(Optimizer[FactorialConfig]):
+class FactorialScreening(IncumbentSearch[FactorialConfig]):
     """Factorial move screening as an ask/tell optimiser (:mod:`tmo.optim.asktell`), steps as above.
 
     A round asks for the children's batch (one simulation each), the candidates' first simulations and
@@ -107,8 +103,6 @@ class FactorialScreening(Optimizer[FactorialConfig]):
     """
 
     KIND: ClassVar[str] = KIND
-    STATE_KEYS: ClassVar[tuple[str, ...]] = _STATE_KEYS
-    UNIT: ClassVar[str] = "step"
 
     def __init__(
         self,
@@ -119,13 +113,6 @@ class FactorialScreening(Optimizer[FactorialConfig]):
         space: SearchSpace | None = None,
         clock: Callable[[], float] | None = None,
     ) -> None:
-        self.sims = Simulations(problem, config, {} if state is None else state.data)
-        self.rng = np.random.default_rng(config.seed)
-        self.inc: IntArray = np.zeros(problem.n_chutes, dtype=np.int64)
-        self.inc_sims: list[float] = []
-        self.incumbents: list[tuple[int, int, IntArray]] = []
-        self.done = 0
-        self.accepted = 0
         space = SearchSpace.for_config(problem, config) if space is None else space
         self.ops = Operators(problem, neighbours=NEIGHBOURS, p=1.0, free=space.free)
         self.bounds = volume_bounds(problem, config.delta)
@@ -148,61 +135,9 @@ class FactorialScreening(Optimizer[FactorialConfig]):
             )
         return config
 
-    def _load(self, state: OptimizerState) -> None:
-        data = state.data
-        self.rng.bit_generator.state = data["rng_state"]
-        self.inc = np.asarray(data["incumbent"], dtype=np.int64)
-        self.inc_sims = [float(x) for x in data["incumbent_sims"]]
-        self.done = int(data["n_evals"])
-        self.incumbents = [
-            (int(t), int(e), np.asarray(th, dtype=np.int64)) for t, e, th in data["incumbents"]
-        ]
-
-    def _state(self) -> OptimizerState:
-        return OptimizerState(
-            {
-                "incumbent": [int(x) for x in self.inc],
-                "incumbent_sims": list(self.inc_sims),
-                "rng_state": self.rng.bit_generator.state,
-                "next_index": self.sims.next_index,
-                "timesteps": self.sims.timesteps,
-                "n_evals": self.done,
-                "incumbents": [(t, e, [int(x) for x in th]) for t, e, th in self.incumbents],
-                "controls": None if self.sims.cv is None else self.sims.cv.state(),
-            }
-        )
-
-    def _receive(self, result: BatchResult, request: Request) -> Told:
-        return self.sims.receive(result, request)
-
-    def _out_of_budget(self) -> bool:
-        """Whether the next round's worst-case cost no longer fits into the budget."""
-        first = not self.inc_sims
-        return self.sims.timesteps + _worst_cost(self.problem, self.config, first) > self.config.budget
-
-    @property
-    def spent(self) -> int:
-        """Simulated timesteps spent."""
-        return self.sims.timesteps
-
-    @property
-    def total(self) -> int:
-        """The budget in simulated timesteps."""
-        return self.config.budget
-
-    @property
-    def evaluated(self) -> int:
-        """Mappings simulated (start, children and candidates)."""
-        return self.done
-
-    def estimate(self) -> float:
-        """The incumbent's estimate: the mean of its kept simulations (-inf before the start)."""
-        return float(np.mean(self.inc_sims)) if self.inc_sims else -math.inf
-
-    @property
-    def best(self) -> Best:
-        """The incumbent and its estimate."""
-        return Best(Mapping(self.inc, self.problem), self.estimate())
+    def worst_cost(self, first: bool) -> int:
+        """The most timesteps the next round (``first``: the start) can spend."""
+        return _worst_cost(self.problem, self.config, first)
 
     def _start(self) -> Generator[Request, Told, tuple[int, float]]:
         """Step 1; returns the start's mappings simulated and their screening mean."""
@@ -289,7 +224,7 @@ class FactorialScreening(Optimizer[FactorialConfig]):
                     self.incumbents.append((self.sims.timesteps, self.done, self.inc.copy()))
                     kept = int((holds(self.inc[None, :], moves)).sum())
         self.inc_sims = self.inc_sims[-MAX_INCUMBENT_SIMS:]
-        self.accepted = kept
+        self.accepted = kept > 0
         return {
             "evaluations": self.done,
             "best": self.estimate(),
@@ -307,26 +242,6 @@ class FactorialScreening(Optimizer[FactorialConfig]):
     def describe(self) -> str:
         """The progress bar's label."""
         return "factorial"
-
-    def write_outputs(self, folder: RunFolder, final: bool) -> None:
-        """Writes the incumbent (every round) and ``incumbents.csv`` (when it changed, and at the end)."""
-        from tmo.optim.screened.loop import incumbents_csv
-
-        if self.accepted or final or len(self.incumbents) == 1:
-            folder.write_text("incumbents.csv", incumbents_csv(self.incumbents))
-        folder.write_best(self.best.mapping, self.estimate())
-
-    def result(self, run_dir: Path, history: list[dict[str, Any]]) -> ScreenedResult:
-        """The run's result (a :class:`tmo.optim.ScreenedResult`: the incumbent, timesteps, incumbents)."""
-        return ScreenedResult(
-            best=self.best.mapping,
-            best_throughput=self.estimate(),
-            n_evals=self.done,
-            history=history,
-            run_dir=run_dir,
-            timesteps=self.sims.timesteps,
-            incumbents=tuple(self.incumbents),
-        )
 
 
 def run_factorial(

@@ -38,20 +38,17 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Generator
 from concurrent.futures import Executor
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, cast
+from typing import ClassVar, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from tmo._core import Problem
 from tmo.errors import ConfigError
-from tmo.evaluate import BatchResult
-from tmo.mapping import Mapping
-from tmo.optim.asktell import Best, Iteration, Optimizer, OptimizerState, Request, Told
+from tmo.optim.asktell import Iteration, OptimizerState, Request, Told
+from tmo.optim.incumbent import IncumbentSearch, ScreenedResult
 from tmo.optim.mutation import initial_population
-from tmo.optim.result import OptimResult
 from tmo.optim.runner import run
 from tmo.optim.screened.config import (
     CLOSE_SIMS,
@@ -62,97 +59,18 @@ from tmo.optim.screened.config import (
     SCREEN_SIMS,
     ScreenedEAConfig,
 )
-from tmo.optim.screened.controls import ControlVariate, noise_controls
 from tmo.optim.screened.operators import OPERATORS, Operators
 from tmo.optim.space import SearchSpace
-from tmo.problem.objective import Objective
-from tmo.runs import RunFolder
 
-__all__ = ["KIND", "ScreenedEA", "ScreenedResult", "Simulations", "incumbents_csv", "run_screened_ea"]
+__all__ = ["KIND", "ScreenedEA", "ScreenedResult", "run_screened_ea"]
 
 #: The run folder kind of screened-EA runs.
 KIND = "screened-ea"
-_STATE_KEYS = (
-    "incumbent",
-    "incumbent_sims",
-    "rng_state",
-    "next_index",
-    "timesteps",
-    "n_evals",
-    "incumbents",
-)
 #: Tries to draw a child that differs from the parent and its siblings.
 _REDRAWS = 20
 
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
-
-
-@dataclass(frozen=True, repr=False)
-class ScreenedResult(OptimResult):
-    """The result of :func:`run_screened_ea`: an :class:`tmo.optim.OptimResult` with the budget spent.
-
-    ``best_throughput`` is the incumbent's estimate: the mean of all full-horizon simulations it got, every
-    one from a fresh stream. ``n_evals`` counts the mappings screened (start population included).
-
-    Attributes:
-        timesteps: Simulated timesteps spent (never more than the configured budget).
-        incumbents: ``(timesteps, evaluations, theta)`` each time the incumbent changed (the first entry is
-            the start's incumbent): the incumbent after ``timesteps`` spent is the last entry at or below it.
-    """
-
-    timesteps: int = 0
-    incumbents: tuple[tuple[int, int, IntArray], ...] = ()
-
-
-class Simulations:
-    """Asks for batches of simulations on fresh streams, counts their timesteps, applies the controls.
-
-    Args:
-        problem: The problem.
-        config: A configuration with ``control_variates``, ``objective`` and ``seed``.
-        state: The optimiser's state (``next_index``, ``timesteps``, ``controls``; empty for a new run).
-    """
-
-    def __init__(self, problem: Problem, config: Any, state: dict[str, Any]) -> None:
-        self.problem, self.config = problem, config
-        self.next_index, self.timesteps = int(state.get("next_index", 0)), int(state.get("timesteps", 0))
-        # without closure noise the controls are all 0: nothing to record or adjust
-        noisy = problem.config.closed_noise_mean > 0
-        # the controls have mean 0 under a fixed combination of scenarios only (the mean objective)
-        fixed = not problem.scenarios or Objective.parse(config.objective).kind == "mean"
-        self.cv = ControlVariate() if config.control_variates and noisy and fixed else None
-        self.per_eval = max(1, len(problem.scenarios))
-        if self.cv is not None and state.get("controls") is not None:
-            self.cv.load(state["controls"])
-
-    def receive(self, result: BatchResult, request: Request) -> Told:
-        """A told batch's per-simulation throughputs, and its noise controls where the method uses them."""
-        tp = np.asarray(result.throughput, dtype=np.float64)
-        if self.cv is None:
-            return Told(tp)
-        if result.chute_noise_excess is None or result.chute_noise_excess_late is None:
-            return Told(tp)  # evaluated without record_usage: no controls to use
-        x = noise_controls(
-            self.problem, request.thetas, result.chute_noise_excess, result.chute_noise_excess_late
-        )
-        return Told(tp, x)
-
-    def run(self, thetas: IntArray, n_sims: int) -> Generator[Request, Told, FloatArray]:
-        """Asks for ``n_sims`` simulations of each of ``thetas``; returns their ``[B, S]`` values.
-
-        The values are control-variate adjusted when the method uses the controls and they were told.
-        """
-        told = yield Request(thetas, n_sims, self.next_index, record_usage=self.cv is not None)
-        self.next_index += len(thetas)
-        self.timesteps += len(thetas) * n_sims * self.problem.horizon * self.per_eval
-        if self.cv is None or told.controls is None:
-            return told.values
-        adjusted = self.cv.adjust(
-            told.values, told.controls
-        )  # with the coefficients fitted before this batch
-        self.cv.update(told.values, told.controls)
-        return adjusted
 
 
 def _worst_cost(problem: Problem, config: ScreenedEAConfig, first: bool) -> int:
@@ -169,14 +87,7 @@ def _ranked(screen: FloatArray) -> npt.NDArray[np.int64]:
     return np.argsort(-screen.mean(axis=1), kind="stable")
 
 
-def incumbents_csv(incumbents: list[tuple[int, int, IntArray]]) -> str:
-    """``incumbents.csv``: the timesteps, evaluations and mapping of each incumbent."""
-    lines = ["timesteps,evaluations,theta"]
-    lines += [f"{t},{e},{' '.join(str(int(x)) for x in th)}" for t, e, th in incumbents]
-    return "\n".join(lines) + "\n"
-
-
-class ScreenedEA(Optimizer[ScreenedEAConfig]):
+class ScreenedEA(IncumbentSearch[ScreenedEAConfig]):
     """The screened EA as an ask/tell optimiser (:mod:`tmo.optim.asktell`), one method per step above.
 
     An iteration asks for up to four batches: the children's screening (:data:`SCREEN_SIMS` simulations
@@ -193,8 +104,6 @@ class ScreenedEA(Optimizer[ScreenedEAConfig]):
     """
 
     KIND: ClassVar[str] = KIND
-    STATE_KEYS: ClassVar[tuple[str, ...]] = _STATE_KEYS
-    UNIT: ClassVar[str] = "step"
 
     def __init__(
         self,
@@ -205,13 +114,6 @@ class ScreenedEA(Optimizer[ScreenedEAConfig]):
         space: SearchSpace | None = None,
         clock: Callable[[], float] | None = None,
     ) -> None:
-        self.sims = Simulations(problem, config, {} if state is None else state.data)
-        self.rng = np.random.default_rng(config.seed)
-        self.inc: IntArray = np.zeros(problem.n_chutes, dtype=np.int64)
-        self.inc_sims: list[float] = []
-        self.incumbents: list[tuple[int, int, IntArray]] = []
-        self.done = 0
-        self.accepted = False
         space = SearchSpace.for_config(problem, config) if space is None else space
         self.ops = Operators(problem, neighbours=NEIGHBOURS, p=config.p_mutation, free=space.free)
         super().__init__(problem, config, state=state, space=space, clock=clock)
@@ -231,61 +133,9 @@ class ScreenedEA(Optimizer[ScreenedEAConfig]):
             )
         return config
 
-    def _load(self, state: OptimizerState) -> None:
-        data = state.data
-        self.rng.bit_generator.state = data["rng_state"]
-        self.inc = np.asarray(data["incumbent"], dtype=np.int64)
-        self.inc_sims = [float(x) for x in data["incumbent_sims"]]
-        self.done = int(data["n_evals"])
-        self.incumbents = [
-            (int(t), int(e), np.asarray(th, dtype=np.int64)) for t, e, th in data["incumbents"]
-        ]
-
-    def _state(self) -> OptimizerState:
-        return OptimizerState(
-            {
-                "incumbent": [int(x) for x in self.inc],
-                "incumbent_sims": list(self.inc_sims),
-                "rng_state": self.rng.bit_generator.state,
-                "next_index": self.sims.next_index,
-                "timesteps": self.sims.timesteps,
-                "n_evals": self.done,
-                "incumbents": [(t, e, [int(x) for x in th]) for t, e, th in self.incumbents],
-                "controls": None if self.sims.cv is None else self.sims.cv.state(),
-            }
-        )
-
-    def _receive(self, result: BatchResult, request: Request) -> Told:
-        return self.sims.receive(result, request)
-
-    def _out_of_budget(self) -> bool:
-        """Whether the next iteration's worst-case cost no longer fits into the budget."""
-        first = not self.inc_sims
-        return self.sims.timesteps + _worst_cost(self.problem, self.config, first) > self.config.budget
-
-    @property
-    def spent(self) -> int:
-        """Simulated timesteps spent."""
-        return self.sims.timesteps
-
-    @property
-    def total(self) -> int:
-        """The budget in simulated timesteps."""
-        return self.config.budget
-
-    @property
-    def evaluated(self) -> int:
-        """Mappings screened (start population included)."""
-        return self.done
-
-    def estimate(self) -> float:
-        """The incumbent's estimate: the mean of its simulations (-inf before the start)."""
-        return float(np.mean(self.inc_sims)) if self.inc_sims else -math.inf
-
-    @property
-    def best(self) -> Best:
-        """The incumbent and its estimate."""
-        return Best(Mapping(self.inc, self.problem), self.estimate())
+    def worst_cost(self, first: bool) -> int:
+        """The most timesteps the next iteration (``first``: the start) can spend."""
+        return _worst_cost(self.problem, self.config, first)
 
     def start(self) -> IntArray:
         """Step 1: the start population."""
@@ -371,24 +221,6 @@ class ScreenedEA(Optimizer[ScreenedEAConfig]):
     def describe(self) -> str:
         """The progress bar's label."""
         return "screened EA"
-
-    def write_outputs(self, folder: RunFolder, final: bool) -> None:
-        """Writes the incumbent (every iteration) and ``incumbents.csv`` (when it changed, and at the end)."""
-        if self.accepted or final:
-            folder.write_text("incumbents.csv", incumbents_csv(self.incumbents))
-        folder.write_best(self.best.mapping, self.estimate())
-
-    def result(self, run_dir: Path, history: list[dict[str, Any]]) -> ScreenedResult:
-        """The run's :class:`ScreenedResult`."""
-        return ScreenedResult(
-            best=self.best.mapping,
-            best_throughput=self.estimate(),
-            n_evals=self.done,
-            history=history,
-            run_dir=run_dir,
-            timesteps=self.sims.timesteps,
-            incumbents=tuple(self.incumbents),
-        )
 
 
 def run_screened_ea(
