@@ -73,7 +73,11 @@ class Floor:
 
         Raises:
             FloorError: On an empty layout, ragged rows, an unknown character, no workstation, no chute, a
-                chute without endpoint or a disconnected floor; the message names the cell and the fix.
+                chute without endpoint, a disconnected floor or a path from a target longer than 65,534 steps;
+                the message names the cell and the fix.
+            ConfigError: If the floor's distance tables would need more memory than tmo's budget (2048 MiB
+                unless the environment variable ``TMO_MEMORY_BUDGET_MB`` gives another); the message gives
+                the need.
         """
 
     @staticmethod
@@ -157,7 +161,8 @@ class Floor:
             The floor.
 
         Raises:
-            ConfigError: If a parameter does not fit the floor (the message names it).
+            ConfigError: If a parameter does not fit the floor (the message names it), or the floor's tables
+                would need more memory than tmo's budget (see :meth:`from_layout`).
             FloorError: If the generated grid is not a valid floor.
         """
 
@@ -268,7 +273,10 @@ class Floor:
         """
 
     def table_bytes(self) -> int:
-        """Memory held by the floor's distance tables in bytes (builds them if needed)."""
+        """Bytes the floor's distance tables hold once built, from its numbers of cells and targets.
+
+        Nothing is built: the figure is what the tables will hold.
+        """
 
     def __eq__(self, value: object, /) -> bool: ...
     def __hash__(self) -> int: ...

@@ -36,7 +36,7 @@ fn bench_pibt_step(c: &mut Criterion) {
         .collect();
     let mut order: Vec<u32> = (0..n_a as u32).collect();
     order.shuffle(&mut rng);
-    let mut pibt = Pibt::new(floor.cols(), &pos);
+    let mut pibt = Pibt::new(&floor, &pos);
     for i in 0..n_a {
         pibt.set_goal(i, tables, goal[i], pos[i]);
     }

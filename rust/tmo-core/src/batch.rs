@@ -65,17 +65,12 @@ impl BatchResult {
     }
 }
 
-/// Number of threads used for `n_threads` (`None` = all available cores).
-pub fn resolve_threads(n_threads: Option<usize>) -> usize {
-    n_threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1)
-}
+pub use crate::limits::resolve_threads;
 
 /// Evaluates `thetas`, a row-major `[B, M]` array of destinations, with `opts.n_sims` simulations each.
 ///
 /// Every mapping is checked first (the error names the first invalid one). The floor's distance tables are built
-/// once and shared by all simulations.
+/// once, on the batch's threads, and shared by all simulations.
 pub fn evaluate_batch(
     problem: &Problem,
     thetas: &[i64],
@@ -136,15 +131,31 @@ pub fn evaluate_batch_until(
             "record fewer simulations, robots or steps",
         )?;
     }
-    let plans: Vec<MappingPlan> = thetas
+    let checked: Vec<Vec<u32>> = thetas
         .chunks(m)
         .enumerate()
-        .map(|(i, th)| {
-            check(th, problem, (b > 1).then_some(i))
-                .map(|t| MappingPlan::new(problem.floor(), &t, problem.n_destinations()))
-        })
+        .map(|(i, th)| check(th, problem, (b > 1).then_some(i)))
         .collect::<Result<_>>()?;
-    problem.floor().tables();
+    let threads = resolve_threads(opts.n_threads);
+    let pool = (threads > 1)
+        .then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .thread_name(|i| format!("tmo-sim-{i}"))
+                .build()
+                .map_err(|e| Error::Internal(format!("cannot start {threads} threads: {e}")))
+        })
+        .transpose()?;
+    // the floor's tables, built on the batch's threads if they are not yet, before the plans that read them
+    let floor = problem.floor();
+    match &pool {
+        Some(pool) => pool.install(|| floor.tables_with(Some(threads))),
+        None => floor.tables_with(Some(1)),
+    };
+    let plans: Vec<MappingPlan> = checked
+        .iter()
+        .map(|t| MappingPlan::new(floor, t, problem.n_destinations()))
+        .collect();
     let n_sims = opts.n_sims as usize;
     let run = |scratch: &mut Scratch, k: usize| {
         if cancel.load(Ordering::Relaxed) {
@@ -154,32 +165,29 @@ pub fn evaluate_batch_until(
         let rng = sim_rng(opts.seed, opts.index_offset + bi as u64, s as u32);
         simulate_with(problem, &plans[bi], rng, opts.sim, scratch)
     };
-    let threads = resolve_threads(opts.n_threads);
-    let outcomes: Vec<SimOutcome> = if threads == 1 {
-        let mut scratch = Scratch::new();
-        (0..b * n_sims)
-            .map(|k| run(&mut scratch, k))
-            .collect::<Result<_>>()?
-    } else {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("tmo-sim-{i}"))
-            .build()
-            .map_err(|e| Error::Internal(format!("cannot start {threads} threads: {e}")))?;
-        // one scratch per worker thread, lent to each simulation the thread runs (`map_init` calls its init once
-        // per job, and every simulation is a job of its own here)
-        let scratches: Vec<Mutex<Scratch>> = (0..threads).map(|_| Mutex::default()).collect();
-        let lend = || {
-            let w = rayon::current_thread_index().unwrap_or(0) % threads;
-            scratches[w].lock().unwrap_or_else(|e| e.into_inner())
-        };
-        pool.install(|| {
+    let outcomes: Vec<SimOutcome> = match &pool {
+        None => {
+            let mut scratch = Scratch::new();
             (0..b * n_sims)
-                .into_par_iter()
-                .with_max_len(1)
-                .map_init(lend, |scratch, k| run(scratch, k))
-                .collect::<Result<_>>()
-        })?
+                .map(|k| run(&mut scratch, k))
+                .collect::<Result<_>>()?
+        }
+        Some(pool) => {
+            // one scratch per worker thread, lent to each simulation the thread runs (`map_init` calls its init
+            // once per job, and every simulation is a job of its own here)
+            let scratches: Vec<Mutex<Scratch>> = (0..threads).map(|_| Mutex::default()).collect();
+            let lend = || {
+                let w = rayon::current_thread_index().unwrap_or(0) % threads;
+                scratches[w].lock().unwrap_or_else(|e| e.into_inner())
+            };
+            pool.install(|| {
+                (0..b * n_sims)
+                    .into_par_iter()
+                    .with_max_len(1)
+                    .map_init(lend, |scratch, k| run(scratch, k))
+                    .collect::<Result<_>>()
+            })?
+        }
     };
     Ok(BatchResult {
         n_mappings: b,

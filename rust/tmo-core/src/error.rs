@@ -92,6 +92,20 @@ pub enum Error {
         /// A cell it cannot reach.
         other: u32,
     },
+    /// A floor on which some cell is farther from a target than the distance tables can hold.
+    #[error("floor has a path of {steps} steps from the target at cell {cell} (row {row}, column {col}); tmo supports paths of at most {max} steps: open shortcuts between the far parts of the floor, or split it into smaller floors")]
+    PathsTooLong {
+        /// The target's cell id.
+        cell: u32,
+        /// Its row.
+        row: usize,
+        /// Its column.
+        col: usize,
+        /// The longest shortest path from it.
+        steps: usize,
+        /// The most steps supported.
+        max: usize,
+    },
     /// A floor file that could not be parsed.
     #[error("cannot parse floor {source_name}: {message}")]
     FloorFormat {
@@ -269,6 +283,7 @@ impl Error {
             | NoChutes
             | ChuteWithoutEndpoint { .. }
             | Disconnected { .. }
+            | PathsTooLong { .. }
             | FloorFormat { .. } => ErrorKind::Floor,
             MappingLength { .. }
             | BatchShape { .. }

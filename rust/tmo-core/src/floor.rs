@@ -9,7 +9,7 @@ use crate::limits;
 use std::collections::VecDeque;
 use std::sync::OnceLock;
 
-use crate::dist::DistTables;
+use crate::dist::{DistTables, MAX_DIST};
 use crate::error::{Error, Result};
 pub use crate::grid::NONE;
 use crate::grid::{CellKind, Grid, ENDPOINT_DIRS};
@@ -32,21 +32,23 @@ pub struct Floor {
 impl Floor {
     /// Validates a grid as a sortation floor.
     ///
-    /// Errors: no workstation, no chute, a chute without endpoint, or traversable cells that cannot all reach each
-    /// other (then some target would be unreachable from some cell).
+    /// Errors: no workstation, no chute, a chute without endpoint, traversable cells that cannot all reach each
+    /// other (then some target would be unreachable from some cell), a path from a target longer than
+    /// [`MAX_DIST`] steps, or tables past the memory budget ([`limits::memory_budget`]; the need is computed from
+    /// the numbers of cells and targets before anything per cell is allocated).
     pub fn new(name: impl Into<String>, grid: Grid) -> Result<Self> {
+        Floor::new_within(name, grid, limits::memory_budget()?)
+    }
+
+    /// [`Floor::new`] with the memory budget `budget` (bytes) instead of the process's.
+    pub fn new_within(name: impl Into<String>, grid: Grid, budget: u64) -> Result<Self> {
         let mut chutes = Vec::new();
         let mut workstations = Vec::new();
-        let mut traversable = Vec::new();
         for (id, &k) in grid.cells().iter().enumerate() {
-            let id = id as u32;
             match k {
-                CellKind::Chute => chutes.push(id),
-                CellKind::Workstation => workstations.push(id),
+                CellKind::Chute => chutes.push(id as u32),
+                CellKind::Workstation => workstations.push(id as u32),
                 _ => {}
-            }
-            if k.is_traversable() {
-                traversable.push(id);
             }
         }
         if workstations.is_empty() {
@@ -55,49 +57,37 @@ impl Floor {
         if chutes.is_empty() {
             return Err(Error::NoChutes);
         }
-        let mut chute_endpoint_start = Vec::with_capacity(chutes.len() + 1);
-        let mut chute_endpoints = Vec::new();
-        let mut is_target = vec![false; grid.len()];
-        for &w in &workstations {
-            is_target[w as usize] = true;
-        }
-        for (i, &c) in chutes.iter().enumerate() {
-            chute_endpoint_start.push(chute_endpoints.len() as u32);
-            let before = chute_endpoints.len();
-            for d in ENDPOINT_DIRS {
-                if let Some(n) = grid.step(c, d) {
-                    if grid.kind(n) == CellKind::Endpoint {
-                        chute_endpoints.push(n);
-                        is_target[n as usize] = true;
-                    }
-                }
-            }
-            if chute_endpoints.len() == before {
-                let (row, col) = grid.coords(c);
-                return Err(Error::ChuteWithoutEndpoint {
-                    chute: i,
-                    cell: c,
-                    row,
-                    col,
-                });
-            }
-        }
-        chute_endpoint_start.push(chute_endpoints.len() as u32);
+        let (chute_endpoint_start, chute_endpoints) = endpoints_of_chutes(&grid, &chutes)?;
+        let is_endpoint = |id: u32| {
+            grid.kind(id) == CellKind::Endpoint
+                && ENDPOINT_DIRS.iter().any(|&d| {
+                    grid.step(id, d)
+                        .is_some_and(|n| grid.kind(n) == CellKind::Chute)
+                })
+        };
+        let n_endpoints = (0..grid.len() as u32).filter(|&id| is_endpoint(id)).count();
+        let n_targets = workstations.len() + n_endpoints;
+        let threads = limits::resolve_threads(None);
+        limits::check_memory_within(
+            "the distance tables of this floor",
+            limits::floor_bytes(grid.len()).saturating_add(limits::table_build_bytes(
+                grid.len(),
+                n_targets,
+                threads,
+            )),
+            budget,
+            "use a smaller floor, or fewer chutes and workstations",
+        )?;
         let mut targets = workstations.clone();
-        targets.extend(
-            (0..grid.len() as u32)
-                .filter(|&id| is_target[id as usize] && grid.kind(id) == CellKind::Endpoint),
-        );
+        targets.extend((0..grid.len() as u32).filter(|&id| is_endpoint(id)));
         let mut target_of_cell = vec![NONE; grid.len()];
         for (t, &cell) in targets.iter().enumerate() {
             target_of_cell[cell as usize] = t as u32;
         }
-        check_connected(&grid, &traversable)?;
-        limits::check_memory(
-            "the distance tables of this floor",
-            limits::table_bytes(grid.len(), targets.len()),
-            "use a smaller floor, or fewer chutes and workstations",
-        )?;
+        let traversable: Vec<u32> = (0..grid.len() as u32)
+            .filter(|&id| grid.is_traversable(id))
+            .collect();
+        check_connected_and_short(&grid, &traversable, &targets)?;
         Ok(Floor {
             name: name.into(),
             grid,
@@ -179,10 +169,29 @@ impl Floor {
         &self.traversable
     }
 
-    /// Distance tables from every target, built on first call (thread-safe) and shared afterwards.
+    /// Whether the floor is compact (at most [`crate::grid::COMPACT_CELLS`] cells): its planner uses `u16` cell
+    /// ids.
+    pub fn is_compact(&self) -> bool {
+        crate::grid::is_compact(self.grid.len())
+    }
+
+    /// Distance tables from every target, built on first call (thread-safe) on every core and shared afterwards
+    /// ([`Floor::tables_with`] with `None`).
     pub fn tables(&self) -> &DistTables {
+        self.tables_with(None)
+    }
+
+    /// Distance tables from every target, built on first call with `n_threads` threads (`None`: all cores; 1: in
+    /// the calling thread; called from a worker of a rayon pool, in that pool) and shared afterwards. The tables
+    /// are the same whatever the number of threads.
+    pub fn tables_with(&self, n_threads: Option<usize>) -> &DistTables {
         self.tables
-            .get_or_init(|| DistTables::build(&self.grid, &self.targets))
+            .get_or_init(|| DistTables::build_with(&self.grid, &self.targets, n_threads))
+    }
+
+    /// Bytes the distance tables hold once built ([`limits::table_bytes`]; nothing is built).
+    pub fn table_bytes(&self) -> u64 {
+        limits::table_bytes(self.grid.len(), self.targets.len())
     }
 
     /// Euclidean `(row, col)` coordinates of a cell as floats.
@@ -192,22 +201,63 @@ impl Floor {
     }
 }
 
-fn check_connected(grid: &Grid, traversable: &[u32]) -> Result<()> {
-    let Some(&start) = traversable.first() else {
-        return Ok(());
-    };
-    let mut seen = vec![false; grid.len()];
-    let mut queue = VecDeque::from([start]);
-    seen[start as usize] = true;
+/// The endpoints of every chute (east, north, west, south), as start offsets and one list.
+fn endpoints_of_chutes(grid: &Grid, chutes: &[u32]) -> Result<(Vec<u32>, Vec<u32>)> {
+    let mut start = Vec::with_capacity(chutes.len() + 1);
+    let mut endpoints = Vec::new();
+    for (i, &c) in chutes.iter().enumerate() {
+        start.push(endpoints.len() as u32);
+        let before = endpoints.len();
+        for d in ENDPOINT_DIRS {
+            if let Some(n) = grid.step(c, d) {
+                if grid.kind(n) == CellKind::Endpoint {
+                    endpoints.push(n);
+                }
+            }
+        }
+        if endpoints.len() == before {
+            let (row, col) = grid.coords(c);
+            return Err(Error::ChuteWithoutEndpoint {
+                chute: i,
+                cell: c,
+                row,
+                col,
+            });
+        }
+    }
+    start.push(endpoints.len() as u32);
+    Ok((start, endpoints))
+}
+
+/// Breadth-first path lengths from `source` over the traversable cells (`u32::MAX` where unreached); returns
+/// them and the largest.
+fn bfs_lengths(grid: &Grid, source: u32) -> (Vec<u32>, u32) {
+    let mut dist = vec![u32::MAX; grid.len()];
+    let mut queue = VecDeque::from([source]);
+    dist[source as usize] = 0;
+    let mut far = 0;
     while let Some(v) = queue.pop_front() {
+        let d = dist[v as usize] + 1;
         for n in grid.neighbors(v) {
-            if !seen[n as usize] {
-                seen[n as usize] = true;
+            if dist[n as usize] == u32::MAX {
+                dist[n as usize] = d;
+                far = d;
                 queue.push_back(n);
             }
         }
     }
-    if let Some(&cell) = traversable.iter().find(|&&c| !seen[c as usize]) {
+    (dist, far)
+}
+
+/// Checks that every traversable cell reaches every other, and that no path from a target is longer than
+/// [`MAX_DIST`] steps (the distance tables hold `u16`). Every path length is at most twice the largest from the
+/// first traversable cell, so only floors where that bound is past [`MAX_DIST`] search from every target.
+fn check_connected_and_short(grid: &Grid, traversable: &[u32], targets: &[u32]) -> Result<()> {
+    let Some(&start) = traversable.first() else {
+        return Ok(());
+    };
+    let (dist, far) = bfs_lengths(grid, start);
+    if let Some(&cell) = traversable.iter().find(|&&c| dist[c as usize] == u32::MAX) {
         let (row, col) = grid.coords(cell);
         return Err(Error::Disconnected {
             cell,
@@ -215,6 +265,23 @@ fn check_connected(grid: &Grid, traversable: &[u32]) -> Result<()> {
             col,
             other: start,
         });
+    }
+    drop(dist);
+    if far.saturating_mul(2) <= MAX_DIST as u32 {
+        return Ok(());
+    }
+    for &t in targets {
+        let (_, steps) = bfs_lengths(grid, t);
+        if steps > MAX_DIST as u32 {
+            let (row, col) = grid.coords(t);
+            return Err(Error::PathsTooLong {
+                cell: t,
+                row,
+                col,
+                steps: steps as usize,
+                max: MAX_DIST as usize,
+            });
+        }
     }
     Ok(())
 }

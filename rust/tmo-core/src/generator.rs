@@ -9,6 +9,7 @@
 use crate::error::{Error, Result};
 use crate::floor::Floor;
 use crate::grid::{CellKind, Grid, ENDPOINT_DIRS, MAX_CELLS};
+use crate::limits;
 
 /// Parameters of a generated sortation floor. [`SortationSpec::new`] gives the study's conventions.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -89,6 +90,11 @@ impl SortationSpec {
                 max: MAX_CELLS,
             });
         }
+        limits::check_memory(
+            "the cells of this floor",
+            limits::floor_bytes(rows * cols),
+            "generate a smaller floor",
+        )?;
         let short = rows.min(cols);
         if self.pitch < 2 {
             return Err(self.bad("pitch", self.pitch, "chutes need a pitch of at least 2"));

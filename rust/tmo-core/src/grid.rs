@@ -7,8 +7,19 @@ use crate::error::{Error, Result};
 /// Marker for "no such index" in compact tables.
 pub const NONE: u32 = u32::MAX;
 
-/// Largest number of cells a floor may have (distances and ids fit in compact integer tables).
-pub const MAX_CELLS: usize = 65_534;
+/// Largest number of cells a floor may have: cell ids are `u32`, and the two largest values are markers ([`NONE`]
+/// and the planner's). The memory budget ([`crate::limits`]) refuses much smaller floors first.
+pub const MAX_CELLS: usize = u32::MAX as usize - 1;
+
+/// Largest number of cells of a *compact* floor, whose cell ids fit in `u16` (the two largest values being
+/// markers): the planner and its tables use `u16` cell ids on these floors (all of the study's), `u32` beyond
+/// (see [`crate::pibt`]).
+pub const COMPACT_CELLS: usize = 65_534;
+
+/// Whether a floor of `n_cells` cells is compact (at most [`COMPACT_CELLS`] cells).
+pub fn is_compact(n_cells: usize) -> bool {
+    n_cells <= COMPACT_CELLS
+}
 
 /// What a cell of the floor is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -136,7 +147,7 @@ impl Grid {
         if rows == 0 || cols == 0 {
             return Err(Error::EmptyFloor);
         }
-        if rows * cols > MAX_CELLS {
+        if rows.checked_mul(cols).is_none_or(|n| n > MAX_CELLS) {
             return Err(Error::FloorTooLarge {
                 rows,
                 cols,

@@ -5,28 +5,30 @@
 //! robots are allowed, swaps are not.
 //!
 //! Notation follows the paper: `q_from[i]` is robot i's cell now, `q_to[i]` its cell at the next step
-//! ([`NO_CELL`] while unplanned), `occ_now` / `occ_next` map cells to the robot there now / reserved for next step.
-//! A robot's candidates are its traversable neighbours in W, E, S, N order and staying, sorted stably by distance
-//! to its goal: on a grid that is the closer neighbours (W, E, S, N), stay, the farther ones (W, E, S, N). The order
-//! is read from a 256-entry table indexed by the robot's [`cand_index`], so the kernel never sorts.
+//! ([`CellId::NO_CELL`] while unplanned), `occ_now` / `occ_next` map cells to the robot there now / reserved for
+//! next step. A robot's candidates are its traversable neighbours in W, E, S, N order and staying, sorted stably
+//! by distance to its goal: on a grid that is the closer neighbours (W, E, S, N), stay, the farther ones (W, E, S,
+//! N). The order is read from a 256-entry table indexed by the robot's [`cand_index`], so the kernel never sorts.
 //!
-//! Cell and robot ids are `u16` and every per-cell or per-robot table has 2^16 slots, so indexing needs no bounds
-//! checks (the floor has at most [`crate::grid::MAX_CELLS`] cells). A robot's fields (`q_from`, `q_to`, its
-//! candidate order, ...) share one 8-byte entry. An empty cell holds the robot id `u16::MAX` (a constant, so the
-//! kernel compares with an immediate), whose `q_to` slot is a sentinel that is neither a cell nor [`NO_CELL`]: the
-//! kernel has no "is there a robot" branches.
+//! Robot ids are `u16` (at most [`crate::limits::MAX_AGENTS`] robots), and every per-robot table has 2^16 slots.
+//! Cell ids are `u16` on a compact floor (at most [`crate::grid::COMPACT_CELLS`] cells, all of the study's) and
+//! `u32` beyond: the kernel is generic over its cell id type ([`CellId`]), and [`Pibt`] holds the kernel of its
+//! floor's type, chosen when it is made, so the compact kernel is the one the study's floors always ran. Its
+//! per-cell tables have 2^16 slots, so indexing needs no bounds checks; the wide kernel's have one slot per cell.
+//! A robot's fields (`q_from`, `q_to`, its candidate order, ...) share one entry (8 bytes with `u16` cells). An
+//! empty cell holds the robot id `u16::MAX` (a constant, so the kernel compares with an immediate), whose `q_to`
+//! slot is a sentinel that is neither a cell nor the "unplanned" marker: the kernel has no "is there a robot"
+//! branches.
+
+use std::ops::{Deref, DerefMut, Index, IndexMut};
 
 use crate::dist::DistTables;
 use crate::fleet::{key_dist, key_moved};
+use crate::floor::Floor;
 
-/// A robot not yet planned this step.
-pub const NO_CELL: u16 = u16::MAX;
-/// `q_to` of the "no robot" slot: never equal to a cell (so no swap is detected) nor to [`NO_CELL`] (so it is never
-/// recursed into).
-const SENTINEL_TO: u16 = u16::MAX - 1;
 /// The robot id of an empty cell in `occ_now` / `occ_next` (robot ids are below it).
 const EMPTY: u16 = u16::MAX;
-/// Slots of every table: one per possible `u16` id.
+/// Slots of every per-robot table, and of every per-cell table of the compact kernel: one per `u16` id.
 const SLOTS: usize = 1 << 16;
 
 /// Index of "stay" among the move codes (0 W, 1 E, 2 S, 3 N, 4 stay).
@@ -42,6 +44,124 @@ fn table<T: Copy>(value: T) -> Table<T> {
         .unwrap_or_else(|_| unreachable!("the vector has SLOTS entries"))
 }
 
+/// A per-cell table of the compact kernel: one slot per `u16` cell id, so an index made from one needs no bounds
+/// check.
+#[derive(Debug, Clone)]
+pub struct CompactCells<T>(Table<T>);
+
+impl<T> Index<usize> for CompactCells<T> {
+    type Output = T;
+    #[inline(always)]
+    fn index(&self, i: usize) -> &T {
+        &self.0[i]
+    }
+}
+
+impl<T> IndexMut<usize> for CompactCells<T> {
+    #[inline(always)]
+    fn index_mut(&mut self, i: usize) -> &mut T {
+        &mut self.0[i]
+    }
+}
+
+impl<T> Deref for CompactCells<T> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        &self.0[..]
+    }
+}
+
+impl<T> DerefMut for CompactCells<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        &mut self.0[..]
+    }
+}
+
+/// The integer type of the planner's cell ids: `u16` on compact floors, `u32` on the others.
+pub trait CellId: Copy + Eq + std::fmt::Debug + Send + Sync + 'static {
+    /// A table with one slot per cell of the floor (at least).
+    type Cells<T: Copy + std::fmt::Debug>: IndexMut<usize, Output = T>
+        + DerefMut<Target = [T]>
+        + std::fmt::Debug;
+    /// Cell 0.
+    const ZERO: Self;
+    /// `q_to` of a robot not yet planned this step.
+    const NO_CELL: Self;
+    /// `q_to` of the "no robot" slot: never equal to a cell (so no swap is detected) nor to [`CellId::NO_CELL`]
+    /// (so it is never recursed into).
+    const SENTINEL_TO: Self;
+    /// A per-cell table of a floor of `n_cells` cells, every slot `value`.
+    fn cells<T: Copy + std::fmt::Debug>(n_cells: usize, value: T) -> Self::Cells<T>;
+    /// The id of cell `v` (below [`CellId::SENTINEL_TO`]; floors are checked for it).
+    fn of(v: u32) -> Self;
+    /// The cell id as `u32`.
+    fn get(self) -> u32;
+    /// The cell id as a table index.
+    fn ix(self) -> usize;
+    /// The id `offset` cells on, wrapping (offsets of moves west and north are negative).
+    fn step(self, offset: Self) -> Self;
+    /// An offset of `o` cells, wrapping.
+    fn offset(o: i64) -> Self;
+}
+
+impl CellId for u16 {
+    type Cells<T: Copy + std::fmt::Debug> = CompactCells<T>;
+    const ZERO: Self = 0;
+    const NO_CELL: Self = u16::MAX;
+    const SENTINEL_TO: Self = u16::MAX - 1;
+    fn cells<T: Copy + std::fmt::Debug>(_: usize, value: T) -> CompactCells<T> {
+        CompactCells(table(value))
+    }
+    #[inline(always)]
+    fn of(v: u32) -> Self {
+        v as u16
+    }
+    #[inline(always)]
+    fn get(self) -> u32 {
+        self as u32
+    }
+    #[inline(always)]
+    fn ix(self) -> usize {
+        self as usize
+    }
+    #[inline(always)]
+    fn step(self, offset: Self) -> Self {
+        self.wrapping_add(offset)
+    }
+    fn offset(o: i64) -> Self {
+        o as u16
+    }
+}
+
+impl CellId for u32 {
+    type Cells<T: Copy + std::fmt::Debug> = Vec<T>;
+    const ZERO: Self = 0;
+    const NO_CELL: Self = u32::MAX;
+    const SENTINEL_TO: Self = u32::MAX - 1;
+    fn cells<T: Copy + std::fmt::Debug>(n_cells: usize, value: T) -> Vec<T> {
+        vec![value; n_cells]
+    }
+    #[inline(always)]
+    fn of(v: u32) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn get(self) -> u32 {
+        self
+    }
+    #[inline(always)]
+    fn ix(self) -> usize {
+        self as usize
+    }
+    #[inline(always)]
+    fn step(self, offset: Self) -> Self {
+        self.wrapping_add(offset)
+    }
+    fn offset(o: i64) -> Self {
+        o as u32
+    }
+}
+
 /// The candidate order of one (closer mask, traversable mask) pair: `(move code, change of distance to goal)`.
 #[derive(Debug, Clone, Copy, Default)]
 struct CandOrder {
@@ -52,14 +172,14 @@ struct CandOrder {
     cands: [(u8, i8); 8],
 }
 
-/// A [`CandOrder`] for one grid width: the cell offset of each candidate (wrapping `u16`) instead of its move code.
+/// A [`CandOrder`] for one grid width: the cell offset of each candidate (wrapping) instead of its move code.
 /// Aligned to 32 bytes so that an entry's address is a shift of its index.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 #[repr(align(32))]
-struct CellOrder {
+struct CellOrder<C> {
     n: u8,
     delta: [i8; 8],
-    offset: [u16; 8],
+    offset: [C; 8],
 }
 
 /// The candidate orders of all 256 (closer mask, traversable mask) pairs, built at compile time.
@@ -106,24 +226,18 @@ const fn cand_table() -> [CandOrder; 256] {
 /// and traversable-neighbour mask in one byte.
 #[inline]
 pub fn cand_index(tables: &DistTables, t: u32, cell: u32) -> u8 {
-    cand_index_at(tables, tables.closer_row(t), cell)
+    tables.closer_mask(t, cell) | (tables.trav_mask(cell) << 4)
 }
 
-/// [`cand_index`] of the target whose [`DistTables::closer_row`] is `row`.
-#[inline]
-fn cand_index_at(tables: &DistTables, row: usize, cell: u32) -> u8 {
-    tables.closer_at(row, cell) | (tables.trav_mask(cell) << 4)
-}
-
-/// What the planner keeps of one robot, together in 8 bytes: the kernel and [`Pibt::apply`] read a robot's fields
-/// from one base address and one cache line.
+/// What the planner keeps of one robot, together in one entry (8 bytes with `u16` cells): the kernel and
+/// [`Pibt::apply`] read a robot's fields from one base address and one cache line.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(8))]
-struct Robot {
+struct Robot<C> {
     /// `q_from`: its cell now.
-    from: u16,
-    /// `q_to`: its cell at the next step, [`NO_CELL`] while unplanned.
-    to: u16,
+    from: C,
+    /// `q_to`: its cell at the next step, [`CellId::NO_CELL`] while unplanned.
+    to: C,
     /// Its position in the plan loop's list of unplanned robots.
     pos: u16,
     /// Its [`cand_index`].
@@ -132,13 +246,15 @@ struct Robot {
     delta: i8,
 }
 
-const UNPLANNED: Robot = Robot {
-    from: 0,
-    to: NO_CELL,
-    pos: 0,
-    cand: 0,
-    delta: 0,
-};
+impl<C: CellId> Robot<C> {
+    const UNPLANNED: Self = Robot {
+        from: C::ZERO,
+        to: C::NO_CELL,
+        pos: 0,
+        cand: 0,
+        delta: 0,
+    };
+}
 
 /// The links of one position of the plan loop's list of unplanned robots: the previous and next positions still in
 /// the list.
@@ -149,17 +265,21 @@ struct Link {
     next: u16,
 }
 
-/// Planner state, allocated once per simulation and reset by [`Pibt::apply`] after each step.
-pub struct Pibt {
+/// The planner's state with cell ids of type `C`, allocated once and reset by [`Kernel::apply`] after each step.
+struct Kernel<C: CellId> {
     /// [`CAND_TABLE`] with the cell offsets of a grid of this width.
-    orders: [CellOrder; 256],
+    orders: [CellOrder<C>; 256],
     n_agents: u16,
+    /// Cells of the floor (the wide kernel's per-cell tables have this many slots).
+    n_cells: usize,
     /// Per robot; the slot [`EMPTY`] is the "no robot" sentinel.
-    robots: Table<Robot>,
+    robots: Table<Robot<C>>,
     /// Per robot: the [`DistTables::closer_row`] of its goal target.
     goal_row: Table<usize>,
-    occ_now: Table<u16>,
-    occ_next: Table<u16>,
+    /// Per cell: the traversable-neighbour mask ([`DistTables::trav_mask`]).
+    trav: C::Cells<u8>,
+    occ_now: C::Cells<u16>,
+    occ_next: C::Cells<u16>,
     /// `func_pibt`'s stack: robots waiting for the robot above them, with the position of their next candidate.
     stack: Table<(u16, u8)>,
     /// The plan loop's list of unplanned robots, by position in the priority order (from 1): the robot at each
@@ -169,53 +289,45 @@ pub struct Pibt {
     link_init: Vec<Link>,
 }
 
-impl std::fmt::Debug for Pibt {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Pibt")
-            .field("n_agents", &self.n_agents)
-            .finish_non_exhaustive()
-    }
-}
-
-impl Pibt {
-    /// A planner for robots at `q_from` (cell ids) on a grid with `cols` columns.
-    ///
-    /// # Panics
-    /// If there are 2^16 - 1 robots or more, or a cell id does not fit in `u16` (floors are checked for both).
-    pub fn new(cols: usize, q_from: &[u32]) -> Self {
-        let mut p = Pibt {
-            orders: [CellOrder::default(); 256],
+impl<C: CellId> Kernel<C> {
+    /// A kernel for robots at `q_from` on `floor`.
+    fn new(floor: &Floor, q_from: &[u32]) -> Self {
+        let n_cells = floor.grid().len();
+        let mut k = Kernel {
+            orders: [CellOrder {
+                n: 0,
+                delta: [0; 8],
+                offset: [C::offset(0); 8],
+            }; 256],
             n_agents: 0,
-            robots: table(UNPLANNED),
+            n_cells,
+            robots: table(Robot::UNPLANNED),
             goal_row: table(0),
-            occ_now: table(0),
-            occ_next: table(0),
+            trav: C::cells(n_cells, 0),
+            occ_now: C::cells(n_cells, 0),
+            occ_next: C::cells(n_cells, 0),
             stack: table((0, 0)),
             robot_at: table(0),
             links: table(Link::default()),
             link_init: Vec::new(),
         };
-        p.reset(cols, q_from);
-        p
+        k.reset(floor, q_from);
+        k
     }
 
-    /// Reuses this planner for a new simulation (same effect as [`Pibt::new`], without allocating: simulations
-    /// that run one after another on a thread share one planner's tables).
-    ///
-    /// # Panics
-    /// As [`Pibt::new`].
-    pub fn reset(&mut self, cols: usize, q_from: &[u32]) {
+    /// [`Pibt::reset`].
+    fn reset(&mut self, floor: &Floor, q_from: &[u32]) {
         let n_agents = u16::try_from(q_from.len())
             .ok()
             .filter(|&n| n < u16::MAX)
             .expect("at most 65534 robots");
-        let c = cols as i32;
+        let c = floor.cols() as i64;
         let offsets = [-1, 1, c, -c, 0];
         for (o, co) in self.orders.iter_mut().zip(&CAND_TABLE) {
             o.n = co.n;
             for (k, &(mv, d)) in co.cands.iter().enumerate() {
                 o.delta[k] = d;
-                o.offset[k] = offsets[mv as usize] as u16;
+                o.offset[k] = C::offset(offsets[mv as usize]);
             }
         }
         self.n_agents = n_agents;
@@ -226,32 +338,41 @@ impl Pibt {
                 prev: p.saturating_sub(1) as u16,
                 next: p as u16 + 1,
             }));
-        self.robots.fill(UNPLANNED);
+        self.robots.fill(Robot::UNPLANNED);
+        self.trav.fill(0);
+        let n_cells = floor.grid().len();
+        self.trav.deref_mut()[..n_cells].copy_from_slice(floor.tables().trav_masks());
         self.occ_now.fill(EMPTY);
         self.occ_next.fill(EMPTY);
-        self.robots[EMPTY as usize].to = SENTINEL_TO;
+        self.robots[EMPTY as usize].to = C::SENTINEL_TO;
         for (i, &v) in q_from.iter().enumerate() {
-            let v = u16::try_from(v)
-                .ok()
-                .filter(|&v| v < SENTINEL_TO)
-                .expect("cell ids fit in u16");
+            assert!(
+                (v as usize) < floor.grid().len(),
+                "cell {v} is not on the floor"
+            );
+            let v = C::of(v);
             self.robots[i].from = v;
-            self.occ_now[v as usize] = i as u16;
+            self.occ_now[v.ix()] = i as u16;
         }
     }
 
-    /// Sets robot `i`'s goal target `t` (it stands on `cell`): its candidate order ([`cand_index`]) now and after
-    /// its moves.
+    /// [`Pibt::set_goal`].
     #[inline]
-    pub fn set_goal(&mut self, i: usize, tables: &DistTables, t: u32, cell: u32) {
+    fn set_goal(&mut self, i: usize, tables: &DistTables, t: u32, cell: u32) {
         let i = i as u16 as usize;
-        self.goal_row[i] = tables.closer_row(t);
-        self.robots[i].cand = cand_index(tables, t, cell);
+        let row = tables.closer_row(t);
+        self.goal_row[i] = row;
+        self.robots[i].cand = self.cand_at(tables, row, C::of(cell));
     }
 
-    /// Plans one step: robots in `order` (highest priority first); each robot not yet planned (by priority
-    /// inheritance from an earlier one) goes through `func_pibt`.
-    pub fn plan(&mut self, order: &[u32]) {
+    /// [`cand_index`] of a robot at `cell` heading to the target whose closer row is `row`.
+    #[inline(always)]
+    fn cand_at(&self, tables: &DistTables, row: usize, cell: C) -> u8 {
+        tables.closer_at(row, cell.get()) | (self.trav[cell.ix()] << 4)
+    }
+
+    /// [`Pibt::plan`].
+    fn plan(&mut self, order: &[u32]) {
         // the robots not yet planned, as a doubly linked list of positions 1..=len in priority order between the
         // sentinels 0 and len + 1: a robot planned by inheritance is unlinked, so the loop never visits it
         let len = order.len().min(self.n_agents as usize);
@@ -288,20 +409,20 @@ impl Pibt {
             while k < n {
                 let c = k;
                 k += 1;
-                let u = v.wrapping_add(order.offset[c]);
-                if self.occ_next[u as usize] != EMPTY {
+                let u = v.step(order.offset[c]);
+                if self.occ_next[u.ix()] != EMPTY {
                     continue;
                 }
-                let j = self.occ_now[u as usize];
+                let j = self.occ_now[u.ix()];
                 // avoid swapping with the robot standing on u (the empty slot's sentinel never matches a cell)
                 if self.robots[j as usize].to == v {
                     continue;
                 }
-                self.occ_next[u as usize] = cur;
+                self.occ_next[u.ix()] = cur;
                 self.robots[cu].to = u;
                 self.robots[cu].delta = order.delta[c];
                 // q_to[cur] is set now, so staying (j == cur) never descends; the empty slot is never NO_CELL
-                if self.robots[j as usize].to == NO_CELL {
+                if self.robots[j as usize].to == C::NO_CELL {
                     let p = self.robots[j as usize].pos;
                     let Link { prev: a, next: b } = self.links[p as usize];
                     self.links[a as usize].next = b;
@@ -314,7 +435,7 @@ impl Pibt {
                 }
                 return;
             }
-            self.occ_next[v as usize] = cur;
+            self.occ_next[v.ix()] = cur;
             self.robots[cu].to = v;
             self.robots[cu].delta = 0;
             if depth == 0 {
@@ -326,16 +447,153 @@ impl Pibt {
         }
     }
 
+    /// [`Pibt::position`].
+    fn position(&self, i: usize) -> usize {
+        (self.robots[i as u16 as usize].pos as usize).wrapping_sub(1)
+    }
+
+    /// [`Pibt::planned`].
+    fn planned(&self, i: usize) -> Option<u32> {
+        let u = self.robots[i as u16 as usize].to;
+        (u != C::NO_CELL).then_some(u.get())
+    }
+
+    /// [`Pibt::apply`].
+    fn apply(
+        &mut self,
+        pos: &mut [u32],
+        key: &mut [u64],
+        tables: &DistTables,
+        arrived: &mut Vec<u32>,
+    ) {
+        // the tables as locals: the stores below cannot move them, so their addresses stay in registers
+        let Kernel {
+            robots,
+            goal_row,
+            trav,
+            occ_now,
+            ..
+        } = self;
+        let trav = &*trav;
+        for ((i, p), k) in (0..self.n_agents).zip(pos.iter_mut()).zip(key.iter_mut()) {
+            let row = goal_row[i as usize];
+            let r = &mut robots[i as usize];
+            let (v, u) = (r.from, r.to);
+            // branch-free: a robot that stays has delta 0 and keeps its candidate order
+            r.from = u;
+            r.to = C::NO_CELL;
+            r.cand = tables.closer_at(row, u.get()) | (trav[u.ix()] << 4);
+            *k = key_moved(*k, r.delta);
+            *p = u.get();
+            occ_now[v.ix()] = EMPTY;
+            if key_dist(*k) == 0 {
+                arrived.push(i as u32);
+            }
+        }
+        std::mem::swap(&mut self.occ_now, &mut self.occ_next);
+    }
+}
+
+/// The kernel of a floor: compact (`u16` cell ids) or wide (`u32`).
+enum Planner {
+    Compact(Box<Kernel<u16>>),
+    Wide(Box<Kernel<u32>>),
+}
+
+/// Calls `$body` with `$k` bound to the planner's kernel, whichever its cell id type.
+macro_rules! with_kernel {
+    ($planner:expr, $k:ident => $body:expr) => {
+        match $planner {
+            Planner::Compact($k) => $body,
+            Planner::Wide($k) => $body,
+        }
+    };
+}
+
+/// The PIBT planner of one simulation: its state, allocated once and reset after each step, in the kernel of
+/// its floor's cell id type (see the module docs).
+pub struct Pibt {
+    planner: Planner,
+}
+
+impl std::fmt::Debug for Pibt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        with_kernel!(&self.planner, k => f
+            .debug_struct("Pibt")
+            .field("n_agents", &k.n_agents)
+            .field("compact", &self.is_compact())
+            .finish_non_exhaustive())
+    }
+}
+
+impl Pibt {
+    /// A planner for robots at `q_from` (cell ids) on `floor` (its distance tables are built if they are not).
+    ///
+    /// # Panics
+    /// If there are 2^16 - 1 robots or more, or a cell id is not on the floor (problems are checked for both).
+    pub fn new(floor: &Floor, q_from: &[u32]) -> Self {
+        let planner = if floor.is_compact() {
+            Planner::Compact(Box::new(Kernel::new(floor, q_from)))
+        } else {
+            Planner::Wide(Box::new(Kernel::new(floor, q_from)))
+        };
+        Pibt { planner }
+    }
+
+    /// A planner with `u32` cell ids whatever the size of `floor`: the kernel of large floors, on any floor (to
+    /// compare the two kernels; a simulation uses [`Pibt::new`]).
+    ///
+    /// # Panics
+    /// As [`Pibt::new`].
+    pub fn new_wide(floor: &Floor, q_from: &[u32]) -> Self {
+        Pibt {
+            planner: Planner::Wide(Box::new(Kernel::new(floor, q_from))),
+        }
+    }
+
+    /// Reuses this planner for a new simulation: the same effect as [`Pibt::new`] (so the kernel of `floor`),
+    /// without allocating when the floor is compact like the last one or wide with as many cells, so simulations
+    /// that run one after another on a thread share one planner's tables.
+    ///
+    /// # Panics
+    /// As [`Pibt::new`].
+    pub fn reset(&mut self, floor: &Floor, q_from: &[u32]) {
+        match &mut self.planner {
+            Planner::Compact(k) if floor.is_compact() => k.reset(floor, q_from),
+            Planner::Wide(k) if !floor.is_compact() && k.n_cells == floor.grid().len() => {
+                k.reset(floor, q_from)
+            }
+            _ => *self = Pibt::new(floor, q_from),
+        }
+    }
+
+    /// Whether the planner uses `u16` cell ids (its floor is compact).
+    pub fn is_compact(&self) -> bool {
+        matches!(self.planner, Planner::Compact(_))
+    }
+
+    /// Sets robot `i`'s goal target `t` (it stands on `cell`): its candidate order ([`cand_index`]) now and after
+    /// its moves.
+    #[inline]
+    pub fn set_goal(&mut self, i: usize, tables: &DistTables, t: u32, cell: u32) {
+        with_kernel!(&mut self.planner, k => k.set_goal(i, tables, t, cell))
+    }
+
+    /// Plans one step: robots in `order` (highest priority first); each robot not yet planned (by priority
+    /// inheritance from an earlier one) goes through `func_pibt`.
+    pub fn plan(&mut self, order: &[u32]) {
+        with_kernel!(&mut self.planner, k => k.plan(order))
+    }
+
     /// Robot `i`'s position (from 0) in the order of the last [`Pibt::plan`] (meaningless, possibly `usize::MAX`,
     /// for a robot not in it).
     pub fn position(&self, i: usize) -> usize {
-        (self.robots[i as u16 as usize].pos as usize).wrapping_sub(1)
+        with_kernel!(&self.planner, k => k.position(i))
     }
 
     /// Robot `i`'s planned next cell, if it has been planned this step.
     pub fn planned(&self, i: usize) -> Option<u32> {
-        let u = self.robots[i as u16 as usize].to;
-        (u != NO_CELL).then_some(u as u32)
+        with_kernel!(&self.planner, k => k.planned(i))
     }
 
     /// Executes the plan: moves every robot (also in `pos`), updates its distance to its goal (set by
@@ -348,22 +606,7 @@ impl Pibt {
         tables: &DistTables,
         arrived: &mut Vec<u32>,
     ) {
-        for ((i, p), k) in (0..self.n_agents).zip(pos.iter_mut()).zip(key.iter_mut()) {
-            let row = self.goal_row[i as usize];
-            let r = &mut self.robots[i as usize];
-            let (v, u) = (r.from, r.to);
-            // branch-free: a robot that stays has delta 0 and keeps its candidate order
-            r.from = u;
-            r.to = NO_CELL;
-            r.cand = cand_index_at(tables, row, u as u32);
-            *k = key_moved(*k, r.delta);
-            *p = u as u32;
-            self.occ_now[v as usize] = EMPTY;
-            if key_dist(*k) == 0 {
-                arrived.push(i as u32);
-            }
-        }
-        std::mem::swap(&mut self.occ_now, &mut self.occ_next);
+        with_kernel!(&mut self.planner, k => k.apply(pos, key, tables, arrived))
     }
 }
 
@@ -399,7 +642,7 @@ mod tests {
             key_base(0, tables.dist(1, 1), 0),
             key_base(0, tables.dist(0, 2), 0),
         ];
-        let mut p = Pibt::new(f.cols(), &pos);
+        let mut p = Pibt::new(&f, &pos);
         p.set_goal(0, tables, 1, 1);
         p.set_goal(1, tables, 0, 2);
         p.plan(&[0, 1]);

@@ -7,6 +7,7 @@ use crate::config::SimConfig;
 use crate::error::{Error, Result};
 use crate::floor::Floor;
 use crate::generator;
+use crate::limits;
 use crate::rules::ChuteRules;
 use crate::scenario::{self, Scenario};
 use crate::weights;
@@ -99,6 +100,13 @@ impl Problem {
         }
         if n_agents > free {
             return Err(Error::TooManyAgents { n_agents, free });
+        }
+        if n_agents > limits::MAX_AGENTS {
+            return Err(Error::BadParameter {
+                name: "n_agents",
+                value: n_agents.to_string(),
+                fix: format!("use at most {} robots", limits::MAX_AGENTS),
+            });
         }
         if horizon == 0 || horizon > MAX_HORIZON {
             return Err(Error::BadParameter {

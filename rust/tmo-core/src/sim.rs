@@ -15,6 +15,7 @@ use rand::seq::SliceRandom;
 use crate::chute::Chutes;
 use crate::error::Result;
 use crate::fleet::{Fleet, Priority};
+use crate::floor::Floor;
 use crate::grid::CellKind;
 use crate::mapping::MappingPlan;
 use crate::metrics::{SimOutcome, Usage};
@@ -51,11 +52,11 @@ impl Scratch {
         Scratch::default()
     }
 
-    /// The planner, reset for robots on `pos` of a grid with `cols` columns.
-    fn planner(&mut self, cols: usize, pos: &[u32]) -> &mut Pibt {
+    /// The planner, reset for robots on `pos` of `floor`.
+    fn planner(&mut self, floor: &Floor, pos: &[u32]) -> &mut Pibt {
         match &mut self.planner {
-            Some(p) => p.reset(cols, pos),
-            none => *none = Some(Pibt::new(cols, pos)),
+            Some(p) => p.reset(floor, pos),
+            none => *none = Some(Pibt::new(floor, pos)),
         }
         self.planner.as_mut().expect("set above")
     }
@@ -141,7 +142,7 @@ impl<'a> Simulation<'a> {
         cells.shuffle(rng);
         cells.truncate(problem.n_agents());
         let mut fleet = Fleet::new(cells);
-        let planner = scratch.planner(floor.cols(), &fleet.pos);
+        let planner = scratch.planner(floor, &fleet.pos);
         let mut chutes = chutes_of(problem, plan);
         let mut tasks = Tasks::new(problem, plan, opts.record_usage);
         let recorder = Recorder::new(problem, opts, &fleet.pos);

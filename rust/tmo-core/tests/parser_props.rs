@@ -641,14 +641,23 @@ fn small_floor_fixture_is_valid() {
 
 #[test]
 fn too_large_floors_are_errors() {
+    // a grid past the compact size is a grid...
     let row = ".".repeat(300);
     let rows = vec![row.as_str(); 300];
+    assert_eq!(Grid::from_rows(&rows).unwrap().len(), 90_000);
+    // ...but the study's dense pattern on it needs tables past the memory budget, refused before they are built
+    let s = SortationSpec::new("big", 300, 300, 2);
+    assert!(matches!(s.floor(), Err(Error::TooMuchMemory { .. })));
+    // and past u32 cell ids nothing is allocated at all
+    let s = SortationSpec::new("huge", 100_000, 100_000, 2);
     assert!(matches!(
-        Grid::from_rows(&rows),
+        s.floor(),
         Err(Error::FloorTooLarge { max: MAX_CELLS, .. })
     ));
-    let s = SortationSpec::new("big", 300, 300, 2);
-    assert!(matches!(s.floor(), Err(Error::FloorTooLarge { .. })));
+    assert!(matches!(
+        Grid::from_cells(usize::MAX, 2, Vec::new()),
+        Err(Error::FloorTooLarge { .. })
+    ));
 }
 
 #[test]

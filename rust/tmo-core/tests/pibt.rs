@@ -31,7 +31,7 @@ fn targets_of(floor: &Floor, goals: &[u32]) -> Vec<u32> {
 /// A planner for robots at `pos` heading to the goal cells `goals`.
 fn planner(floor: &Floor, pos: &[u32], goals: &[u32]) -> Pibt {
     let tables = floor.tables();
-    let mut p = Pibt::new(floor.cols(), pos);
+    let mut p = Pibt::new(floor, pos);
     for (i, &t) in targets_of(floor, goals).iter().enumerate() {
         p.set_goal(i, tables, t, pos[i]);
     }

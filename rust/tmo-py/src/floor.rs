@@ -59,7 +59,11 @@ impl PyFloor {
     ///
     /// Raises:
     ///     FloorError: On an empty layout, ragged rows, an unknown character, no workstation, no chute, a
-    ///         chute without endpoint or a disconnected floor; the message names the cell and the fix.
+    ///         chute without endpoint, a disconnected floor or a path from a target longer than 65,534 steps;
+    ///         the message names the cell and the fix.
+    ///     ConfigError: If the floor's distance tables would need more memory than tmo's budget (2048 MiB
+    ///         unless the environment variable ``TMO_MEMORY_BUDGET_MB`` gives another); the message gives
+    ///         the need.
     #[staticmethod]
     #[pyo3(signature = (layout, name = "floor"))]
     fn from_layout(py: Python<'_>, layout: Vec<String>, name: &str) -> PyResult<Self> {
@@ -138,7 +142,8 @@ impl PyFloor {
     ///     The floor.
     ///
     /// Raises:
-    ///     ConfigError: If a parameter does not fit the floor (the message names it).
+    ///     ConfigError: If a parameter does not fit the floor (the message names it), or the floor's tables
+    ///         would need more memory than tmo's budget (see :meth:`from_layout`).
     ///     FloorError: If the generated grid is not a valid floor.
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
@@ -356,10 +361,11 @@ impl PyFloor {
         Ok(py.detach(|| map_io::to_movingai_letters(&self.inner, letters)))
     }
 
-    /// Memory held by the floor's distance tables in bytes (builds them if needed).
-    fn table_bytes(&self, py: Python<'_>) -> usize {
-        let f = self.inner.clone();
-        py.detach(move || f.tables().memory_bytes())
+    /// Bytes the floor's distance tables hold once built, from its numbers of cells and targets.
+    ///
+    /// Nothing is built: the figure is what the tables will hold.
+    fn table_bytes(&self) -> u64 {
+        self.inner.table_bytes()
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
