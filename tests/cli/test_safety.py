@@ -211,3 +211,29 @@ def test_ctrl_c_prints_the_resume_command_and_leaves_no_temp_file_nor_lock(tmp_p
     assert not (tmp_path / "run" / "run.lock").exists()
     resumed = run("optimize", "--resume", "run", cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
+
+
+def test_resume_keeps_the_runs_work_order_sims(tmp_path: Path) -> None:
+    problem = tmo.Problem(tmo.Floor.small(), 13, 55, 100)
+    tmo.mapping.random_valid(problem, seed=4).save(tmp_path / "today.json")
+    first = run(
+        "optimize", "--from", "today.json", "--work-order-sims", "3", *TINY, "--out", "run", cwd=tmp_path
+    )
+    assert first.returncode == 0, first.stderr
+    assert "(3 simulations per comparison)" in first.stdout
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["outputs"] == {"work_order_sims": 3}
+    order = (tmp_path / "run" / "work_order.csv").read_bytes()
+    # other simulations would rewrite work_order.csv with other estimates: refused, nothing written
+    one_error(
+        run("optimize", "--resume", "run", "--work-order-sims", "4", cwd=tmp_path),
+        "--work-order-sims 4 conflicts with the run",
+        "work_order_sims = 3",
+    )
+    assert (tmp_path / "run" / "work_order.csv").read_bytes() == order
+    again = run("optimize", "--resume", "run", "--no-progress", cwd=tmp_path)  # the run's own: 3
+    assert again.returncode == 0, again.stderr
+    assert "(3 simulations per comparison)" in again.stdout
+    assert (tmp_path / "run" / "work_order.csv").read_bytes() == order
+    same = run("optimize", "--resume", "run", "--work-order-sims", "3", "--no-progress", cwd=tmp_path)
+    assert same.returncode == 0, same.stderr

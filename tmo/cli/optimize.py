@@ -34,6 +34,7 @@ from tmo.mapping import Mapping
 from tmo.optim import DEFAULT_METHOD, METHODS, Method, StudyBudget, method_of_run
 from tmo.optim import method as named_method
 from tmo.optim.config import OptimConfig, json_tuples
+from tmo.optim.session import run_outputs
 
 # --- optimize -----------------------------------------------------------------------------------------------
 
@@ -175,13 +176,35 @@ def _optimize(ctx: click.Context, executor: Executor | None) -> tuple[Any, list[
             if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE
         }
         floor = ProblemChoice.of(p).floor
+        order_sims = _stored_work_order_sims(ctx)
         result, sims = _resume(p["resume"], given, floor, p["threads"], progress=progress, executor=executor)
     else:
         m, problem, config = _new_run(p)
         sims = config.study_budget(problem.horizon).n_sims
-        result = m.run(problem, config, out=p["out"], resume=None, progress=progress, executor=executor)
+        order_sims = p["work_order_sims"]
+        # the work order's simulations change an output of the run: its folder keeps them for --resume
+        outputs = {"work_order_sims": order_sims} if p["start_file"] is not None else {}
+        with run_outputs(**outputs):
+            result = m.run(problem, config, out=p["out"], resume=None, progress=progress, executor=executor)
     _report(result, sims, time.perf_counter() - t0, resumed=p["resume"] is not None)
-    return result, _work_order(result, p["work_order_sims"], p["threads"], progress)
+    return result, _work_order(result, order_sims, p["threads"], progress)
+
+
+def _stored_work_order_sims(ctx: click.Context) -> int:
+    """With --resume: the run's own --work-order-sims (a different one given is refused)."""
+    from tmo.runs import RunFolder
+
+    p = ctx.params
+    stored = RunFolder.open(p["resume"]).outputs().get("work_order_sims")
+    if stored is None:  # a run without --from, or of an earlier tmo: the option as given
+        return int(p["work_order_sims"])
+    given = ctx.get_parameter_source("work_order_sims") == click.core.ParameterSource.COMMANDLINE
+    if given and p["work_order_sims"] != stored:
+        raise click.UsageError(
+            f"--work-order-sims {p['work_order_sims']} conflicts with the run in {p['resume']} "
+            f"(work_order_sims = {stored}); drop --work-order-sims to resume it"
+        )
+    return int(stored)
 
 
 def _check_resume_options(ctx: click.Context) -> None:

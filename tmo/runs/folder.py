@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import io
 import json
+import math
+import time
 from collections.abc import Callable, Iterable, Sequence
 from collections.abc import Mapping as MappingABC
 from dataclasses import dataclass
@@ -93,7 +95,9 @@ RESUMABLE_FORMATS = (2, 3)
 _CONFIG = "config.json"
 #: Appended history rows wait at most this many checkpoints before they are forced to disk (carried by the
 #: checkpoint until then).
-TAIL_ROWS = 64
+TAIL_ROWS = 16
+#: When only the best throughput changed, summary.json follows it at most this often (seconds).
+SUMMARY_EVERY_S = 2.0
 _SUMMARY_KEY = "summary.json throughput"  # the throughput summary.json was last written with
 #: The lock file's name in a run folder (:class:`tmo.optim.lock.RunLock`).
 LOCK = "run.lock"
@@ -168,6 +172,8 @@ class RunFolder:
         self._written: _Written | None = None  # what history.csv holds, once this object wrote or cut it
         self._synced = False  # whether the folder's names were forced to disk since history.csv was made
         self._derived: dict[str, bytes] = {}  # the derived files this object wrote, by name
+        self._summary: float | None = None  # the throughput summary.json is to hold
+        self._summary_at = -math.inf  # when summary.json was last written (time.monotonic)
 
     @classmethod
     def new_path(cls, kind: str, problem: Problem) -> Path:
@@ -234,14 +240,14 @@ class RunFolder:
         if path is None:
             path = cls.new_path(kind, problem)
         path = Path(path)
-        cls._check_new(path)  # before anything is made or written
+        cls._check_new(path, claimed=False)  # before anything is made or written
         try:
             path.mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise TmoIOError(f"cannot create run folder {path}: {e}") from e
         if claim is not None:
             claim(path)
-            cls._check_new(path)  # what was there when the folder was claimed
+            cls._check_new(path, claimed=True)  # what was there when the folder was claimed
         replace_file(path / _CONFIG, (json.dumps(record, indent=2) + "\n").encode(), durable=True)
         sync_folder(path)
         return cls(path, record)
@@ -275,13 +281,19 @@ class RunFolder:
         return record
 
     @staticmethod
-    def _check_new(path: Path) -> None:
-        """Refuses a ``path`` that holds a run or other files (but the lock and its temporary files)."""
+    def _check_new(path: Path, *, claimed: bool) -> None:
+        """Refuses a ``path`` that holds a run or other files (but the lock and its temporary files).
+
+        Before the folder is ``claimed``, a folder with a lock is left to the lock to decide (another run
+        may be writing its first files there).
+        """
         if (path / _CONFIG).exists():
             raise ConfigError(
                 f"{path} already holds a run (it has a {_CONFIG}); resume it (resume={str(path)!r}, or "
                 "--resume) or choose another output folder"
             )
+        if not claimed and (path / LOCK).exists():
+            return
         if path.exists() and (not path.is_dir() or any(not p.name.startswith(LOCK) for p in path.iterdir())):
             raise ConfigError(
                 f"{path} is not an empty folder and holds no run: choose a new or empty output folder (tmo "
@@ -579,11 +591,14 @@ class RunFolder:
         self._written = _Written(history_header(rows), len(rows), size, _last(found.history), size, [])
 
     def sync(self) -> None:
-        """Forces every file of the folder to disk (the optimisers call it when a run ends).
+        """Writes what :meth:`write_best` has held back, and forces every file of the folder to disk.
+
+        The optimisers call it when a run ends.
 
         Raises:
-            TmoIOError: If a file cannot be forced to disk.
+            TmoIOError: If a file cannot be written or forced to disk.
         """
+        self._write_summary()
         for p in sorted(self.path.iterdir()):
             if p.is_file() and p.name != LOCK and not p.name.endswith(".tmp"):
                 sync_file(p)
@@ -615,7 +630,10 @@ class RunFolder:
     def write_best(self, mapping: Mapping, throughput: float) -> None:
         """Writes the best mapping (``best.json``, the study's format; ``best.npy``) and ``summary.json``.
 
-        A file whose content has not changed since this object last wrote it is left as it is.
+        A file whose content has not changed since this object last wrote it is left as it is. When only the
+        throughput changed (the screened EA's incumbent gathers simulations every iteration),
+        ``summary.json`` follows it at most every :data:`SUMMARY_EVERY_S` seconds, and at the run's end
+        (:meth:`sync`).
 
         Args:
             mapping: The best mapping so far.
@@ -626,12 +644,21 @@ class RunFolder:
         """
         buf = io.BytesIO()
         np.save(buf, np.asarray(mapping.theta, dtype=np.int64))
-        if self._derive("best.npy", buf.getvalue()):
+        moved = self._derive("best.npy", buf.getvalue())
+        if moved:
             self._derive("best.json", (mapping.to_json() + "\n").encode(), force=True)
-        summary = {"best_throughput": float(throughput), "written": utc_stamp()}
-        if self._derived.get(_SUMMARY_KEY) != repr(float(throughput)).encode():
-            self._derive("summary.json", (json.dumps(summary, indent=2) + "\n").encode(), force=True)
-            self._derived[_SUMMARY_KEY] = repr(float(throughput)).encode()
+        self._summary = float(throughput)
+        if moved or time.monotonic() - self._summary_at >= SUMMARY_EVERY_S:
+            self._write_summary()
+
+    def _write_summary(self) -> None:
+        """Writes ``summary.json`` with the last throughput :meth:`write_best` was given, if it changed."""
+        if self._summary is None or self._derived.get(_SUMMARY_KEY) == repr(self._summary).encode():
+            return
+        summary = {"best_throughput": self._summary, "written": utc_stamp()}
+        self._derive("summary.json", (json.dumps(summary, indent=2) + "\n").encode(), force=True)
+        self._derived[_SUMMARY_KEY] = repr(self._summary).encode()
+        self._summary_at = time.monotonic()
 
     def write_text(self, name: str, text: str) -> None:
         """Writes ``text`` to the file ``name`` in the folder atomically (``archive.csv``, ...).
