@@ -25,7 +25,7 @@ BASE = ("tmo._core", "tmo._pickle", "tmo.errors", "tmo.atomic", "tmo.textfile", 
         "tmo.stats", "tmo.summary")  # fmt: skip
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("base", BASE),
-    ("problem", ("tmo.problem", "tmo.problem_file")),
+    ("problem", ("tmo.problem",)),
     ("mapping", ("tmo.mapping",)),
     ("evaluate", ("tmo.parallel", "tmo.evaluate", "tmo.compare")),
     ("runs", ("tmo.runs",)),

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 import tmo
-import tmo.problem_file
 from tmo.problem import SCHEMA, layout_sha256, problem_from_dict, problem_to_dict, read_volumes
 
 SMALL = {"floor": {"bundled": "sortation_small"}}
@@ -120,7 +119,7 @@ def test_the_json_form_is_self_contained() -> None:
     assert data["pinned"] == [[1, 3], [5, 2]]
     assert [s["name"] for s in data["scenarios"]] == ["a", "b"]
     assert data["scenarios"][1]["probability"] == 0.75
-    assert tmo.problem_file.problem_to_dict(problem) == data == problem.to_dict()
+    assert tmo.problem.problem_to_dict(problem) == data == problem.to_dict()
     back = problem_from_dict(json.loads(json.dumps(data)))
     assert problem_to_dict(back) == data
     # two problems that simulate alike have equal forms; any difference shows

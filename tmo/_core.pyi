@@ -534,18 +534,18 @@ class Problem:
         """
 
     def to_dict(self) -> dict[str, Any]:
-        """The problem as self-contained JSON data (:func:`tmo.problem_file.problem_to_dict`)."""
+        """The problem as self-contained JSON data (:func:`tmo.problem.problem_to_dict`)."""
 
     @staticmethod
     def from_dict(data: Mapping[str, Any], base: str | PathLike[str] | None = None) -> Problem:
-        """A problem from a problem file's data (:func:`tmo.problem_file.problem_from_dict`).
+        """A problem from a problem file's data (:func:`tmo.problem.problem_from_dict`).
 
         Raises:
             ConfigError: On unknown or missing fields, bad volumes or settings.
         """
 
     def save(self, path: str | PathLike[str]) -> None:
-        """Writes a self-contained problem file (:func:`tmo.problem_file.save_problem`).
+        """Writes a self-contained problem file (:func:`tmo.problem.save_problem`).
 
         Raises:
             TmoIOError: If the file cannot be written.
@@ -553,7 +553,7 @@ class Problem:
 
     @staticmethod
     def load(path: str | PathLike[str]) -> Problem:
-        """Reads a problem file (:func:`tmo.problem_file.load_problem`).
+        """Reads a problem file (:func:`tmo.problem.load_problem`).
 
         Raises:
             TmoIOError: If the file cannot be read.

@@ -10,7 +10,9 @@ One module per command group:
 - :mod:`tmo.cli.study`: ``study``, the study reproduced and its page written;
 - :mod:`tmo.cli.common`: the options and helpers the commands share (problem and scheduler options, running a
   command as a program);
-- :mod:`tmo.cli.jsonout`: the ``--json`` output of ``evaluate``, ``greedy`` and ``repair``.
+- :mod:`tmo.cli.jsonout`: the ``--json`` output of ``evaluate``, ``greedy`` and ``repair``;
+- :mod:`tmo.cli.today`: today's mapping as the commands report it (chute names, volume-bound warnings, the
+  reasons of a repair's changes).
 """
 
 from tmo.cli.main import main

@@ -244,12 +244,12 @@ impl PyProblem {
         with_extras(py, inner, disabled, pinned, scenarios).map(|inner| PyProblem { inner })
     }
 
-    /// The problem as self-contained JSON data (:func:`tmo.problem_file.problem_to_dict`).
+    /// The problem as self-contained JSON data (:func:`tmo.problem.problem_to_dict`).
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
         problem_file(slf.py(), "problem_to_dict")?.call1((slf,))
     }
 
-    /// A problem from a problem file's data (:func:`tmo.problem_file.problem_from_dict`).
+    /// A problem from a problem file's data (:func:`tmo.problem.problem_from_dict`).
     ///
     /// Raises:
     ///     ConfigError: On unknown or missing fields, bad volumes or settings.
@@ -263,7 +263,7 @@ impl PyProblem {
         problem_file(py, "problem_from_dict")?.call1((data, base))
     }
 
-    /// Writes a self-contained problem file (:func:`tmo.problem_file.save_problem`).
+    /// Writes a self-contained problem file (:func:`tmo.problem.save_problem`).
     ///
     /// Raises:
     ///     TmoIOError: If the file cannot be written.
@@ -272,7 +272,7 @@ impl PyProblem {
         Ok(())
     }
 
-    /// Reads a problem file (:func:`tmo.problem_file.load_problem`).
+    /// Reads a problem file (:func:`tmo.problem.load_problem`).
     ///
     /// Raises:
     ///     TmoIOError: If the file cannot be read.
@@ -376,7 +376,7 @@ fn with_extras(
     Ok(inner)
 }
 
-/// A function of `tmo.problem_file`, where the problem file formats (paths, CSV volumes) are handled.
+/// A function of `tmo.problem.record`, where the problem's JSON form and its files are handled.
 fn problem_file<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-    py.import("tmo.problem_file")?.getattr(name)
+    py.import("tmo.problem.record")?.getattr(name)
 }
