@@ -130,8 +130,11 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def figure(rows: list[dict[str, Any]], path: Path) -> None:
-    """Re-scored incumbent against simulated timesteps, one panel per setup, the target dashed."""
+def figure(rows: list[dict[str, Any]], path: Path, others: list[dict[str, Any]] | None = None) -> None:
+    """Re-scored incumbent against simulated timesteps, one panel per setup, the target dashed.
+
+    ``others``: the runs of a second method (another summary's ``runs``), drawn in grey beside them.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -143,14 +146,18 @@ def figure(rows: list[dict[str, Any]], path: Path) -> None:
         runs = [r for r in rows if r["setup"] == setup]
         for r in runs:
             ax.plot([f * r["budget"] for f, _ in r["curve"]], [v for _, v in r["curve"]], lw=1, alpha=0.8,
-                    marker=".", label=f"seed {r['seed']}")  # fmt: skip
+                    marker=".", label=f"{r['method']}, seed {r['seed']}")  # fmt: skip
+        for r in (o for o in others or [] if o["setup"] == setup):
+            name = r.get("method", "screened-ea")
+            ax.plot([f * r["budget"] for f, _ in r["curve"]], [v for _, v in r["curve"]], lw=1, alpha=0.6,
+                    color="0.55", ls="-.", label=f"{name}, seed {r['seed']}")  # fmt: skip
         target = TARGETS[setup]
         for gain, style in ((0.0, ":"), (RUN_GAIN, "--"), (MEAN_GAIN, "-")):
             ax.axhline(target * (1 + gain), color="gray", ls=style, lw=1)
         ax.set_title(f"setup {setup}: target {target:.2f} (dotted), +3%, +5%")
         ax.set_xlabel("simulated timesteps used by the optimiser")
         ax.set_ylabel("incumbent throughput (20 fresh simulations)")
-        ax.legend(fontsize=8, loc="lower right")
+        ax.legend(fontsize=7, loc="lower right", ncol=2 if others else 1)
         ax.grid(alpha=0.3)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -169,6 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("runs/published-bar"))
     ap.add_argument("--mappings", type=Path, help="write each final mapping here (study JSON)")
     ap.add_argument("--figure", type=Path, help="draw the convergence figure here")
+    ap.add_argument(
+        "--compare", type=Path, help="another method's summary.json, its curves drawn in grey in the figure"
+    )
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     rescore = Rescorer(args.out / "rescores.json", args.threads)
@@ -182,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
             )
     print(markdown(rows))
     if args.figure is not None:
-        figure(rows, args.figure)
+        others = None if args.compare is None else json.loads(args.compare.read_text())["runs"]
+        figure(rows, args.figure, others)
     assert FRACTIONS[-1] == 1.0  # the curve ends at the whole budget
     return 0
 
