@@ -1,5 +1,5 @@
-"""kill -9 in the middle of a run, then --resume: the screened EA and factorial move screening end exactly as an
-uninterrupted run (the EA's own kill tests are in test_ea.py)."""
+"""kill -9 in the middle of a run, then --resume: the screened EA and factorial move screening end exactly as
+an uninterrupted run (the EA's own kill tests are in test_ea.py)."""
 
 from __future__ import annotations
 
@@ -8,13 +8,14 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 import tmo
 from tests.golden_runs import TIMING
-from tmo.optim import FactorialConfig, ScreenedEAConfig, run_factorial, run_screened_ea
+from tmo.optim import FactorialConfig, ScreenedEAConfig, ScreenedResult, run_factorial, run_screened_ea
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -42,7 +43,7 @@ CONFIGS = {
     "screened-ea": ScreenedEAConfig(budget=200 * 300, n_start=6, n_sims=3, seed=5),
     "factorial": FactorialConfig(budget=200 * 400, n_moves=8, n_start=6, n_sims=3, rescore=6, seed=5),
 }
-RUNS = {"screened-ea": run_screened_ea, "factorial": run_factorial}
+RUNS: dict[str, Callable[..., ScreenedResult]] = {"screened-ea": run_screened_ea, "factorial": run_factorial}
 
 
 def problem() -> tmo.Problem:
@@ -78,7 +79,9 @@ def test_killed_twice_then_resumed_equals_an_uninterrupted_run(method: str, tmp_
     full = RUNS[method](problem(), CONFIGS[method], out=tmp_path / "full", progress=False)
     assert resumed.best.theta.tolist() == full.best.theta.tolist()
     assert resumed.best_throughput == full.best_throughput
-    strip = [[{k: v for k, v in row.items() if k not in TIMING} for row in r.history] for r in (resumed, full)]
+    strip = [
+        [{k: v for k, v in row.items() if k not in TIMING} for row in r.history] for r in (resumed, full)
+    ]
     assert strip[0] == strip[1]
     assert len(strip[1]) > second  # the kills came before the end
     for name in ("incumbents.csv", "best.json"):  # history.csv differs in its timing columns
