@@ -25,16 +25,14 @@ from tmo._core import Problem
 from tmo.mapping.core import Mapping
 from tmo.optim.mutation import geometric_mutation, initial_population
 from tmo.optim.space import SearchSpace
+from tmo.runs.archive import ARCHIVE_COLUMNS
 
 if TYPE_CHECKING:
     from tmo.optim.map_elites import MapElitesConfig, Ranges
 
-__all__ = ["ARCHIVE_COLUMNS", "StudyEmitter", "archive_best", "archive_csv", "make_scheduler"]
+__all__ = ["StudyEmitter", "archive_best", "archive_csv", "make_scheduler"]
 
 IntArray = npt.NDArray[np.int64]
-
-#: archive.csv columns, in order.
-ARCHIVE_COLUMNS = ("index_0", "index_1", "amdw", "acd", "throughput", "theta")
 
 
 class StudyEmitter(EmitterBase):
@@ -121,7 +119,7 @@ def make_scheduler(
 
 
 def archive_csv(archive: GridArchive) -> str:
-    """The archive as ``archive.csv`` text (:data:`ARCHIVE_COLUMNS`), elites in cell order."""
+    """The archive as ``archive.csv`` text (:data:`tmo.runs.archive.ARCHIVE_COLUMNS`), in cell order."""
     data = archive.data(["index", "measures", "objective", "solution"])
     order = np.argsort(data["index"], kind="stable")
     grid = archive.int_to_grid_index(data["index"][order]) if len(order) else np.empty((0, 2), np.int32)
