@@ -47,7 +47,9 @@ class Floor:
     Cell characters: ``.`` floor, ``e`` endpoint (drop-off beside a chute), ``w`` workstation (pick-up),
     ``@`` chute, ``T`` obstacle; only ``.``, ``e`` and ``w`` are traversable. A floor is valid when it has at
     least one workstation and one chute, every chute has an ``e`` 4-neighbour, and all traversable cells are
-    connected.
+    connected. A map in the League of Robot Runners' letters (``@`` and ``T`` obstacles, ``S`` and ``E``, no
+    chute letter) is read with ``reading="lorr"`` and its chutes named (:meth:`from_layout`, :func:`load_floor`);
+    the floor read is in tmo's letters.
 
     Floors are immutable, compare equal when their names and layouts are equal, hash accordingly and pickle by
     layout. There is no constructor: use :meth:`from_layout`, :meth:`from_json`, :meth:`generate`,
@@ -61,23 +63,39 @@ class Floor:
     """
 
     @staticmethod
-    def from_layout(layout: Sequence[str], name: str = "floor") -> Floor:
+    def from_layout(
+        layout: Sequence[str],
+        name: str = "floor",
+        *,
+        reading: str = "tmo",
+        chutes: str | Sequence[int | Sequence[int]] | None = None,
+        workstation_letter: str | None = None,
+    ) -> Floor:
         """Parses and validates a floor from its row strings.
 
         Args:
-            layout: One string per row, all of the same length, written with ``. e w @ T``.
+            layout: One string per row, all of the same length, written with ``. e w @ T`` (tmo's reading) or
+                with ``. @ T S E`` (the LoRR reading).
             name: Name of the floor.
+            reading: ``"tmo"`` (the default: ``@`` marks the chutes) or ``"lorr"``: the League of Robot Runners'
+                Start-Kit and PlanViz letters, ``@`` and ``T`` obstacles, ``S`` workstations, ``E`` endpoints,
+                ``.`` free, and the chutes named by ``chutes``.
+            chutes: With ``reading="lorr"`` only, which obstacles are chutes: ``"obstacles-next-to-endpoints"``
+                (every ``@`` or ``T`` with an endpoint among its 4-neighbours, the default) or a list of cells,
+                each a cell id (``row * cols + col``) or a ``(row, column)`` pair, in any order.
+            workstation_letter: With ``reading="lorr"`` only, ``"S"`` (the default) or ``"E"``: the letter of
+                the workstations; the other letter marks the endpoints.
 
         Returns:
-            The floor.
+            The floor, in tmo's letters.
 
         Raises:
             FloorError: On an empty layout, ragged rows, an unknown character, no workstation, no chute, a
                 chute without endpoint, a disconnected floor or a path from a target longer than 65,534 steps;
-                the message names the cell and the fix.
+                the message names the cell and the fix, in the letters of the reading.
             ConfigError: If the floor's distance tables would need more memory than tmo's budget (2048 MiB
-                unless the environment variable ``TMO_MEMORY_BUDGET_MB`` gives another); the message gives
-                the need.
+                unless the environment variable ``TMO_MEMORY_BUDGET_MB`` gives another; the message gives
+                the need), or if ``reading``, ``chutes`` or ``workstation_letter`` is not one of the above.
         """
 
     @staticmethod
@@ -560,18 +578,32 @@ class Problem:
             ConfigError: If it is not a valid problem.
         """
 
-def load_floor(path: str | PathLike[str]) -> Floor:
+def load_floor(
+    path: str | PathLike[str],
+    *,
+    reading: str = "tmo",
+    chutes: str | Sequence[int | Sequence[int]] | None = None,
+    workstation_letter: str | None = None,
+) -> Floor:
     """Reads a floor file: ``.map`` as MovingAI, anything else as the study's JSON.
 
     Args:
         path: The file. Without a ``name`` in the JSON, the floor is named after the file's stem.
+        reading: ``"tmo"`` (the default: tmo's letters, ``@`` marks the chutes) or ``"lorr"``: a ``.map`` file
+            in the League of Robot Runners' Start-Kit and PlanViz letters, whose chutes ``chutes`` names (see
+            :meth:`Floor.from_layout`). The reading is never guessed from the file.
+        chutes: With ``reading="lorr"`` only: ``"obstacles-next-to-endpoints"`` (the default) or a list of
+            cell ids and ``(row, column)`` pairs.
+        workstation_letter: With ``reading="lorr"`` only: ``"S"`` (the default) or ``"E"``, the letter of the
+            workstations.
 
     Returns:
-        The floor.
+        The floor, in tmo's letters.
 
     Raises:
         TmoIOError: If the file cannot be read.
-        FloorError: If it cannot be parsed or is not a valid floor.
+        FloorError: If it cannot be parsed or is not a valid floor (a LoRR-read map's errors use its letters).
+        ConfigError: If ``reading``, ``chutes`` or ``workstation_letter`` is not one of the above.
     """
 
 def evaluate_batch(

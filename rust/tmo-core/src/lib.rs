@@ -4,8 +4,9 @@
 //! systems. It knows nothing about Python.
 //!
 //! The modules, in the order of the model:
-//! - [`grid`], [`floor`], [`dist`], [`map_io`], [`generator`]: sortation floors, their shortest-path tables from
-//!   every target, their files and a generator of them;
+//! - [`grid`], [`floor`], [`dist`], [`map_io`], [`lorr`], [`generator`]: sortation floors, their shortest-path
+//!   tables from every target, their files (in tmo's letters, or the Start-Kit's read the LoRR way) and a generator
+//!   of them;
 //! - [`weights`], [`config`], [`rules`], [`scenario`], [`problem`], [`mapping`]: what is simulated (the volumes,
 //!   the simulator's parameters, disabled and pinned chutes, volume scenarios, the problem, the mapping);
 //! - [`rng`], [`pibt`], [`fleet`], [`assign`], [`tasks`], [`chute`], [`validate`], [`metrics`], [`sim`]: one
@@ -36,6 +37,8 @@ pub mod floor;
 pub mod dist;
 
 pub mod map_io;
+
+pub mod lorr;
 
 pub mod generator;
 

@@ -20,6 +20,10 @@
 //!
 //! [`to_movingai_letters`] writes either alphabet ([`MapLetters`]); with [`MapLetters::Lorr`] a floor is written as
 //! PlanViz reads it (`w` as `S`, `e` as `E`) and reads back unchanged.
+//!
+//! This is *tmo's reading* of a `.map` file, the default: `@` marks the chutes. A map drawn in the Start-Kit's own
+//! convention, where `@` is a plain obstacle and no letter marks a chute, is read with the *LoRR reading*
+//! ([`crate::lorr`]), which names its chutes explicitly; a caller chooses the reading, it is never guessed.
 
 use std::path::Path;
 
@@ -110,6 +114,18 @@ fn movingai_row(i: usize, row: &str) -> Result<String> {
 
 /// Parses a MovingAI `.map` text written with tmo's letters or the Start-Kit's (module documentation).
 pub fn parse_movingai(text: &str, source_name: &str) -> Result<Floor> {
+    let rows = movingai_rows(text, source_name)?;
+    let rows: Vec<String> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| movingai_row(i, r))
+        .collect::<Result<_>>()?;
+    Floor::from_rows(movingai_name(source_name), &rows)
+}
+
+/// The grid rows of a MovingAI `.map` text, as written: its header (`type`, `height H`, `width W`, `map`) read and
+/// checked against the rows that follow (blank lines skipped). Either reading ([`crate::lorr`]) starts here.
+pub(crate) fn movingai_rows<'a>(text: &'a str, source_name: &str) -> Result<Vec<&'a str>> {
     let mut lines = text.lines();
     let (mut height, mut width) = (None, None);
     for line in lines.by_ref() {
@@ -151,30 +167,22 @@ pub fn parse_movingai(text: &str, source_name: &str) -> Result<Floor> {
             ));
         }
     }
-    let name = Path::new(source_name)
+    Ok(rows)
+}
+
+/// The name of a floor read from the `.map` file `source_name`: the file's stem.
+pub(crate) fn movingai_name(source_name: &str) -> &str {
+    Path::new(source_name)
         .file_stem()
         .and_then(|s| s.to_str())
-        .unwrap_or(source_name);
-    let rows: Vec<String> = rows
-        .iter()
-        .enumerate()
-        .map(|(i, r)| movingai_row(i, r))
-        .collect::<Result<_>>()?;
-    Floor::from_rows(name, &rows)
+        .unwrap_or(source_name)
 }
 
 /// Reads a floor file: `.map` as MovingAI, anything else as the study's JSON.
 pub fn read_floor(path: impl AsRef<Path>) -> Result<Floor> {
     let path = path.as_ref();
-    let shown = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        path: shown.clone(),
-        source,
-    })?;
-    // a UTF-8 byte-order mark (some editors write one) is skipped; text that is not UTF-8 is named as such
-    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(&bytes);
-    let text = std::str::from_utf8(bytes)
-        .map_err(|e| format_err(&shown, format!("the file is not UTF-8 text ({e})")))?;
+    let (shown, text) = read_floor_text(path)?;
+    let text = text.as_str();
     if path.extension().is_some_and(|e| e == "map") {
         parse_movingai(text, &shown)
     } else {
@@ -184,6 +192,21 @@ pub fn read_floor(path: impl AsRef<Path>) -> Result<Floor> {
             other => other,
         })
     }
+}
+
+/// The text of a floor file and the path as errors show it: read whole, a UTF-8 byte-order mark (some editors
+/// write one) skipped, text that is not UTF-8 named as such. Either reading ([`crate::lorr`]) opens files here.
+pub(crate) fn read_floor_text(path: &Path) -> Result<(String, String)> {
+    let shown = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: shown.clone(),
+        source,
+    })?;
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(&bytes);
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| format_err(&shown, format!("the file is not UTF-8 text ({e})")))?
+        .to_string();
+    Ok((shown, text))
 }
 
 /// The floor in the study's JSON format (pretty-printed, one row string per line).

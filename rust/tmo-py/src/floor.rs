@@ -4,7 +4,9 @@ use std::sync::Arc;
 
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
+use pyo3::types::PyString;
 use tmo_core::generator::{self, SortationSpec};
+use tmo_core::lorr::{self, ChuteCell, Chutes, LorrReading, WorkstationLetter};
 use tmo_core::{map_io, Floor};
 
 use crate::errors::{param, py_result, CoreError, Int};
@@ -14,7 +16,9 @@ use crate::errors::{param, py_result, CoreError, Int};
 /// Cell characters: ``.`` floor, ``e`` endpoint (drop-off beside a chute), ``w`` workstation (pick-up),
 /// ``@`` chute, ``T`` obstacle; only ``.``, ``e`` and ``w`` are traversable. A floor is valid when it has at
 /// least one workstation and one chute, every chute has an ``e`` 4-neighbour, and all traversable cells are
-/// connected.
+/// connected. A map in the League of Robot Runners' letters (``@`` and ``T`` obstacles, ``S`` and ``E``, no
+/// chute letter) is read with ``reading="lorr"`` and its chutes named (:meth:`from_layout`, :func:`load_floor`);
+/// the floor read is in tmo's letters.
 ///
 /// Floors are immutable, compare equal when their names and layouts are equal, hash accordingly and pickle by
 /// layout. There is no constructor: use :meth:`from_layout`, :meth:`from_json`, :meth:`generate`,
@@ -51,23 +55,44 @@ impl PyFloor {
     /// Parses and validates a floor from its row strings.
     ///
     /// Args:
-    ///     layout: One string per row, all of the same length, written with ``. e w @ T``.
+    ///     layout: One string per row, all of the same length, written with ``. e w @ T`` (tmo's reading) or
+    ///         with ``. @ T S E`` (the LoRR reading).
     ///     name: Name of the floor.
+    ///     reading: ``"tmo"`` (the default: ``@`` marks the chutes) or ``"lorr"``: the League of Robot Runners'
+    ///         Start-Kit and PlanViz letters, ``@`` and ``T`` obstacles, ``S`` workstations, ``E`` endpoints,
+    ///         ``.`` free, and the chutes named by ``chutes``.
+    ///     chutes: With ``reading="lorr"`` only, which obstacles are chutes: ``"obstacles-next-to-endpoints"``
+    ///         (every ``@`` or ``T`` with an endpoint among its 4-neighbours, the default) or a list of cells,
+    ///         each a cell id (``row * cols + col``) or a ``(row, column)`` pair, in any order.
+    ///     workstation_letter: With ``reading="lorr"`` only, ``"S"`` (the default) or ``"E"``: the letter of
+    ///         the workstations; the other letter marks the endpoints.
     ///
     /// Returns:
-    ///     The floor.
+    ///     The floor, in tmo's letters.
     ///
     /// Raises:
     ///     FloorError: On an empty layout, ragged rows, an unknown character, no workstation, no chute, a
     ///         chute without endpoint, a disconnected floor or a path from a target longer than 65,534 steps;
-    ///         the message names the cell and the fix.
+    ///         the message names the cell and the fix, in the letters of the reading.
     ///     ConfigError: If the floor's distance tables would need more memory than tmo's budget (2048 MiB
-    ///         unless the environment variable ``TMO_MEMORY_BUDGET_MB`` gives another); the message gives
-    ///         the need.
+    ///         unless the environment variable ``TMO_MEMORY_BUDGET_MB`` gives another; the message gives
+    ///         the need), or if ``reading``, ``chutes`` or ``workstation_letter`` is not one of the above.
     #[staticmethod]
-    #[pyo3(signature = (layout, name = "floor"))]
-    fn from_layout(py: Python<'_>, layout: Vec<String>, name: &str) -> PyResult<Self> {
-        py_result(py.detach(|| Floor::from_rows(name, &layout))).map(PyFloor::wrap)
+    #[pyo3(signature = (layout, name = "floor", *, reading = "tmo", chutes = None, workstation_letter = None))]
+    fn from_layout(
+        py: Python<'_>,
+        layout: Vec<String>,
+        name: &str,
+        reading: &str,
+        chutes: Option<&Bound<'_, PyAny>>,
+        workstation_letter: Option<&str>,
+    ) -> PyResult<Self> {
+        let lorr_reading = reading_of(reading, chutes, workstation_letter)?;
+        py_result(py.detach(|| match &lorr_reading {
+            None => Floor::from_rows(name, &layout),
+            Some(r) => lorr::from_rows(name, &layout, r, &format!("{name:?}")),
+        }))
+        .map(PyFloor::wrap)
     }
 
     /// Parses a floor from the study's JSON format.
@@ -405,16 +430,132 @@ impl PyFloor {
 ///
 /// Args:
 ///     path: The file. Without a ``name`` in the JSON, the floor is named after the file's stem.
+///     reading: ``"tmo"`` (the default: tmo's letters, ``@`` marks the chutes) or ``"lorr"``: a ``.map`` file
+///         in the League of Robot Runners' Start-Kit and PlanViz letters, whose chutes ``chutes`` names (see
+///         :meth:`Floor.from_layout`). The reading is never guessed from the file.
+///     chutes: With ``reading="lorr"`` only: ``"obstacles-next-to-endpoints"`` (the default) or a list of
+///         cell ids and ``(row, column)`` pairs.
+///     workstation_letter: With ``reading="lorr"`` only: ``"S"`` (the default) or ``"E"``, the letter of the
+///         workstations.
 ///
 /// Returns:
-///     The floor.
+///     The floor, in tmo's letters.
 ///
 /// Raises:
 ///     TmoIOError: If the file cannot be read.
-///     FloorError: If it cannot be parsed or is not a valid floor.
+///     FloorError: If it cannot be parsed or is not a valid floor (a LoRR-read map's errors use its letters).
+///     ConfigError: If ``reading``, ``chutes`` or ``workstation_letter`` is not one of the above.
 #[pyfunction]
-pub fn load_floor(py: Python<'_>, path: std::path::PathBuf) -> PyResult<PyFloor> {
-    py_result(py.detach(move || map_io::read_floor(path))).map(PyFloor::wrap)
+#[pyo3(signature = (path, *, reading = "tmo", chutes = None, workstation_letter = None))]
+pub fn load_floor(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    reading: &str,
+    chutes: Option<&Bound<'_, PyAny>>,
+    workstation_letter: Option<&str>,
+) -> PyResult<PyFloor> {
+    let lorr_reading = reading_of(reading, chutes, workstation_letter)?;
+    py_result(py.detach(move || match &lorr_reading {
+        None => map_io::read_floor(path),
+        Some(r) => lorr::read_floor(path, r),
+    }))
+    .map(PyFloor::wrap)
+}
+
+/// A `tmo.ConfigError` for the reading argument `name` given `value`.
+fn reading_error(name: &'static str, value: String, fix: &str) -> PyErr {
+    PyErr::from(CoreError(tmo_core::Error::BadParameter {
+        name,
+        value,
+        fix: fix.into(),
+    }))
+}
+
+/// The LoRR reading that `reading`, `chutes` and `workstation_letter` state, or None for tmo's reading.
+fn reading_of(
+    reading: &str,
+    chutes: Option<&Bound<'_, PyAny>>,
+    workstation_letter: Option<&str>,
+) -> PyResult<Option<LorrReading>> {
+    match reading {
+        "tmo" => {
+            if chutes.is_some() || workstation_letter.is_some() {
+                return Err(reading_error(
+                    "reading",
+                    "\"tmo\"".into(),
+                    "chutes and workstation_letter go with reading=\"lorr\"; in tmo's reading the '@' cells are \
+                     the chutes and the 'w' (or 'S') cells the workstations",
+                ));
+            }
+            Ok(None)
+        }
+        "lorr" => {
+            let workstations = match workstation_letter {
+                None | Some("S") => WorkstationLetter::S,
+                Some("E") => WorkstationLetter::E,
+                Some(other) => {
+                    return Err(reading_error(
+                        "workstation_letter",
+                        format!("{other:?}"),
+                        "use \"S\" (service points are workstations, emitters endpoints) or \"E\" (the reverse)",
+                    ))
+                }
+            };
+            let chutes = match chutes {
+                None => Chutes::ObstaclesNextToEndpoints,
+                Some(c) => chutes_of(c)?,
+            };
+            Ok(Some(LorrReading {
+                chutes,
+                workstations,
+            }))
+        }
+        other => Err(reading_error(
+            "reading",
+            format!("{other:?}"),
+            "use \"tmo\" (tmo's letters, '@' marks the chutes) or \"lorr\" (the Start-Kit's letters, chutes \
+             named)",
+        )),
+    }
+}
+
+/// The chutes of a LoRR reading: the rule's name, or an iterable of cell ids and `(row, column)` pairs.
+fn chutes_of(chutes: &Bound<'_, PyAny>) -> PyResult<Chutes> {
+    const FIX: &str = "give \"obstacles-next-to-endpoints\" or a list of cell ids and (row, column) pairs";
+    if let Ok(name) = chutes.cast::<PyString>() {
+        let name = name.to_str()?;
+        return if name == lorr::OBSTACLES_NEXT_TO_ENDPOINTS {
+            Ok(Chutes::ObstaclesNextToEndpoints)
+        } else {
+            Err(reading_error("chutes", format!("{name:?}"), FIX))
+        };
+    }
+    let items = chutes
+        .try_iter()
+        .map_err(|_| reading_error("chutes", chutes.to_string(), FIX))?;
+    let mut cells = Vec::new();
+    for item in items {
+        let item = item?;
+        let bad = || reading_error("chutes", format!("an entry {item}"), FIX);
+        let index = |v: &Bound<'_, PyAny>| -> PyResult<u64> {
+            let Int(n) = v.extract::<Int>().map_err(|_| bad())?;
+            u64::try_from(n).map_err(|_| bad())
+        };
+        let cell = if let Ok(id) = index(&item) {
+            ChuteCell::Id(id)
+        } else {
+            let pair: Vec<Bound<'_, PyAny>> = item
+                .try_iter()
+                .map_err(|_| bad())?
+                .collect::<PyResult<_>>()?;
+            match pair.as_slice() {
+                [r, c] => ChuteCell::RowCol(index(r)?, index(c)?),
+                _ => return Err(bad()),
+            }
+        };
+        cells.push(cell);
+    }
+    Ok(Chutes::Listed(cells))
 }
 
 /// A study setup number as the core takes it; a negative or huge one is refused as it was given.
