@@ -175,7 +175,7 @@ def test_plot_progress_on_timesteps(tmp_path: Path) -> None:
     ]
     assert list(ax.get_lines()[0].get_xdata()) == [e * 2 * 100 for e in evals]
     assert ax.get_xlabel() == "simulated timesteps"
-    assert ax.get_ylabel() == "throughput (tasks per step)"
+    assert ax.get_ylabel() == "throughput (tasks per timestep)"
     ax = plots.plot_progress(tmp_path / "sc", label="screened EA", ax=ax)
     rows = list(csv.DictReader((tmp_path / "sc" / "history.csv").read_text().splitlines()))
     assert list(ax.get_lines()[2].get_xdata()) == [float(r["timesteps"]) for r in rows]
@@ -222,22 +222,40 @@ def test_plot_archive_infers_dims(tmp_path: Path) -> None:
 
 
 def test_plot_archive_dims_and_ranges(tmp_path: Path) -> None:
-    _write_archive(tmp_path / "archive.csv", CELLS)
-    config = {"kind": "map-elites", "config": {"dims": [25, 25], "ranges": [[5.0, 25.0], [1.0, 9.0]]}}
-    (tmp_path / "config.json").write_text(json.dumps(config))
-    ax = plots.plot_archive(tmp_path / "archive.csv")
+    """A MAP-Elites run folder records its dims and ranges; the picture reads them through the run folder."""
+    pytest.importorskip("ribs")
+    from tmo.optim.map_elites import MapElitesConfig, run_map_elites
+
+    run = tmp_path / "run"
+    config = MapElitesConfig(lam=10, n_sims=1, n_evals=20, dims=(25, 25), ranges=((5.0, 25.0), (1.0, 9.0)))
+    run_map_elites(tmo.Problem(tmo.Floor.small(), 6, 20, 60), config, out=run, progress=False)
+    _write_archive(run / "archive.csv", CELLS)
+    recorded = json.loads((run / "config.json").read_text())["config"]
+    assert recorded["dims"] == [25, 25]
+    ax = plots.plot_archive(run / "archive.csv")
     data = ax.get_images()[0].get_array()
     assert data is not None
     assert data.shape == (25, 25)
+    assert int(np.ma.count(data)) == 3
     assert ax.get_images()[0].get_extent() == [5.0, 25.0, 1.0, 9.0]
     assert ax.get_xlabel() == "AMDW"
     # other dims than the run's: cell indices, not values
-    ax = plots.plot_archive(tmp_path, dims=(30, 30))
+    ax = plots.plot_archive(run, dims=(30, 30))
     assert ax.get_xlabel() == "AMDW (archive cell)"
     with pytest.raises(tmo.InputError, match="dims"):
-        plots.plot_archive(tmp_path, dims=(3, 3))
+        plots.plot_archive(run, dims=(3, 3))
     with pytest.raises(tmo.TmoIOError, match="archive"):
         plots.plot_archive(tmp_path / "missing")
+
+
+def test_plot_archive_of_another_method(tmp_path: Path) -> None:
+    from tmo.optim.ea import EAConfig, run_ea
+
+    problem = tmo.Problem(tmo.Floor.small(), 6, 20, 60)
+    run_ea(problem, EAConfig(lam=4, n_sims=1, n_evals=8), out=tmp_path / "ea", progress=False)
+    _write_archive(tmp_path / "ea" / "archive.csv", CELLS)
+    with pytest.raises(tmo.ConfigError, match="only MAP-Elites runs"):
+        plots.plot_archive(tmp_path / "ea")
 
 
 # --- plot_throughput_vs_robots --------------------------------------------------------------------------

@@ -78,7 +78,12 @@ def compare(
         if cells:
             ax.scatter([c for _, c in cells], [r for r, _ in cells], s=90, facecolors="none",
                        edgecolors="red", linewidths=1.4, zorder=4, label="changed chutes")  # fmt: skip
-        ax.set_title(f"{mappings[-1].name}: {len(cells)} chutes differ from {mappings[0].name}")
+        from tmo.viz.words import THROUGHPUT_UNIT, problem_words
+
+        first = f"{mappings[-1].name}: {rows[-1]['throughput']:.3f} {THROUGHPUT_UNIT}"
+        second = f"{len(cells)} chutes differ (circled); {problem_words(problem)}"
+        title = f"{first} against {rows[0]['throughput']:.3f} for {mappings[0].name}\n{second}"
+        ax.set_title(title, fontsize="medium")
         save_figure(plt, ax, plot)
     if as_json:
         emit({"problem": problem_fields(problem), "n_sims": sims, "seed": seed,

@@ -30,7 +30,6 @@ from tmo.cli.common import (
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
 from tmo.extras import require
-from tmo.mapping import Mapping
 from tmo.optim import DEFAULT_METHOD, METHODS, Method, StudyBudget, method_of_run
 from tmo.optim import method as named_method
 from tmo.optim.config import OptimConfig, json_tuples
@@ -412,7 +411,7 @@ def plot(run_dir: Path, out: Path | None, floor: Path | None) -> None:
     import tmo.runs as runs
 
     config = runs.RunFolder.open(run_dir).config
-    problem = _run_problem(config, floor)
+    _run_problem(config, floor)  # a --floor given must be the run's
     best = run_dir / "best.json"
     if not best.is_file():
         raise click.UsageError(f"{run_dir} has no best.json yet: has the run finished an iteration?")
@@ -422,7 +421,7 @@ def plot(run_dir: Path, out: Path | None, floor: Path | None) -> None:
     ax = plots.plot_progress(run_dir)
     save_figure(plt, ax, out / "progress.png")
     written.append(out / "progress.png")
-    ax = plots.plot_mapping(Mapping.load(best, problem))
+    ax = plots.plot_best(run_dir)
     save_figure(plt, ax, out / "best_mapping.png")
     written.append(out / "best_mapping.png")
     if (run_dir / "archive.csv").is_file():

@@ -142,18 +142,17 @@ def tradeoff(**o: Any) -> None:
             progress=not o["no_progress"],
             n_threads=o["threads"],
         )
+    record = {
+        "problem": problem_fields(problem),
+        "method": method,
+        "rescore_sims": o["rescore_sims"],
+        "rescore_seed": o["rescore_seed"],
+        "points": [p.fields() for p in points],
+    }
     if o["plot"] is not None:
-        plot_tradeoff([p.fields() for p in points], o["plot"])
+        plot_tradeoff(record, o["plot"])
     if o["as_json"]:
-        emit(
-            {
-                "problem": problem_fields(problem),
-                "method": method,
-                "rescore_sims": o["rescore_sims"],
-                "rescore_seed": o["rescore_seed"],
-                "points": [p.fields() for p in points],
-            }
-        )
+        emit(record)
         return
     click.echo(
         f"re-scored with {o['rescore_sims']} simulations each on the same streams (seed {o['rescore_seed']})"
@@ -169,26 +168,7 @@ def tradeoff(**o: Any) -> None:
         click.echo(f"wrote {o['plot']}")
 
 
-def plot_tradeoff(points: list[dict[str, Any]], path: Path) -> None:
-    """Draws a trade-off from the ``points`` of ``tmo tradeoff --json``.
-
-    Throughput, with the 95% interval of the gain, against the chutes changed; today's mapping as a line.
-    """
-    plt, _ = matplotlib_and_plots()
-    _fig, ax = plt.subplots(figsize=(6, 4))
-    xs = [p["changed_chutes"] for p in points]
-    ys = [p["throughput"] for p in points]
-    base = points[0]["throughput"] - points[0]["gain"]
-    err = [[p["gain"] - p["gain_low"] for p in points], [p["gain_high"] - p["gain"] for p in points]]
-    ax.errorbar(xs, ys, yerr=err, fmt="o-", capsize=3, label="re-optimised (95% interval of the gain)")
-    ax.axhline(base, color="grey", ls="--", lw=1, label="today's mapping")
-    right = max(xs)
-    for p, x, y in zip(points, xs, ys, strict=True):
-        label = "full" if p["max_changes"] is None else f"K={p['max_changes']}"
-        last = x == right and x > 0
-        ax.annotate(label, (x, y), textcoords="offset points", xytext=(-4 if last else 4, -12),
-                    ha="right" if last else "left", fontsize=8)  # fmt: skip
-    ax.set_xlabel("chutes changed from today's mapping")
-    ax.set_ylabel("throughput (tasks per step)")
-    ax.legend(fontsize=8, loc="center right")
-    save_figure(plt, ax, path)
+def plot_tradeoff(record: dict[str, Any], path: Path) -> None:
+    """Draws the object of ``tmo tradeoff --json`` to ``path`` (:func:`tmo.viz.plots.plot_tradeoff`)."""
+    plt, plots = matplotlib_and_plots()
+    save_figure(plt, plots.plot_tradeoff(record), path)

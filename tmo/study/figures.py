@@ -44,7 +44,9 @@ def draw_sweep(ax: Any, points: MappingABC[str, Sequence[MappingABC[str, Any]]],
     Returns:
         The Axes.
     """
+    from tmo.viz.legend import place_legend
     from tmo.viz.plots import t_quantile_975
+    from tmo.viz.words import THROUGHPUT_LABEL
 
     for method, pts in points.items():
         ks = [int(p["robots"]) for p in pts]
@@ -55,10 +57,10 @@ def draw_sweep(ax: Any, points: MappingABC[str, Sequence[MappingABC[str, Any]]],
         (line,) = ax.plot(ks, mu, marker="o", markersize=4, label=METHOD_LABELS.get(method, method))
         ax.fill_between(ks, mu - half * se, mu + half * se, color=line.get_color(), alpha=0.2, linewidth=0)
     ax.set_xlabel("robots")
-    ax.set_ylabel("throughput (tasks / step)")
+    ax.set_ylabel(THROUGHPUT_LABEL)
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize="small")
+    place_legend(ax)
     return ax
 
 

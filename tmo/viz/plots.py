@@ -1,7 +1,10 @@
-"""Pictures of mappings, optimisation runs and robot counts (matplotlib).
+"""Pictures of mappings, optimisation runs, robot counts and change budgets (matplotlib).
 
 Every plot function takes ``ax=None`` (a new figure is made when it is ``None``), draws into that Axes and
 returns it; none calls ``plt.show()`` or saves a file, so the caller decides what happens to the figure.
+Titles name the method, the run and the throughput where they apply, axes say throughput in tasks per
+timestep (:mod:`tmo.viz.words`), and legends are placed clear of the data (:mod:`tmo.viz.legend`). The
+pictures of a run folder's history and archive live in :mod:`tmo.viz.runplots` and are re-exported here.
 
 Example:
     >>> import matplotlib
@@ -14,14 +17,12 @@ Example:
 
 from __future__ import annotations
 
-import csv
-import json
 from collections.abc import Mapping as MappingABC
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tmo.errors import InputError, TmoIOError
+from tmo.errors import InputError
 from tmo.extras import require
 from tmo.viz.colors import CELL_COLORS, DISABLED_COLOR, RECIRCULATION_COLOR, TOP_COLORS_HEX, top_destinations
 from tmo.viz.colors import GREYS as _GREYS
@@ -41,15 +42,25 @@ from matplotlib.patches import Patch
 from tmo._core import Floor, Problem
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping
+from tmo.problem.codes import destination_label
+from tmo.runs import RunFolder
+from tmo.textfile import read_json
+from tmo.viz.legend import place_legend
+from tmo.viz.runplots import new_axes as _new_ax
+from tmo.viz.runplots import plot_archive, plot_progress, t_quantile_975
+from tmo.viz.words import THROUGHPUT_LABEL, THROUGHPUT_UNIT, RunContext, headline, method_label, problem_words
 
 __all__ = [
     "chute_colors",
     "floor_image",
     "plot_archive",
+    "plot_best",
     "plot_floor",
     "plot_mapping",
     "plot_progress",
     "plot_throughput_vs_robots",
+    "plot_tradeoff",
+    "t_quantile_975",
     "top_destinations",
 ]
 
@@ -118,13 +129,6 @@ def floor_image(floor: Floor, colors: RGBA | None = None) -> RGBA:
     return img
 
 
-def _new_ax(ax: Axes | None, figsize: tuple[float, float] = (6.4, 4.8)) -> Axes:
-    if ax is not None:
-        return ax
-    _, new = plt.subplots(figsize=figsize)
-    return new
-
-
 def _draw_floor(ax: Axes, floor: Floor, colors: RGBA | None, recirculation: npt.NDArray[np.int64]) -> None:
     """Draws the floor image with the cell centre of (row r, column c) at (c, r), row 0 at the top."""
     ax.imshow(floor_image(floor, colors), origin="upper", interpolation="nearest", aspect="equal")
@@ -160,19 +164,32 @@ def plot_floor(floor: Floor, *, ax: Axes | None = None, legend: bool = True) -> 
     return ax
 
 
-def plot_mapping(mapping: Mapping, *, ax: Axes | None = None, top: int = 10, legend: bool = True) -> Axes:
+def plot_mapping(
+    mapping: Mapping,
+    *,
+    ax: Axes | None = None,
+    top: int = 10,
+    legend: bool = True,
+    method: str | None = None,
+    run: str | None = None,
+    throughput: float | None = None,
+) -> Axes:
     """Draws a mapping on its floor, like the study's figures.
 
     Obstacles are dark, floor cells light, endpoints faint blue, workstations amber; each chute is coloured
     by its destination: the ``top`` heaviest destinations each with a distinct colour (named in the legend
     with their share of the volume), the other package destinations in greys, recirculation chutes black
-    with a white cross. Row 0 is at the top; cells are square.
+    with a white cross. Row 0 is at the top; cells are square. The title names the floor and the problem,
+    and above them the method, the run and the throughput where they are given.
 
     Args:
         mapping: The mapping to draw.
         ax: Axes to draw into; a new figure when ``None``.
         top: How many destinations to distinguish.
         legend: Whether to add the legend (outside the floor, on the right).
+        method: The method that made the mapping, for the title (e.g. ``"min-dist"``).
+        run: The run folder's name it comes from, for the title.
+        throughput: Its throughput, for the title.
 
     Returns:
         The Axes.
@@ -183,14 +200,14 @@ def plot_mapping(mapping: Mapping, *, ax: Axes | None = None, top: int = 10, leg
     colors = chute_colors(mapping, top=top)
     recirc = floor.chutes[mapping.theta == problem.n_destinations - 1]
     _draw_floor(ax, floor, colors, np.asarray(recirc, dtype=np.int64))
-    ax.set_title(f"{floor.name}: {problem.n_destinations} destinations on {problem.n_chutes} chutes")
+    ax.set_title(_mapping_title(problem, method, run, throughput), fontsize="medium")
     if legend:
         tops = top_destinations(problem, top)
         palette = TOP_COLORS if tops.size <= len(TOP_COLORS) else _wide_palette(tops.size)
         handles: list[Any] = [
             Patch(
                 facecolor=palette[rank],
-                label=f"destination {d} ({100 * problem.weights[d]:.1f}%)",
+                label=f"{destination_label(problem, int(d))} ({100 * problem.weights[d]:.1f}%)",
             )
             for rank, d in enumerate(tops)
         ]
@@ -218,236 +235,39 @@ def plot_mapping(mapping: Mapping, *, ax: Axes | None = None, top: int = 10, leg
     return ax
 
 
-def _read_csv(path: Path) -> list[dict[str, str]]:
-    """The rows of a CSV file the optimisers wrote; a damaged file is a :class:`tmo.TmoIOError`."""
-    try:
-        with path.open(newline="", encoding="utf-8") as f:
-            return list(csv.DictReader(f))
-    except (UnicodeDecodeError, csv.Error) as e:
-        raise TmoIOError(f"{path} is damaged ({e}); a resumed run rewrites it from its checkpoint") from None
-    except OSError as e:
-        raise TmoIOError(f"cannot read {path}: {e}") from e
+def _mapping_title(problem: Problem, method: str | None, run: str | None, throughput: float | None) -> str:
+    floor = problem.floor
+    base = (
+        f"{floor.name}: {problem.n_destinations} destinations on {problem.n_chutes} chutes, "
+        f"{problem.n_agents} robots, T = {problem.horizon}"
+    )
+    first = headline(f"{method} mapping" if method else None, run, throughput, what="")
+    return f"{first}\n{base}" if first else base
 
 
-def _history_rows(history: str | Path | Sequence[MappingABC[str, float]]) -> list[dict[str, float]]:
-    if isinstance(history, (str, Path)):
-        path = Path(history)
-        if path.is_dir():
-            path = path / "history.csv"
-        if not path.is_file():
-            raise TmoIOError(f"no history at {path}: pass a run folder or its history.csv")
-        raw: Sequence[MappingABC[str, Any]] = _read_csv(path)
-    else:
-        raw = history
-    try:
-        rows = [{k: float(v) for k, v in row.items() if v not in ("", None)} for row in raw]
-    except (TypeError, ValueError) as e:
-        raise TmoIOError(f"the history holds a value that is not a number ({e}); is it damaged?") from None
-    for key in ("evaluations", "best", "mean"):
-        if rows and key not in rows[0]:
-            raise InputError(f"history rows need the column {key!r}; got {sorted(rows[0])}")
-    return rows
+def plot_best(run: str | Path, *, ax: Axes | None = None, top: int = 10, legend: bool = True) -> Axes:
+    """Draws the best mapping of a run folder (:meth:`tmo.runs.RunFolder.best`) with :func:`plot_mapping`.
 
-
-def _run_folder(history: str | Path | Sequence[MappingABC[str, float]]) -> Path | None:
-    if not isinstance(history, (str, Path)):
-        return None
-    path = Path(history)
-    return path if path.is_dir() else path.parent
-
-
-def _timesteps(rows: list[dict[str, float]], folder: Path | None) -> npt.NDArray[np.float64]:
-    """Simulated timesteps spent by each row.
-
-    The history's own column (screened EA), else evaluations x n_sims x T from config.json (EA, MAP-Elites).
-    """
-    if rows and "timesteps" in rows[0]:
-        return np.array([r["timesteps"] for r in rows], dtype=np.float64)
-    cfg: dict[str, Any] = {}
-    if folder is not None and (folder / "config.json").is_file():
-        cfg = json.loads((folder / "config.json").read_text())
-    n_sims = cfg.get("config", {}).get("n_sims")
-    horizon = cfg.get("problem", {}).get("horizon")
-    if n_sims is None or horizon is None:
-        raise InputError(
-            "cannot tell the timesteps spent: pass a run folder (its config.json has n_sims and T), rows "
-            "with a 'timesteps' column, or x='evaluations'"
-        )
-    return np.array([r["evaluations"] * float(n_sims) * float(horizon) for r in rows], dtype=np.float64)
-
-
-def _incumbent_sd(folder: Path | None) -> float | None:
-    """Standard deviation of the final incumbent's simulations (screened EA checkpoint), if there is one."""
-    if folder is None or not (folder / "checkpoint.npz").is_file():
-        return None
-    from tmo.errors import TmoError
-    from tmo.runs import RunFolder
-
-    try:
-        loaded = RunFolder.open(folder).load_checkpoint()
-    except TmoError:
-        return None  # a folder of an earlier tmo, or damaged: draw without the band
-    sims = loaded.state.get("incumbent_sims") if loaded is not None else None
-    if not isinstance(sims, list) or len(sims) < 2:
-        return None
-    return float(np.std(np.asarray(sims, dtype=np.float64), ddof=1))
-
-
-def plot_progress(
-    history: str | Path | Sequence[MappingABC[str, float]],
-    *,
-    ax: Axes | None = None,
-    label: str | None = None,
-    x: str = "timesteps",
-) -> Axes:
-    """Best-so-far and per-iteration mean throughput against the simulated timesteps spent.
-
-    Every optimiser is drawn on the budget it spends: simulated timesteps (the screened EA records them; the
-    EA and MAP-Elites spend evaluations x N_e x T, read from the run folder's ``config.json``), so runs with
-    different numbers of simulations per mapping compare fairly. The screened EA's best is its incumbent's
-    estimate, the mean of ``incumbent_sims`` simulations; its band is the 95% t-interval of that mean, with
-    the standard deviation of the final incumbent's simulations (from the checkpoint) standing in for each
-    row's.
+    The title names the run's method, its folder and the best throughput of its history (the screened EA's:
+    its incumbent's estimate).
 
     Args:
-        history: A run folder, its ``history.csv``, or the rows themselves (dicts with at least
-            ``evaluations``, ``best`` and ``mean``; ``timesteps`` for ``x="timesteps"`` without a folder).
+        run: The run folder.
         ax: Axes to draw into; a new figure when ``None``.
-        label: Name of the run in the legend (e.g. the method); several runs can share one Axes.
-        x: ``"timesteps"`` (simulated timesteps) or ``"evaluations"`` (evaluated mappings).
+        top: How many destinations to distinguish.
+        legend: Whether to add the legend.
 
     Returns:
         The Axes.
 
     Raises:
-        InputError: If ``x`` is unknown, the rows lack a column, or the timesteps cannot be told.
-        TmoIOError: If ``history`` names no history file or a damaged one.
+        TmoIOError: If ``run`` is not a run folder, holds no best mapping yet, or a file is damaged.
+        MappingError: If its best mapping is not one of the run's problem.
     """
-    if x not in ("timesteps", "evaluations"):
-        raise InputError(f"x must be 'timesteps' or 'evaluations', got {x!r}")
-    rows = _history_rows(history)
-    folder = _run_folder(history)
-    ax = _new_ax(ax)
-    xs = _timesteps(rows, folder) if x == "timesteps" else np.array([r["evaluations"] for r in rows])
-    prefix = f"{label}: " if label else ""
-    best = np.array([r["best"] for r in rows])
-    screened = bool(rows) and "incumbent_sims" in rows[0]  # the screened EA re-estimates its incumbent
-    what = "incumbent's estimate" if screened else "best so far"
-    (line,) = ax.plot(xs, best, label=f"{prefix}{what}")
-    sd = _incumbent_sd(folder) if screened else None
-    if sd is not None:
-        n = np.array([max(2.0, r["incumbent_sims"]) for r in rows])
-        half = np.array([t_quantile_975(int(k) - 1) for k in n]) * sd / np.sqrt(n)
-        ax.fill_between(xs, best - half, best + half, color=line.get_color(), alpha=0.2, linewidth=0,
-                        label=f"{prefix}95% interval of the incumbent")  # fmt: skip
-    ax.plot(
-        xs,
-        [r["mean"] for r in rows],
-        linestyle=":",
-        color=line.get_color(),
-        alpha=0.8,
-        label=f"{prefix}mean of iteration",
-    )
-    ax.set_xlabel("simulated timesteps" if x == "timesteps" else "evaluated mappings")
-    ax.set_ylabel("throughput (tasks per step)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize="small")
-    return ax
-
-
-def _archive_config(
-    run_dir: Path,
-) -> tuple[tuple[int, int] | None, tuple[tuple[float, float], tuple[float, float]] | None]:
-    """The archive's dims and (AMDW, ACD) ranges from a run folder's config.json, where it records them."""
-    path = run_dir / "config.json"
-    try:
-        cfg = json.loads(path.read_text()) if path.is_file() else {}
-    except (OSError, ValueError):
-        return None, None
-    inner = cfg.get("config", {}) if isinstance(cfg, dict) else {}
-    dims, ranges = inner.get("dims"), inner.get("ranges")
-    try:
-        d = (int(dims[0]), int(dims[1])) if dims is not None and len(dims) == 2 else None
-        r = (
-            ((float(ranges[0][0]), float(ranges[0][1])), (float(ranges[1][0]), float(ranges[1][1])))
-            if ranges is not None and len(ranges) == 2
-            else None
-        )
-    except (TypeError, ValueError, IndexError):
-        return None, None
-    return d, r
-
-
-def plot_archive(archive: str | Path, *, ax: Axes | None = None, dims: tuple[int, int] | None = None) -> Axes:
-    """Heatmap of a MAP-Elites archive: each cell's elite throughput, empty cells blank.
-
-    Args:
-        archive: A run folder or its ``archive.csv`` (columns ``index_0, index_1, amdw, acd, throughput,
-            theta``). When the folder's ``config.json`` records the archive's ``dims`` and ``ranges`` (as
-            :func:`tmo.optim.map_elites.run_map_elites` does), the axes show AMDW and ACD values; otherwise
-            cell indices.
-        ax: Axes to draw into; a new figure when ``None``.
-        dims: Cells along AMDW and ACD; when ``None``, those of ``config.json``, else inferred from the
-            largest indices.
-
-    Returns:
-        The Axes (a colour bar is added beside it).
-
-    Raises:
-        TmoIOError: If ``archive`` names no archive file or a damaged one.
-        InputError: If the archive's indices exceed ``dims``.
-    """
-    path = Path(archive)
-    run_dir = path if path.is_dir() else path.parent
-    if path.is_dir():
-        path = path / "archive.csv"
-    if not path.is_file():
-        raise TmoIOError(f"no archive at {path}: pass a MAP-Elites run folder or its archive.csv")
-    rows = _read_csv(path)
-    i0 = np.array([int(r["index_0"]) for r in rows], dtype=np.int64)
-    i1 = np.array([int(r["index_1"]) for r in rows], dtype=np.int64)
-    tp = np.array([float(r["throughput"]) for r in rows])
-    cfg_dims, ranges = _archive_config(run_dir)
-    if dims is None:
-        dims = cfg_dims or (int(i0.max()) + 1 if i0.size else 1, int(i1.max()) + 1 if i1.size else 1)
-    if i0.size and (i0.max() >= dims[0] or i1.max() >= dims[1] or min(i0.min(), i1.min()) < 0):
-        raise InputError(f"archive indices exceed dims {dims}: pass the archive's dims or None")
-    grid = np.full((dims[1], dims[0]), np.nan)
-    grid[i1, i0] = tp
-    ax = _new_ax(ax)
-    if ranges is not None and tuple(dims) == cfg_dims:
-        extent = (ranges[0][0], ranges[0][1], ranges[1][0], ranges[1][1])
-        ax.set_xlabel("AMDW")
-        ax.set_ylabel("ACD")
-    else:
-        extent = (-0.5, dims[0] - 0.5, -0.5, dims[1] - 0.5)
-        ax.set_xlabel("AMDW (archive cell)")
-        ax.set_ylabel("ACD (archive cell)")
-    cmap = plt.get_cmap("viridis").with_extremes(bad=(1.0, 1.0, 1.0, 0.0))
-    im = ax.imshow(
-        np.ma.masked_invalid(grid),
-        origin="lower",
-        cmap=cmap,
-        interpolation="nearest",
-        aspect="auto",
-        extent=extent,
-    )
-    ax.figure.colorbar(im, ax=ax, label="throughput (tasks per step)")
-    ax.set_title(f"archive: {int(np.isfinite(grid).sum())} of {dims[0] * dims[1]} cells filled")
-    return ax
-
-
-def t_quantile_975(df: int) -> float:
-    """The 97.5% quantile of Student's t with ``df`` degrees of freedom (``scipy.stats.t.ppf``).
-
-    Raises:
-        InputError: If ``df < 1``.
-        MissingExtraError: If scipy is missing (install ``tmo[viz]``).
-    """
-    require("scipy", "the t-interval of a plot")
-    from tmo.stats import t_quantile
-
-    return t_quantile(0.975, df)
+    folder = RunFolder.open(Path(run))
+    ctx = RunContext.of(folder)
+    return plot_mapping(folder.best(), ax=ax, top=top, legend=legend, method=f"{ctx.method}'s best",
+                        run=ctx.run, throughput=ctx.best)  # fmt: skip
 
 
 def plot_throughput_vs_robots(
@@ -496,8 +316,102 @@ def plot_throughput_vs_robots(
         (line,) = ax.plot(ks, means, marker="o", markersize=4, label=label)
         ax.fill_between(ks, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
     ax.set_xlabel("robots")
-    ax.set_ylabel("throughput (tasks per step)")
-    ax.set_title(f"{problem.floor.name}, T = {problem.horizon}: mean and 95% interval of {n_sims} runs")
+    ax.set_ylabel(THROUGHPUT_LABEL)
+    ax.set_title(
+        f"{problem.floor.name}, N = {problem.n_destinations}, T = {problem.horizon}: mean and 95% interval "
+        f"of {n_sims} simulations per robot count",
+        fontsize="medium",
+    )
     ax.grid(alpha=0.3)
-    ax.legend(fontsize="small")
+    place_legend(ax)
+    return ax
+
+
+_POINT_FIELDS = ("max_changes", "changed_chutes", "throughput", "gain", "gain_low", "gain_high")
+
+
+def _tradeoff_record(record: MappingABC[str, Any] | str | Path) -> MappingABC[str, Any]:
+    """The record of ``tmo tradeoff --json``, read from a file where it is one, with its points checked."""
+    where = str(record) if isinstance(record, (str, Path)) else "the trade-off record"
+    found: Any = (
+        read_json(record, "trade-off (tmo tradeoff --json)") if isinstance(record, (str, Path)) else record
+    )
+    points = found.get("points") if isinstance(found, MappingABC) else None
+    if not isinstance(found, MappingABC) or not isinstance(points, list) or not points:
+        raise InputError(f"{where} is not what tmo tradeoff --json prints: it needs a non-empty 'points'")
+    for k, p in enumerate(points):
+        missing = [f for f in _POINT_FIELDS if not isinstance(p, MappingABC) or f not in p]
+        if missing:
+            raise InputError(f"{where}: point {k} lacks {missing[0]!r}; pass tmo tradeoff --json's output")
+    return found
+
+
+def _tradeoff_title(record: MappingABC[str, Any]) -> str:
+    """The method, the run folders and the best point; today's mapping and the problem; the re-scoring."""
+    points = record["points"]
+    base = float(points[0]["throughput"]) - float(points[0]["gain"])
+    best = max(points, key=lambda p: float(p["throughput"]))
+    dirs = [Path(str(p["run_dir"])) for p in points if p.get("run_dir")]
+    parents = {d.parent.name for d in dirs}
+    runs = None
+    if len(dirs) == 1:
+        runs = f"run {dirs[0].name}"
+    elif dirs and len(parents) == 1:
+        runs = f"runs in {parents.pop()}"
+    name = ", ".join(
+        p for p in (method_label(str(record["method"])) if record.get("method") else None, runs) if p
+    )
+    first = (
+        f"best {float(best['throughput']):.3f} {THROUGHPUT_UNIT} ({best['changed_chutes']} chutes changed)"
+    )
+    second = [f"today's mapping {base:.3f}"]
+    problem = record.get("problem")
+    if isinstance(problem, MappingABC) and {"floor", "n_destinations", "n_agents", "horizon"} <= set(problem):
+        second.append(problem_words(problem))
+    lines = [f"{name}: {first}" if name else first, "; ".join(second)]
+    if record.get("rescore_sims"):
+        lines.append(f"each point re-scored with {record['rescore_sims']} simulations")
+    return "\n".join(lines)
+
+
+def plot_tradeoff(record: MappingABC[str, Any] | str | Path, *, ax: Axes | None = None) -> Axes:
+    """Throughput against the chutes changed from today's mapping, with the 95% interval of each gain.
+
+    Draws what ``tmo tradeoff --json`` prints: one point per change budget K (and the full run), today's
+    mapping as a dashed line. The title names the method, the run folders, today's and the best
+    throughput, and the problem.
+
+    Args:
+        record: The object ``tmo tradeoff --json`` prints (``points``, and ``problem``, ``method``,
+            ``rescore_sims`` for the title), or a JSON file holding it.
+        ax: Axes to draw into; a new figure when ``None``.
+
+    Returns:
+        The Axes.
+
+    Raises:
+        InputError: If the record has no points or a point lacks a field.
+        TmoIOError: If the file cannot be read.
+    """
+    record = _tradeoff_record(record)
+    points = record["points"]
+    ax = _new_ax(ax, (6.4, 4.4))
+    xs = [int(p["changed_chutes"]) for p in points]
+    ys = [float(p["throughput"]) for p in points]
+    base = ys[0] - float(points[0]["gain"])
+    err = [[float(p["gain"]) - float(p["gain_low"]) for p in points],
+           [float(p["gain_high"]) - float(p["gain"]) for p in points]]  # fmt: skip
+    ax.errorbar(xs, ys, yerr=err, fmt="o-", capsize=3, label="re-optimised (95% interval of the gain)")
+    ax.axhline(base, color="grey", ls="--", lw=1, label="today's mapping")
+    right = max(xs)
+    for p, x, y in zip(points, xs, ys, strict=True):
+        text = "full" if p["max_changes"] is None else f"K={p['max_changes']}"
+        last = x == right and x > 0
+        ax.annotate(text, (x, y), textcoords="offset points", xytext=(-4 if last else 4, -12),
+                    ha="right" if last else "left", fontsize=8)  # fmt: skip
+    ax.set_xlabel("chutes changed from today's mapping")
+    ax.set_ylabel(THROUGHPUT_LABEL)
+    ax.set_title(_tradeoff_title(record), fontsize="medium")
+    ax.grid(alpha=0.3)
+    place_legend(ax, fontsize=8)
     return ax
