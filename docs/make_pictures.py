@@ -1,4 +1,4 @@
-"""Regenerates the pictures of docs/pictures.md into docs/img/ (and a PlanViz export beside them).
+"""Regenerates the pictures of docs/pictures.md and docs/operations.md into docs/img/ (and a PlanViz export).
 
 Run from the repository root (a few minutes on 2 cores):
 
@@ -6,7 +6,10 @@ Run from the repository root (a few minutes on 2 cores):
     .venv/bin/python docs/make_pictures.py --runs DIR # also keeps the optimisation run folders in DIR
 
 Every number in the pictures comes from tmo itself with the fixed seeds below, so the pictures are
-reproducible up to matplotlib's rendering.
+reproducible up to matplotlib's rendering; every title is the one tmo draws. The trade-off picture is drawn
+from the measurement that docs/operations.md reports (experiments/results/tradeoff-setup1.json, the output
+of its `tmo tradeoff --json`), since that run takes hours. The pictures of docs/results.md come from
+`tmo study --docs docs` and the experiments' own scripts (docs/results.md names each).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from tmo.optim.map_elites import MapElitesConfig, run_map_elites
 from tmo.viz import plots, replay
 
 IMG = Path(__file__).resolve().parent / "img"
+TRADEOFF = Path(__file__).resolve().parent.parent / "experiments" / "results" / "tradeoff-setup1.json"
 SEED = 0
 # The EA pictures use setup 1 (its floor, N = 100, 600 robots) with a short horizon, so that a run takes about
 # a minute; the study's runs use T = 5000 and 10,000 evaluations. The archive picture uses the small floor,
@@ -61,26 +65,27 @@ def main() -> None:
 
 def make(runs: Path) -> None:
     """Makes every picture, with the optimisation run folders under ``runs``."""
-    setup1 = tmo.Problem.setup(1)
+    problem = tmo.Problem.setup(1).replace(horizon=HORIZON)
 
-    # 1. the two greedy mappings of setup 1 on its floor
+    # 1. the two greedy mappings of setup 1 on its floor, with their throughput (10 simulations each)
     fig, axes = plt.subplots(2, 1, figsize=(10, 10.5))
-    plots.plot_mapping(tmo.mapping.min_dist(setup1), ax=axes[0])
-    axes[0].set_title("setup 1, greedy min_dist mapping")
-    plots.plot_mapping(tmo.mapping.cluster(setup1), ax=axes[1])
-    axes[1].set_title("setup 1, greedy cluster mapping")
+    greedy = {
+        "min-dist greedy": tmo.mapping.min_dist(problem),
+        "cluster greedy": tmo.mapping.cluster(problem),
+    }
+    for ax, (method, mapping) in zip(axes, greedy.items(), strict=True):
+        throughput = float(tmo.evaluate_batch([mapping], problem, n_sims=10, seed=SEED).mean()[0])
+        plots.plot_mapping(mapping, ax=ax, method=method, throughput=throughput)
     _save(fig, "mapping.png")
 
     # 2. progress of the two EA variants on setup 1
-    problem = setup1.replace(horizon=HORIZON)
     t0 = time.perf_counter()
     ea = run_ea(problem, EA, out=runs / "ea", progress=False)
     ea_greedy = run_ea(problem, EA_GREEDY, out=runs / "ea-greedy", progress=False)
     print(f"EA runs: {time.perf_counter() - t0:.0f} s")
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    plots.plot_progress(runs / "ea", ax=ax, label="EA")
-    plots.plot_progress(runs / "ea-greedy", ax=ax, label="EA w/ greedy init")
-    ax.set_title(f"setup 1, T = {HORIZON}: lambda = {EA.lam}, {EA.n_sims} simulations per mapping")
+    plots.plot_progress(runs / "ea", ax=ax)
+    plots.plot_progress(runs / "ea-greedy", ax=ax)
     _save(fig, "progress.png")
 
     # 3. a MAP-Elites archive on the small floor
@@ -88,12 +93,9 @@ def make(runs: Path) -> None:
     t0 = time.perf_counter()
     qd = run_map_elites(small, QD, out=runs / "map-elites", progress=False)
     print(f"MAP-Elites run: {time.perf_counter() - t0:.0f} s")
+    print(f"MAP-Elites: {qd.n_evals} evaluations, {qd.archive_size} cells filled")
     fig, ax = plt.subplots(figsize=(6.5, 5))
     plots.plot_archive(runs / "map-elites", ax=ax)
-    ax.set_title(
-        f"small floor, N = {small.n_destinations}, {small.n_agents} robots, T = {small.horizon}:\n"
-        f"MAP-Elites archive after {qd.n_evals} evaluations ({qd.archive_size} cells filled)"
-    )
     _save(fig, "archive.png")
 
     # 4. throughput against robots for the greedy mappings, a sampled one and the optimised ones
@@ -117,6 +119,9 @@ def make(runs: Path) -> None:
 
     plan = replay.to_planviz(trace(mapping, horizon=120, seed=SEED), runs / "replay_small.json")
     print(f"PlanViz export: {plan} and {plan.with_suffix('.map')}")
+
+    # 6. the trade-off between changed chutes and throughput that docs/operations.md measured
+    _save(plots.plot_tradeoff(TRADEOFF).figure, "tradeoff-setup1.png")
 
 
 if __name__ == "__main__":

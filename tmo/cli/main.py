@@ -16,7 +16,7 @@ import click
 import numpy as np
 import numpy.typing as npt
 
-from tmo._core import Floor, Problem
+from tmo._core import Floor, Problem, load_floor
 from tmo.cli.common import (
     GREEDY,
     ProblemChoice,
@@ -37,13 +37,16 @@ from tmo.cli.common import (
 from tmo.cli.compare import compare
 from tmo.cli.jsonout import emit, evaluation, json_option, problem_fields
 from tmo.cli.optimize import optimize, plot
+from tmo.cli.outputs import check_outputs, force_option
 from tmo.cli.replay import replay
 from tmo.cli.study import study
 from tmo.cli.today import chute_name, load_mapping, repair_changes, warn_over_bounds
 from tmo.cli.tradeoff import tradeoff
+from tmo.errors import TmoError
 from tmo.extras import require
 from tmo.floors import bundled_floors, chute_table, floor_counts, write_maps
 from tmo.mapping import DEFAULT_DELTA, Mapping, cluster, is_valid, min_dist, random_valid, repair, sampled
+from tmo.textfile import check_regular_file
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -74,6 +77,7 @@ def cli() -> None:
     is_flag=True,
     help="--show: also the chute table (index, cell id, row, column, nearest workstation).",
 )
+@force_option
 @json_option
 def floors(
     write: Path | None,
@@ -82,6 +86,7 @@ def floors(
     out: Path | None,
     bare: bool = False,
     chutes: bool = False,
+    force: bool = False,
     as_json: bool = False,
 ) -> None:
     """List the bundled floors (or write them, or show or draw one).
@@ -89,6 +94,8 @@ def floors(
     --show NAME prints the floor's counts (cells, chutes, endpoints, workstations, free cells, obstacles) and
     its letters; with --chutes, one row per chute: its index (its position in a mapping), its cell id
     (row * columns + column), row, column and the fewest moves from a workstation to one of its endpoints.
+    --write replaces the floor files it wrote before (a bundled floor's name holding that floor's name); any
+    other existing file only with --force.
     """
     if sum(x is not None for x in (write, show, plot)) > 1:
         raise click.UsageError("give at most one of --write, --show, --plot")
@@ -98,6 +105,7 @@ def floors(
         raise click.UsageError("--chutes and --json go with --show NAME")
     bundled = bundled_floors()
     if write is not None:
+        check_outputs([("--write", write / f"{name}.json") for name in bundled], force=force, own=_floor_file)
         for p in write_maps(write):
             click.echo(f"wrote {p}")
         return
@@ -107,6 +115,7 @@ def floors(
     if plot is not None:
         if out is None:
             raise click.UsageError("--plot needs --out FILE.png")
+        check_outputs([("--out", out)], force=force)
         require_plots("tmo floors --plot")
         fl = floor_named(plot)
         _plot_floor(fl, out, bare=bare)
@@ -116,6 +125,15 @@ def floors(
         click.echo(
             f"{name:30s} {f.rows}x{f.cols}  chutes {f.n_chutes:4d}  workstations {len(f.workstations):3d}"
         )
+
+
+def _floor_file(path: Path) -> bool:
+    """Whether ``path`` holds a floor named after its file, as ``tmo floors --write`` writes them."""
+    try:
+        check_regular_file(path, "floor")
+        return load_floor(path).name == path.stem
+    except TmoError:
+        return False
 
 
 def _show_floor(fl: Floor, *, chutes: bool, as_json: bool) -> None:
@@ -220,6 +238,7 @@ def evaluate(
 @sims_option()
 @seed_option
 @threads_option
+@force_option
 @json_option
 def greedy(
     method: str,
@@ -229,12 +248,14 @@ def greedy(
     sims: int,
     seed: int,
     threads: int | None,
+    force: bool = False,
     as_json: bool = False,
 ) -> None:
     """Write a greedy (min-dist, cluster) or sampled mapping to --out and print its evaluation.
 
     --seed seeds both the sampled mapping's draws and the evaluation.
     """
+    check_outputs([("--out", out)], force=force)
     problem = choice.build()
     if method == "min-dist":
         m = min_dist(problem)
@@ -327,7 +348,7 @@ def _load_theta(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
 @click.option(
     "--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="Repaired mapping file."
 )
-@click.option("--force", is_flag=True, help="Let --out overwrite the input mapping.")
+@force_option
 @json_option
 def repair_cmd(
     mapping: Path,
@@ -339,8 +360,7 @@ def repair_cmd(
     as_json: bool = False,
 ) -> None:
     """Repair MAPPING (JSON or .npy, possibly invalid) to the nearest valid mapping; write it to --out."""
-    if out.exists() and out.resolve() == mapping.resolve() and not force:
-        raise click.UsageError(f"--out {out} is the input mapping: add --force to overwrite it")
+    check_outputs([("--out", out)], force=force)
     if method == "milp":
         require("pulp", "the MILP repair (--method milp)")
     problem = choice.build()
