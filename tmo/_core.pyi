@@ -80,9 +80,10 @@ class Floor:
             reading: ``"tmo"`` (the default: ``@`` marks the chutes) or ``"lorr"``: the League of Robot Runners'
                 Start-Kit and PlanViz letters, ``@`` and ``T`` obstacles, ``S`` workstations, ``E`` endpoints,
                 ``.`` free, and the chutes named by ``chutes``.
-            chutes: With ``reading="lorr"`` only, which obstacles are chutes: ``"obstacles-next-to-endpoints"``
-                (every ``@`` or ``T`` with an endpoint among its 4-neighbours, the default) or a list of cells,
-                each a cell id (``row * cols + col``) or a ``(row, column)`` pair, in any order.
+            chutes: With ``reading="lorr"``, and required there: which obstacles are chutes,
+                ``"obstacles-next-to-endpoints"`` (every ``@`` or ``T`` with an endpoint among its 4-neighbours)
+                or a list of cells, each a cell id (``row * cols + col``) or a ``(row, column)`` pair, in any
+                order.
             workstation_letter: With ``reading="lorr"`` only, ``"S"`` (the default) or ``"E"``: the letter of
                 the workstations; the other letter marks the endpoints.
 
@@ -592,8 +593,8 @@ def load_floor(
         reading: ``"tmo"`` (the default: tmo's letters, ``@`` marks the chutes) or ``"lorr"``: a ``.map`` file
             in the League of Robot Runners' Start-Kit and PlanViz letters, whose chutes ``chutes`` names (see
             :meth:`Floor.from_layout`). The reading is never guessed from the file.
-        chutes: With ``reading="lorr"`` only: ``"obstacles-next-to-endpoints"`` (the default) or a list of
-            cell ids and ``(row, column)`` pairs.
+        chutes: With ``reading="lorr"``, and required there: ``"obstacles-next-to-endpoints"`` or a list
+            of cell ids and ``(row, column)`` pairs.
         workstation_letter: With ``reading="lorr"`` only: ``"S"`` (the default) or ``"E"``, the letter of the
             workstations.
 

@@ -21,7 +21,13 @@ from tmo._core import Floor, Problem, SimConfig, load_floor
 from tmo.errors import Interrupted, MappingError, TmoError, TmoIOError
 from tmo.evaluate import BatchResult, evaluate_batch
 from tmo.extras import require
-from tmo.floors import bundled_floors
+from tmo.floors import (
+    OBSTACLES_NEXT_TO_ENDPOINTS,
+    READINGS,
+    WORKSTATION_LETTERS,
+    bundled_floors,
+    read_floor,
+)
 from tmo.mapping import Mapping
 from tmo.parallel import dask_executor
 from tmo.problem import load_problem, read_volumes, with_extras
@@ -84,13 +90,14 @@ class ProblemChoice:
         meta = click.get_current_context().meta if click.get_current_context(silent=True) else {}
         problem_file: Path | None = meta.get(_PROBLEM_KEY)
         volumes_file: Path | None = meta.get(_WEIGHTS_KEY)
+        _check_map_reading(meta, self, problem_file)
         if problem_file is not None:
             return self._from_file(problem_file, volumes_file is not None)
         if self.setup is not None and self.floor is not None:
             raise click.UsageError("give --setup or --floor, not both")
         if self.setup is not None:
             return self._setup(volumes_file)
-        fl = load_floor(self.floor) if self.floor is not None else Floor.small()
+        fl = read_floor(self.floor, **_map_reading(meta)) if self.floor is not None else Floor.small()
         destinations = self.destinations
         weights: list[float] | None = None
         if volumes_file is not None:
@@ -146,6 +153,46 @@ def _remember(key: str) -> Callable[[click.Context, click.Parameter, Any], None]
             ctx.meta[key] = value
 
     return store
+
+
+#: Where ``--map-reading``, ``--chutes`` and ``--workstation-letter`` are remembered, by flag.
+_READING_KEY, _CHUTES_KEY, _LETTER_KEY = "tmo.map_reading", "tmo.chute_list", "tmo.workstation_letter"
+_READING_FLAGS = {"--map-reading": _READING_KEY, "--chutes": _CHUTES_KEY, "--workstation-letter": _LETTER_KEY}
+
+
+def _check_map_reading(meta: Mapping_[str, Any], choice: ProblemChoice, problem_file: Path | None) -> None:
+    """Refuses the floor reading options where they read no floor file, and a LoRR reading without chutes.
+
+    The options are ``--map-reading``, ``--chutes`` and ``--workstation-letter``.
+    """
+    given = [flag for flag, key in _READING_FLAGS.items() if key in meta]
+    if not given:
+        return
+    if problem_file is not None:
+        raise click.UsageError(
+            f"--problem states its floor's reading in its floor section; drop {', '.join(given)}"
+        )
+    if choice.floor is None:
+        raise click.UsageError(
+            f"{', '.join(given)} read a --floor FILE; give one, or drop {', '.join(given)}"
+        )
+    lorr = meta.get(_READING_KEY) == "lorr"
+    if not lorr and given != ["--map-reading"]:
+        raise click.UsageError("--chutes and --workstation-letter go with --map-reading lorr")
+    if lorr and _CHUTES_KEY not in meta:
+        raise click.UsageError(
+            "--map-reading lorr needs --chutes: a CSV 'cell' or 'row,column' naming the chutes, or "
+            f"--chutes {OBSTACLES_NEXT_TO_ENDPOINTS} (the Start-Kit's letters mark no chute)"
+        )
+
+
+def _map_reading(meta: Mapping_[str, Any]) -> dict[str, Any]:
+    """The reading of ``--floor`` that the options state, as :func:`tmo.floors.read_floor` takes it."""
+    return {
+        "reading": meta.get(_READING_KEY) or "tmo",
+        "chutes": meta.get(_CHUTES_KEY),
+        "workstation_letter": meta.get(_LETTER_KEY),
+    }
 
 
 def problem_file_given() -> bool:
@@ -212,6 +259,31 @@ def problem_options(f: F) -> F:
         ),
         click.option(
             "--floor", type=click.Path(exists=True, dir_okay=False, path_type=Path), help="A floor file."
+        ),
+        click.option(
+            "--map-reading",
+            type=click.Choice(READINGS),
+            expose_value=False,
+            callback=_remember(_READING_KEY),
+            help="How --floor's letters are read: tmo ('@' marks the chutes; the default) or lorr (the "
+            "League of Robot Runners' Start-Kit and PlanViz letters: '@' and 'T' obstacles, 'S' "
+            "workstations, 'E' endpoints; give --chutes). See docs/formats.md.",
+        ),
+        click.option(
+            "--chutes",
+            metavar="FILE|" + OBSTACLES_NEXT_TO_ENDPOINTS,
+            expose_value=False,
+            callback=_remember(_CHUTES_KEY),
+            help="With --map-reading lorr: the chutes, a CSV 'cell' or 'row,column' (one chute a row), or "
+            f"{OBSTACLES_NEXT_TO_ENDPOINTS} (every obstacle beside an endpoint).",
+        ),
+        click.option(
+            "--workstation-letter",
+            type=click.Choice(WORKSTATION_LETTERS),
+            expose_value=False,
+            callback=_remember(_LETTER_KEY),
+            help="With --map-reading lorr: the letter of the workstations, S (default) or E; the other "
+            "letter marks the endpoints.",
         ),
         click.option("--preset", default="paper", type=click.Choice(SimConfig.presets()), show_default=True),
         click.option(

@@ -32,25 +32,33 @@ and the study's cache keys all use::
 
 or, for one of the study's setups, ``{"setup": 1, "preset": "published"}`` (``n_agents`` and ``horizon`` may
 override the setup's). A floor object may carry ``rows``, ``cols``, ``n_chutes`` and ``layout_sha256``
-(SHA-256 of the layout's rows joined by newlines): each is checked against the floor read.
+(SHA-256 of the layout's rows joined by newlines): each is checked against the floor read. A file or an inline
+layout drawn in the League of Robot Runners' letters states its reading and names its chutes
+(:func:`tmo.floors.read_floor`)::
+
+    "floor": {"path": "hall.map", "reading": "lorr", "chutes": "chutes.csv"}   # or a list of cells, or
+                                                                              # "obstacles-next-to-endpoints"
+
+The self-contained form always holds the floor as read, in tmo's letters, so it needs no reading.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from collections.abc import Mapping as MappingABC
 from os import PathLike
 from pathlib import Path
 from typing import Any
 
-from tmo._core import Floor, Problem, SimConfig, load_floor
+from tmo._core import Floor, Problem, SimConfig
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError
-from tmo.floors import bundled_floors
+from tmo.floors import bundled_floors, floor_from_rows, read_floor
 from tmo.problem.files import read_volumes
 from tmo.problem.rules import RULE_KEYS, rules_to_dict, with_extras
-from tmo.textfile import check_regular_file, read_json
+from tmo.textfile import read_json
 
 __all__ = [
     "SCHEMA",
@@ -69,6 +77,8 @@ _KEYS = {"schema", "setup", "floor", "n_destinations", "n_agents", "horizon", "v
 #: What a floor object may give: where the floor comes from, and facts about it that are checked.
 _FLOOR_SOURCES = ("path", "bundled", "layout")
 _FLOOR_CHECKS = ("rows", "cols", "n_chutes", "layout_sha256")
+#: How a floor file or inline layout is read (tmo.floors.read_floor): the reading and, for LoRR's, its chutes.
+_FLOOR_READING = ("reading", "chutes", "workstation_letter")
 
 
 def layout_sha256(floor: Floor) -> str:
@@ -110,31 +120,39 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
 
 
 def _floor(spec: object, base: Path | None) -> Floor:
-    """The floor of a problem: a path, or an object with a ``path``, a ``bundled`` name or a ``layout``."""
+    """The floor of a problem: a path, or an object with a ``path``, a ``bundled`` name or a ``layout``.
+
+    A file or an inline layout is read in the ``reading`` the object states: tmo's letters by default, or the
+    Start-Kit's with the ``chutes`` it names.
+    """
     if isinstance(spec, str):
         spec = {"path": spec}
     if not isinstance(spec, MappingABC):
         raise ConfigError(f"a problem's floor must be a file path or an object, got {spec!r}")
-    unknown = sorted(set(spec) - {"name", *_FLOOR_SOURCES, *_FLOOR_CHECKS})
+    unknown = sorted(set(spec) - {"name", *_FLOOR_SOURCES, *_FLOOR_CHECKS, *_FLOOR_READING})
     sources = [k for k in _FLOOR_SOURCES if k in spec]
     if unknown or len(sources) != 1:
         raise ConfigError(
             "a problem's floor object gives one of 'path', 'bundled' or 'layout' (with 'name'), and may "
-            f"give {', '.join(_FLOOR_CHECKS)}; got {sorted(spec)}"
+            f"give {', '.join(_FLOOR_CHECKS)} and {', '.join(_FLOOR_READING)}; got {sorted(spec)}"
         )
+    reading = _floor_reading(spec)
     if "path" in spec:
         if not isinstance(spec["path"], str):
             raise ConfigError(f"a problem's floor path must be a string, got {spec['path']!r}")
         p = Path(spec["path"])
         p = p if p.is_absolute() or base is None else base / p
-        check_regular_file(p, "floor")  # before the core opens it: a FIFO would block forever
-        floor = load_floor(p)
+        floor = _read(lambda: read_floor(p, **reading, base=base))
     elif "bundled" in spec:
         name, floors = spec["bundled"], bundled_floors()
         if not isinstance(name, str):
             raise ConfigError(f"a problem's floor 'bundled' must be a floor's name, got {name!r}")
         if name not in floors:
             raise ConfigError(f"no bundled floor {name!r}; bundled: {', '.join(floors)}")
+        if any(key in spec for key in _FLOOR_READING):
+            raise ConfigError(
+                "a bundled floor is tmo's own: drop the floor's reading, chutes and workstation_letter"
+            )
         floor = floors[name]
     else:
         layout = spec["layout"]
@@ -143,7 +161,7 @@ def _floor(spec: object, base: Path | None) -> Floor:
             raise ConfigError("an inline floor's 'layout' must be a list of row strings")
         if not isinstance(name, str):
             raise ConfigError(f"a problem's floor name must be a string, got {name!r}")
-        floor = Floor.from_layout(layout, name=name)
+        floor = _read(lambda: floor_from_rows(layout, name, **reading, base=base))
     facts = _floor_record(floor)
     for key in _FLOOR_CHECKS:
         if key in spec and spec[key] != facts[key]:
@@ -152,6 +170,31 @@ def _floor(spec: object, base: Path | None) -> Floor:
                 f"{facts[key]!r}: the record was edited or damaged, or names another floor"
             )
     return floor
+
+
+def _floor_reading(spec: MappingABC[str, Any]) -> dict[str, Any]:
+    """The reading a floor object states, as :func:`tmo.floors.read_floor` takes it (types checked here)."""
+    reading = spec.get("reading", "tmo")
+    chutes = spec.get("chutes")
+    letter = spec.get("workstation_letter")
+    if not isinstance(reading, str):
+        raise ConfigError(f'a problem\'s floor.reading must be "tmo" or "lorr", got {reading!r}')
+    if chutes is not None and not isinstance(chutes, str | list):
+        raise ConfigError(
+            'a problem\'s floor.chutes must be "obstacles-next-to-endpoints", a chute list file or a list '
+            f"of cell ids and [row, column] pairs, got {chutes!r}"
+        )
+    if letter is not None and not isinstance(letter, str):
+        raise ConfigError(f'a problem\'s floor.workstation_letter must be "S" or "E", got {letter!r}')
+    return {"reading": reading, "chutes": chutes, "workstation_letter": letter}
+
+
+def _read(read: Callable[[], Floor]) -> Floor:
+    """Reads a problem's floor; a bad reading or chute list names the floor field."""
+    try:
+        return read()
+    except ConfigError as e:
+        raise ConfigError(f"a problem's floor: {e}") from None
 
 
 def _config(data: MappingABC[str, Any]) -> SimConfig:

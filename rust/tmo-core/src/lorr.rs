@@ -231,6 +231,24 @@ fn beside_endpoint(grid: &Grid, id: u32) -> bool {
     })
 }
 
+/// The hint for a map read with workstation letter `S` whose obstacles touch `S` cells but no `E`: the layout of
+/// the Start-Kit's sortation maps, which workstation letter `E` reads.
+fn swap_hint(grid: &Grid, letters: WorkstationLetter) -> &'static str {
+    let beside_workstation = (0..grid.len() as u32).any(|id| {
+        grid.kind(id) == CellKind::Obstacle
+            && ENDPOINT_DIRS.iter().any(|&d| {
+                grid.step(id, d)
+                    .is_some_and(|n| grid.kind(n) == CellKind::Workstation)
+            })
+    });
+    if letters == WorkstationLetter::S && beside_workstation {
+        "; its obstacles touch 'S' cells: a map whose 'S' cells surround its chutes and whose 'E' cells are its \
+         workstations (as in the Start-Kit's sortation maps) is read with workstation letter E"
+    } else {
+        ""
+    }
+}
+
 /// The chute cell ids of `grid` (obstacles only so far), ascending, checked in the map's letters.
 fn chute_cells(grid: &Grid, reading: &LorrReading, source_name: &str) -> Result<Vec<u32>> {
     let (rows, cols) = (grid.rows() as u64, grid.cols() as u64);
@@ -245,7 +263,9 @@ fn chute_cells(grid: &Grid, reading: &LorrReading, source_name: &str) -> Result<
                     source_name,
                     format!(
                         "no obstacle ('@' or 'T') is next to an endpoint '{ep}', so the rule \
-                         \"{OBSTACLES_NEXT_TO_ENDPOINTS}\" finds no chute: name the chutes as a list of cells"
+                         \"{OBSTACLES_NEXT_TO_ENDPOINTS}\" finds no chute: name the chutes as a list of \
+                         cells{}",
+                        swap_hint(grid, reading.workstations)
                     ),
                 ));
             }
@@ -369,7 +389,7 @@ pub fn parse_movingai(text: &str, source_name: &str, reading: &LorrReading) -> R
 /// [`parse_movingai`].
 pub fn read_floor(path: impl AsRef<Path>, reading: &LorrReading) -> Result<Floor> {
     let path = path.as_ref();
-    if !path.extension().is_some_and(|e| e == "map") {
+    if path.extension().is_none_or(|e| e != "map") {
         return Err(lorr_err(
             &path.display().to_string(),
             "the LoRR reading reads MovingAI .map files (the Start-Kit's maps); a JSON floor is read with tmo's \
@@ -448,10 +468,11 @@ mod tests {
         let f = from_rows("sk", &rows, &reading, "sk.map").unwrap();
         assert_eq!(f.chutes(), &[17, 19, 21]);
         assert_eq!(f.workstations(), &[0, 31]);
-        // read with the default letters, the same map has no obstacle beside an 'E'
+        // read with the default letters, the same map has no obstacle beside an 'E', and says which letter fits
         let e = message(from_rows("sk", &rows, &rule(), "sk.map").unwrap_err());
         assert!(
-            e.contains("no obstacle ('@' or 'T') is next to an endpoint 'E'"),
+            e.contains("no obstacle ('@' or 'T') is next to an endpoint 'E'")
+                && e.contains("is read with workstation letter E"),
             "{e}"
         );
     }

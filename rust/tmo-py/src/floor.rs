@@ -61,9 +61,10 @@ impl PyFloor {
     ///     reading: ``"tmo"`` (the default: ``@`` marks the chutes) or ``"lorr"``: the League of Robot Runners'
     ///         Start-Kit and PlanViz letters, ``@`` and ``T`` obstacles, ``S`` workstations, ``E`` endpoints,
     ///         ``.`` free, and the chutes named by ``chutes``.
-    ///     chutes: With ``reading="lorr"`` only, which obstacles are chutes: ``"obstacles-next-to-endpoints"``
-    ///         (every ``@`` or ``T`` with an endpoint among its 4-neighbours, the default) or a list of cells,
-    ///         each a cell id (``row * cols + col``) or a ``(row, column)`` pair, in any order.
+    ///     chutes: With ``reading="lorr"``, and required there: which obstacles are chutes,
+    ///         ``"obstacles-next-to-endpoints"`` (every ``@`` or ``T`` with an endpoint among its 4-neighbours)
+    ///         or a list of cells, each a cell id (``row * cols + col``) or a ``(row, column)`` pair, in any
+    ///         order.
     ///     workstation_letter: With ``reading="lorr"`` only, ``"S"`` (the default) or ``"E"``: the letter of
     ///         the workstations; the other letter marks the endpoints.
     ///
@@ -433,8 +434,8 @@ impl PyFloor {
 ///     reading: ``"tmo"`` (the default: tmo's letters, ``@`` marks the chutes) or ``"lorr"``: a ``.map`` file
 ///         in the League of Robot Runners' Start-Kit and PlanViz letters, whose chutes ``chutes`` names (see
 ///         :meth:`Floor.from_layout`). The reading is never guessed from the file.
-///     chutes: With ``reading="lorr"`` only: ``"obstacles-next-to-endpoints"`` (the default) or a list of
-///         cell ids and ``(row, column)`` pairs.
+///     chutes: With ``reading="lorr"``, and required there: ``"obstacles-next-to-endpoints"`` or a list
+///         of cell ids and ``(row, column)`` pairs.
 ///     workstation_letter: With ``reading="lorr"`` only: ``"S"`` (the default) or ``"E"``, the letter of the
 ///         workstations.
 ///
@@ -501,10 +502,15 @@ fn reading_of(
                     ))
                 }
             };
-            let chutes = match chutes {
-                None => Chutes::ObstaclesNextToEndpoints,
-                Some(c) => chutes_of(c)?,
+            let Some(chutes) = chutes else {
+                return Err(reading_error(
+                    "chutes",
+                    "None".into(),
+                    "the LoRR reading needs its chutes named (the Start-Kit's letters mark none): give \
+                     chutes=\"obstacles-next-to-endpoints\" or a list of cell ids and (row, column) pairs",
+                ));
             };
+            let chutes = chutes_of(chutes)?;
             Ok(Some(LorrReading {
                 chutes,
                 workstations,
@@ -521,7 +527,8 @@ fn reading_of(
 
 /// The chutes of a LoRR reading: the rule's name, or an iterable of cell ids and `(row, column)` pairs.
 fn chutes_of(chutes: &Bound<'_, PyAny>) -> PyResult<Chutes> {
-    const FIX: &str = "give \"obstacles-next-to-endpoints\" or a list of cell ids and (row, column) pairs";
+    const FIX: &str =
+        "give \"obstacles-next-to-endpoints\" or a list of cell ids and (row, column) pairs";
     if let Ok(name) = chutes.cast::<PyString>() {
         let name = name.to_str()?;
         return if name == lorr::OBSTACLES_NEXT_TO_ENDPOINTS {
