@@ -90,7 +90,7 @@ def test_bad_problem_data_is_a_config_error(data: dict[str, object], match: str)
         ("destination,volume\n0,-1\n1,1\n", "finite number >= 0"),
         ("destination,volume\n0,0\n1,0\n", "every volume is 0"),
         ("destination,volume\n0,x\n", "row 2: 'x' is not a number"),
-        ("destination,volume\nx,1\n", "row 2: 'x' is not an integer"),
+        ("destination,volume\n0,1\nx,1\n", "row 2: '0' names a destination by index, but row 3 names one"),
         ("destination,volume\n0,1,2\n", "row 2: expected 'destination,volume'"),
     ],
 )

@@ -30,7 +30,7 @@ from tmo.floors import (
 )
 from tmo.mapping import Mapping
 from tmo.parallel import dask_executor
-from tmo.problem import load_problem, read_volumes, with_extras
+from tmo.problem import load_problem, read_volume_table, replace_problem, with_codes, with_extras
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -100,10 +100,11 @@ class ProblemChoice:
         fl = read_floor(self.floor, **_map_reading(meta)) if self.floor is not None else Floor.small()
         destinations = self.destinations
         weights: list[float] | None = None
+        codes: tuple[str, ...] | None = None
         if volumes_file is not None:
-            weights = read_volumes(volumes_file, destinations)
+            weights, codes = read_volume_table(volumes_file, destinations)
             destinations = len(weights)
-        return Problem(
+        problem = Problem(
             fl,
             destinations if destinations is not None else max(2, fl.n_chutes // 3),
             self.agents if self.agents is not None else max(1, fl.n_traversable // 6),
@@ -111,6 +112,7 @@ class ProblemChoice:
             weights=weights,
             config=SimConfig.preset(self.preset),
         )
+        return with_codes(problem, codes, f"volumes {volumes_file}")
 
     def _from_file(self, problem_file: Path, with_weights: bool) -> Problem:
         """``--problem FILE``, which fixes everything but the robots and the horizon."""
@@ -123,7 +125,7 @@ class ProblemChoice:
             extra.append("--weights")
         if extra:
             raise click.UsageError(f"--problem fixes the problem; drop {', '.join(extra)}")
-        return load_problem(problem_file).replace(n_agents=self.agents, horizon=self.horizon)
+        return replace_problem(load_problem(problem_file), n_agents=self.agents, horizon=self.horizon)
 
     def _setup(self, volumes_file: Path | None) -> Problem:
         """``--setup K``, with ``--weights`` if given."""
@@ -135,7 +137,8 @@ class ProblemChoice:
         prob = Problem.setup(self.setup, self.preset).replace(n_agents=self.agents, horizon=self.horizon)
         if volumes_file is None:
             return prob
-        return prob.replace(weights=read_volumes(volumes_file, prob.n_destinations))
+        weights, codes = read_volume_table(volumes_file, prob.n_destinations)
+        return with_codes(prob.replace(weights=weights), codes, f"volumes {volumes_file}")
 
 
 _PROBLEM_KEY, _WEIGHTS_KEY = "tmo.problem_file", "tmo.weights_file"
@@ -318,7 +321,8 @@ def load_current(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
     try:
         return Mapping.load(path, problem).to_array()
     except MappingError as first:
-        bare = problem.replace(disabled=[], pinned={}) if problem.disabled or problem.pinned else None
+        ruled = problem.disabled or problem.pinned
+        bare = replace_problem(problem, disabled=[], pinned={}) if ruled else None
         if bare is None:
             raise
         try:

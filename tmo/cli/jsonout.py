@@ -14,6 +14,7 @@ import numpy as np
 
 from tmo._core import Problem
 from tmo.evaluate import BatchResult
+from tmo.problem.codes import destination_codes
 
 __all__ = ["emit", "evaluation", "json_option", "problem_fields"]
 
@@ -23,14 +24,19 @@ json_option = click.option(
 
 
 def problem_fields(problem: Problem) -> dict[str, Any]:
-    """The problem as JSON fields: floor, N, N_a, T, preset-independent."""
+    """The problem as JSON fields: floor, N, N_a, T, preset-independent.
+
+    Where the destinations have codes, ``destination_codes`` lists them in destination order (the code of
+    destination ``d`` is entry ``d``: the indices in ``theta`` and elsewhere are positions in it).
+    """
+    codes = destination_codes(problem)
     return {
         "floor": problem.floor.name,
         "n_chutes": problem.n_chutes,
         "n_destinations": problem.n_destinations,
         "n_agents": problem.n_agents,
         "horizon": problem.horizon,
-    }
+    } | ({"destination_codes": list(codes)} if codes is not None else {})
 
 
 def evaluation(res: BatchResult, seconds: float) -> dict[str, Any]:

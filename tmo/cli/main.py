@@ -46,6 +46,8 @@ from tmo.errors import TmoError
 from tmo.extras import require
 from tmo.floors import bundled_floors, chute_table, floor_counts, write_maps
 from tmo.mapping import DEFAULT_DELTA, Mapping, cluster, is_valid, min_dist, random_valid, repair, sampled
+from tmo.mapping.core import destination_entries
+from tmo.problem.codes import destination_label, destination_name
 from tmo.textfile import check_regular_file
 
 
@@ -298,13 +300,11 @@ def _load_theta(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
         )
     fl = problem.floor
     theta = np.full(fl.n_chutes, -1, dtype=np.int64)
-    for key, cells in data.items():
-        try:
-            dest = int(key)
-        except ValueError:
-            raise click.BadParameter(
-                f"{path}: key {key!r} is not a destination index", param_hint="MAPPING"
-            ) from None
+    try:
+        entries = destination_entries(data, problem)
+    except ValueError as e:  # a MappingError: a key that names no destination of the problem
+        raise click.BadParameter(f"{path}: {e}", param_hint="MAPPING") from None
+    for dest, key, cells in entries:
         if not isinstance(cells, list):
             raise click.BadParameter(f"{path}: entry {key!r} is not a list of cell ids", param_hint="MAPPING")
         for cell in cells:
@@ -316,9 +316,9 @@ def _load_theta(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
                     param_hint="MAPPING",
                 )
             if theta[idx] >= 0:
+                twice = " and ".join(destination_name(problem, int(d)) for d in (theta[idx], dest))
                 raise click.BadParameter(
-                    f"{path}: chute cell {cell} is listed for destinations {theta[idx]} and {dest}",
-                    param_hint="MAPPING",
+                    f"{path}: chute cell {cell} is listed for destinations {twice}", param_hint="MAPPING"
                 )
             theta[idx] = dest
     if (theta < 0).any():
@@ -379,9 +379,10 @@ def repair_cmd(
     how = "exact repair keeping the chute rules" if problem.disabled or problem.pinned else f"{method} repair"
     click.echo(f"{mapping} was {state}: {len(changes)} of {problem.n_chutes} chutes changed ({how})")
     for c in changes:
-        to = "no destination (out of service)" if c["to"] < 0 else f"destination {c['to']}"
+        to = "no destination (out of service)" if c["to"] < 0 else destination_label(problem, c["to"])
         click.echo(
-            f"  {chute_name(problem.floor, c['chute'])}: destination {c['from']} -> {to}: {c['reason']}"
+            f"  {chute_name(problem.floor, c['chute'])}: {destination_label(problem, c['from'])} -> {to}: "
+            f"{c['reason']}"
         )
     click.echo(f"wrote {out}")
 

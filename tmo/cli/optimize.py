@@ -296,7 +296,8 @@ def _work_order(result: Any, n_sims: int, threads: int | None, progress: bool) -
             if c.gain is None
             else f"gain {c.gain:+.4f} [{c.gain_low:+.4f}, {c.gain_high:+.4f}]"
         )
-        click.echo(f"  {step:3d}. chute {c.chute} (cell {c.cell}): {c.old} -> {c.new}, {gain}")
+        old, new = c.old_code or c.old, c.new_code or c.new  # a code where the destinations have them
+        click.echo(f"  {step:3d}. chute {c.chute} (cell {c.cell}): {old} -> {new}, {gain}")
     if len(order) > 10:
         click.echo(f"  ... {len(order) - 10} more in {path.name}")
     return order

@@ -18,6 +18,7 @@ import numpy.typing as npt
 from tmo._core import Problem
 from tmo.errors import MappingError
 from tmo.mapping import DEFAULT_DELTA, Mapping, Violation, violations
+from tmo.problem.codes import destination_codes, destination_label, destination_name, replace_problem
 from tmo.problem.files import chute_name
 
 __all__ = ["chute_name", "load_mapping", "repair_changes", "warn_over_bounds"]
@@ -36,14 +37,14 @@ def load_mapping(path: Path, problem: Problem) -> Mapping:
         if not (problem.disabled or problem.pinned):
             raise
         try:
-            theta = Mapping.load(path, problem.replace(disabled=[], pinned={})).theta
+            theta = Mapping.load(path, replace_problem(problem, disabled=[], pinned={})).theta
         except MappingError:
             raise first from None
         fl = problem.floor
         broken = [
             f"{chute_name(fl, int(v.chute or 0))} is "
-            + ("disabled" if v.kind == "disabled_assigned" else f"pinned to {v.bound}")
-            + f" but has destination {v.destination}"
+            + ("disabled" if v.kind == "disabled_assigned" else f"pinned to {_named(problem, v.bound)}")
+            + f" but has {destination_label(problem, int(v.destination or 0))}"
             for v in violations(theta, problem)
             if v.kind in ("disabled_assigned", "pin_moved")
         ]
@@ -57,7 +58,13 @@ def load_mapping(path: Path, problem: Problem) -> Mapping:
 
 
 def _destination(problem: Problem, d: int) -> str:
-    return f"destination {d}{' (recirculation)' if d == problem.n_destinations - 1 else ''}"
+    recirculation = " (recirculation)" if d == problem.n_destinations - 1 else ""
+    return f"{destination_label(problem, d)}{recirculation}"
+
+
+def _named(problem: Problem, d: int | None) -> str:
+    """Destination ``d`` by its code, or its index where the problem has no codes."""
+    return destination_name(problem, int(d or 0))
 
 
 def over_bounds(
@@ -93,7 +100,7 @@ def _reason(problem: Problem, i: int, before: int, after: int, found: list[Viola
             if v.kind == "disabled_assigned":
                 return "it is disabled"
             if v.kind == "pin_moved":
-                return f"it is pinned to destination {v.bound}"
+                return f"it is pinned to {destination_label(problem, int(v.bound or 0))}"
     for v in found:
         if v.kind == "over_bound" and v.destination == before:
             return (
@@ -119,10 +126,12 @@ def repair_changes(
 
     Returns:
         One row per changed chute, by index: ``chute``, ``cell``, ``row``, ``col``, ``from``, ``to`` and
-        ``reason`` (text).
+        ``reason`` (text); where the problem's destinations have codes, also ``from_code`` and ``to_code``
+        (None for -1, out of service, or an index out of range).
     """
     found = violations(theta, problem, delta=delta)
     fl = problem.floor
+    codes = destination_codes(problem)
     rows = []
     for i in np.flatnonzero(np.asarray(fixed) != np.asarray(theta)):
         index = int(i)
@@ -140,4 +149,7 @@ def repair_changes(
                 "reason": _reason(problem, index, before, after, found),
             }
         )
+        if codes is not None:
+            rows[-1]["from_code"] = codes[before] if 0 <= before < len(codes) else None
+            rows[-1]["to_code"] = codes[after] if 0 <= after < len(codes) else None
     return rows

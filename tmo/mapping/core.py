@@ -3,6 +3,11 @@
 A mapping is an integer array ``theta[M]``: ``theta[i]`` is the destination of chute ``i`` (chute-index order,
 i.e. ascending cell id), ``-1`` for a disabled chute. The study's JSON format is
 ``{"<destination>": [chute cell id, ...], ...}``; a disabled chute is in no list.
+
+Where the problem's destinations have codes (:mod:`tmo.problem.codes`), a mapping file may name them by code
+(``{"LON": [35, 37], ...}``) or by index, never some of each; tmo writes the indices, which the study's
+readers take, and adds the codes as one more entry, ``"destination_codes": {"0": "LON", ...}``, which tmo
+checks against the problem's when it reads the file back.
 """
 
 from __future__ import annotations
@@ -18,9 +23,69 @@ import numpy.typing as npt
 
 from tmo._core import Problem, mapping_violations
 from tmo.errors import ConfigError, MappingError, TmoError, TmoIOError
+from tmo.problem.codes import (
+    DestinationNames,
+    destination_codes,
+    destination_label,
+    destination_name,
+    is_index,
+)
 from tmo.textfile import check_regular_file, parse_json, read_text
 
-__all__ = ["Mapping", "random_valid"]
+__all__ = ["CODES_KEY", "Mapping", "destination_entries", "random_valid"]
+
+#: The entry of a JSON mapping that holds the destinations' codes, ``{"<index>": "<code>", ...}``.
+CODES_KEY = "destination_codes"
+
+
+def _check_stated_codes(stated: object, problem: Problem) -> None:
+    """Refuses a mapping's ``destination_codes`` that are malformed or name the destinations otherwise."""
+    if not isinstance(stated, MappingABC) or not all(isinstance(v, str) for v in stated.values()):
+        raise MappingError(
+            f'a mapping\'s "{CODES_KEY}" is an object {{"<index>": "<code>", ...}}, got {stated!r}'
+        )
+    codes = destination_codes(problem)
+    if codes is None:
+        return  # the problem has no codes to compare them with: they only label the file
+    mine = {str(d): code for d, code in enumerate(codes)}
+    for key, code in stated.items():
+        if mine.get(str(key)) != code:
+            theirs = mine.get(str(key), "no destination")
+            raise MappingError(
+                f"the mapping's {CODES_KEY} name destination {key} {code!r}, but the problem names it "
+                f"{theirs!r}: is the mapping for another problem (another volumes file)?"
+            )
+
+
+def destination_entries(data: MappingABC[Any, Any], problem: Problem) -> list[tuple[int, Any, Any]]:
+    """The entries of a JSON mapping as ``(destination index, key, cells)``, in the file's order.
+
+    Keys are destination indices (an ``int`` or a decimal string) or, where the problem has codes, codes; one
+    mapping uses one of the two. The ``destination_codes`` entry is checked against the problem's codes and
+    left out. Indices are not checked against N here.
+
+    Raises:
+        MappingError: For a key that is neither, a mapping that names destinations both ways, an unknown code
+            or a ``destination_codes`` entry that disagrees with the problem.
+    """
+    codes = destination_codes(problem)
+    names = DestinationNames(problem.n_destinations, codes, check_range=False)
+    out = []
+    for key, cells in data.items():
+        if key == CODES_KEY:
+            _check_stated_codes(cells, problem)
+            continue
+        text = str(key) if isinstance(key, int) and not isinstance(key, bool) else key
+        if not isinstance(text, str) or (codes is None and not is_index(text)):
+            raise MappingError(
+                f"mapping key {key!r} is not a destination index, and the problem names no destination by "
+                "code"
+            )
+        try:
+            out.append((names.index(text, f"mapping key {key!r}"), key, cells))
+        except ConfigError as e:
+            raise MappingError(str(e)) from None
+    return out
 
 
 def _describe(problem: Problem, theta: npt.NDArray[np.int64]) -> str | None:
@@ -47,6 +112,9 @@ def _describe(problem: Problem, theta: npt.NDArray[np.int64]) -> str | None:
         return f"it breaks the chute rules: {', '.join(broken[:5])}{more} (pins: {pins or 'none'}); repair it"
     missing = [d for k, _, d in found if k == "no_chute"]
     more = f" ... ({len(missing) - 8} more)" if len(missing) > 8 else ""
+    if destination_codes(problem) is not None:
+        named = ", ".join(destination_label(problem, d) for d in missing[:8])
+        return f"{named}{more} have no chute; every destination needs at least one (repair the mapping)"
     return (
         f"destination(s) {', '.join(map(str, missing[:8]))}{more} have no chute; every destination needs at "
         "least one (repair the mapping)"
@@ -102,17 +170,28 @@ class Mapping:
         """Chute indices assigned to ``destination``, ascending."""
         return np.flatnonzero(self._theta == destination)
 
-    def to_dict(self) -> dict[str, list[int]]:
-        """The study's JSON object: destination (as a string key) to chute cell ids, ascending."""
-        chutes = self._problem.floor.chutes
-        return {str(d): chutes[self.chutes_of(d)].tolist() for d in range(self._problem.n_destinations)}
+    def to_dict(self, *, codes: bool = True) -> dict[str, Any]:
+        """The study's JSON object: destination (as a string key) to chute cell ids, ascending.
 
-    def to_json(self) -> str:
+        Args:
+            codes: Where the problem's destinations have codes, add them as the last entry,
+                ``"destination_codes": {"<index>": "<code>", ...}`` (module docs); False leaves them out.
+        """
+        chutes = self._problem.floor.chutes
+        out: dict[str, Any] = {
+            str(d): chutes[self.chutes_of(d)].tolist() for d in range(self._problem.n_destinations)
+        }
+        named = destination_codes(self._problem) if codes else None
+        if named is not None:
+            out[CODES_KEY] = {str(d): code for d, code in enumerate(named)}
+        return out
+
+    def to_json(self, *, codes: bool = True) -> str:
         """The study's JSON text (see :meth:`to_dict`)."""
-        return json.dumps(self.to_dict())
+        return json.dumps(self.to_dict(codes=codes))
 
     def save(self, path: str | Path) -> None:
-        """Writes the mapping: ``.npy`` as an array, anything else as the study's JSON."""
+        """Writes the mapping: ``.npy`` as an array, anything else as the study's JSON (:meth:`to_dict`)."""
         path = Path(path)
         try:
             if path.suffix == ".npy":
@@ -127,25 +206,24 @@ class Mapping:
         """Builds a mapping from the study's JSON object ``{"<destination>": [chute cell id, ...]}``.
 
         Args:
-            data: Destination index (an ``int`` or a decimal string) to the cell ids of its chutes.
+            data: Destination index (an ``int`` or a decimal string) or, where the problem has codes, code to
+                the cell ids of its chutes (module docs); a ``destination_codes`` entry must agree with the
+                problem's codes.
             problem: The problem the mapping belongs to.
 
         Returns:
             The mapping.
 
         Raises:
-            MappingError: If a key is not a destination of ``problem``, a cell id is not a chute of the floor,
-                a chute is listed twice or not at all, or the result is not a valid mapping for ``problem``.
+            MappingError: If a key is not a destination of ``problem``, keys name destinations both by index
+                and by code, a cell id is not a chute of the floor, a chute is listed twice or not at all, or
+                the result is not a valid mapping for ``problem``.
         """
         floor = problem.floor
         theta = np.zeros(floor.n_chutes, dtype=np.int64)
         assigned = np.zeros(floor.n_chutes, dtype=bool)
         not_chutes: list[int] = []
-        for key, cells in data.items():
-            try:
-                dest = int(key)
-            except (TypeError, ValueError):
-                raise MappingError(f"mapping key {key!r} is not a destination index") from None
+        for dest, key, cells in destination_entries(data, problem):
             if not 0 <= dest < problem.n_destinations:
                 n = problem.n_destinations
                 this = f"floor {floor.name}, {floor.n_chutes} chutes, N = {n}"
@@ -162,9 +240,8 @@ class Mapping:
                     not_chutes.append(cell_id)
                     continue
                 if assigned[idx]:
-                    raise MappingError(
-                        f"chute cell {cell_id} is listed for destinations {theta[idx]} and {dest}"
-                    )
+                    twice = " and ".join(destination_name(problem, int(d)) for d in (theta[idx], dest))
+                    raise MappingError(f"chute cell {cell_id} is listed for destinations {twice}")
                 theta[idx] = dest
                 assigned[idx] = True
         if not_chutes:

@@ -1,19 +1,21 @@
 """The work order of a re-optimised mapping: which chutes to relabel, in the order of the gain each brings.
 
 Given the mapping in use today and a new one, every chute whose destination differs is one line of the work
-order: ``chute, cell, old destination, new destination``. The gain of a change is estimated by leaving it out:
-the new mapping is compared, on common random numbers (:func:`tmo.compare.compare`), with the new mapping
-whose chute is set back to its old destination; the paired difference is that change's gain given the others.
-A change whose reversal alone leaves an invalid mapping (a destination without chute, a broken pin) has no
-estimate: it only works together with others; such lines come last, in chute order. The changes the chute
-rules force (a chute taken out of service, a pin the old mapping did not keep) come first, since they are not
-optional; the others come in descending estimated gain, so a floor team that stops early has done the changes
-worth most.
+order: ``chute, cell, old destination, new destination`` (and, where the problem's destinations have codes,
+the old and the new destination's code: :mod:`tmo.problem.codes`). The gain of a change is estimated by
+leaving it out: the new mapping is compared, on common random numbers (:func:`tmo.compare.compare`), with the
+new mapping whose chute is set back to its old destination; the paired difference is that change's gain
+given the others. A change whose reversal alone leaves an invalid mapping (a destination without chute, a
+broken pin) has no estimate: it only works together with others; such lines come last, in chute order. The
+changes the chute rules force (a chute taken out of service, a pin the old mapping did not keep) come first,
+since they are not optional; the others come in descending estimated gain, so a floor team that stops early
+has done the changes worth most.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 from dataclasses import dataclass
@@ -27,8 +29,9 @@ from tmo.atomic import atomic_write
 from tmo.compare import compare
 from tmo.errors import ConfigError
 from tmo.mapping import Mapping, is_valid
+from tmo.problem.codes import destination_codes
 
-__all__ = ["COLUMNS", "Change", "changed_chutes", "work_order", "write_work_order"]
+__all__ = ["CODED_COLUMNS", "COLUMNS", "Change", "changed_chutes", "work_order", "write_work_order"]
 
 #: The work order CSV's columns, in order.
 COLUMNS = (
@@ -42,6 +45,8 @@ COLUMNS = (
     "gain_low",
     "gain_high",
 )
+#: The columns where the destinations have codes: ``old_code`` and ``new_code`` follow ``new_destination``.
+CODED_COLUMNS = (*COLUMNS[:5], "old_code", "new_code", *COLUMNS[5:])
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,8 @@ class Change:
         gain_low: Lower end of the gain's 95% t-interval (None with ``gain``).
         gain_high: Upper end (None with ``gain``).
         forced: Whether the chute rules force it (a disabled or pinned chute).
+        old_code: The code of ``old`` where the problem's destinations have codes (``""`` for -1), else None.
+        new_code: The code of ``new``, likewise.
     """
 
     chute: int
@@ -67,19 +74,23 @@ class Change:
     gain: float | None = None
     gain_low: float | None = None
     gain_high: float | None = None
+    old_code: str | None = None
+    new_code: str | None = None
 
     def row(self, step: int) -> dict[str, Any]:
-        """The CSV row of this change at position ``step`` (1-based)."""
+        """The CSV row of this change at ``step`` (1-based): :data:`COLUMNS` or :data:`CODED_COLUMNS`."""
 
         def fmt(x: float | None) -> str:
             return "" if x is None else f"{x:.6g}"
 
+        coded = self.old_code is not None or self.new_code is not None
         return {
             "step": step,
             "chute": self.chute,
             "cell": self.cell,
             "old_destination": self.old,
             "new_destination": self.new,
+            **({"old_code": self.old_code or "", "new_code": self.new_code or ""} if coded else {}),
             "forced": "yes" if self.forced else "no",
             "gain": fmt(self.gain),
             "gain_low": fmt(self.gain_low),
@@ -115,10 +126,18 @@ def changed_chutes(current: Mapping | npt.ArrayLike, new: Mapping) -> list[Chang
     cells = new.problem.floor.chutes
     nw = new.theta
     ruled = set(new.problem.disabled) | set(new.problem.pinned)
-    return [
-        Change(int(i), int(cells[i]), int(old[i]), int(nw[i]), forced=int(i) in ruled)
-        for i in np.flatnonzero(old != nw)
-    ]
+    codes = destination_codes(new.problem)
+
+    def code(d: int) -> str | None:
+        return None if codes is None else codes[d] if 0 <= d < len(codes) else ""
+
+    changes = []
+    for i in np.flatnonzero(old != nw):
+        was, now = int(old[i]), int(nw[i])
+        changes.append(
+            Change(int(i), int(cells[i]), was, now, int(i) in ruled, old_code=code(was), new_code=code(now))
+        )
+    return changes
 
 
 def work_order(
@@ -176,9 +195,8 @@ def work_order(
     for j, k in enumerate(which, start=1):
         c = lines[k]
         lo, hi = -cmp.diff_high[j], -cmp.diff_low[j]
-        estimated.append(
-            Change(c.chute, c.cell, c.old, c.new, False, 0.0 - cmp.diff_mean[j], lo + 0.0, hi + 0.0)
-        )
+        gain = 0.0 - cmp.diff_mean[j]
+        estimated.append(dataclasses.replace(c, gain=gain, gain_low=lo + 0.0, gain_high=hi + 0.0))
     estimated.sort(
         key=lambda c: (-(c.gain if c.gain is not None and math.isfinite(c.gain) else -math.inf), c.chute)
     )
@@ -187,13 +205,16 @@ def work_order(
 
 
 def write_work_order(changes: list[Change], path: str | Path) -> None:
-    """Writes a work order as CSV (:data:`COLUMNS`; empty gain cells where it was not estimated), atomically.
+    """Writes a work order as CSV, atomically; empty gain cells where the gain was not estimated.
+
+    The columns are :data:`COLUMNS`, or :data:`CODED_COLUMNS` where the changes carry destination codes.
 
     Raises:
         TmoIOError: If the file cannot be written.
     """
+    coded = any(c.old_code is not None or c.new_code is not None for c in changes)
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buf, fieldnames=CODED_COLUMNS if coded else COLUMNS, lineterminator="\n")
     writer.writeheader()
     for step, c in enumerate(changes, start=1):
         writer.writerow(c.row(step))

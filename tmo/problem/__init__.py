@@ -9,6 +9,9 @@ base modules):
   :func:`save_problem`);
 - :mod:`tmo.problem.rules`: the chute rules and scenarios within it (:func:`with_extras`);
 - :mod:`tmo.problem.files`: the CSV files (volumes, disabled chutes, pinned chutes, volume scenarios);
+- :mod:`tmo.problem.codes`: destination codes (``LON``, ``Leeds 2``), by which volumes files may name
+  destinations, kept beside the problem (:func:`with_codes`, :func:`destination_codes`,
+  :func:`destination_label`);
 - :mod:`tmo.problem.objective`: the objective over volume scenarios (mean, worst, CVaR).
 
 ``Problem.to_dict``, ``Problem.from_dict``, ``Problem.save`` and ``Problem.load`` call these functions.
@@ -23,7 +26,22 @@ Example:
     True
 """
 
-from tmo.problem.files import Scenario, read_disabled, read_pinned, read_scenarios, read_volumes
+from tmo.problem.codes import (
+    destination_codes,
+    destination_label,
+    destination_name,
+    replace_problem,
+    with_codes,
+)
+from tmo.problem.files import (
+    Scenario,
+    VolumeTable,
+    read_disabled,
+    read_pinned,
+    read_scenarios,
+    read_volume_table,
+    read_volumes,
+)
 from tmo.problem.objective import OBJECTIVES, Objective
 from tmo.problem.record import (
     SCHEMA,
@@ -40,6 +58,10 @@ __all__ = [
     "SCHEMA",
     "Objective",
     "Scenario",
+    "VolumeTable",
+    "destination_codes",
+    "destination_label",
+    "destination_name",
     "layout_sha256",
     "load_problem",
     "problem_from_dict",
@@ -47,7 +69,10 @@ __all__ = [
     "read_disabled",
     "read_pinned",
     "read_scenarios",
+    "read_volume_table",
     "read_volumes",
+    "replace_problem",
     "save_problem",
+    "with_codes",
     "with_extras",
 ]

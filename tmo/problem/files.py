@@ -1,6 +1,8 @@
 """A problem's CSV files: destination volumes, disabled chutes, pinned chutes and volume scenarios.
 
-- **Volumes**: a header ``destination,volume``, then one row per destination ``0 .. N-1`` (any scale).
+- **Volumes**: a header ``destination,volume``, then one row per destination (any scale): destinations
+  named by index ``0 .. N-1``, each once, or by code (``LON``, ``Leeds 2``; :mod:`tmo.problem.codes`), where
+  row ``k`` is destination ``k`` and the last row recirculation.
 - **Disabled chutes**: a header ``chute`` (chute indices), ``cell`` (the chutes' cell ids, ``row * columns +
   column``) or ``row,column``, then one chute a row.
 - **Pinned chutes**: a header ``chute,destination``, ``cell,destination`` or ``row,column,destination``, then
@@ -8,6 +10,9 @@
 - **Volume scenarios**: a header ``destination,<name>,<name>,...``; an optional row
   ``probability,<p>,<p>,...`` (any positive scale; default equal); then one row per destination
   ``0 .. N-1`` with its volume in each scenario (any scale: each column is normalised).
+
+Pinned chutes and scenarios name destinations by index or, where the problem has codes, by code; one file
+names all its destinations one way.
 
 ``tmo floors --show FLOOR --chutes`` lists every chute's index, cell id, row and column; messages name a chute
 by both its index and its cell.
@@ -22,15 +27,33 @@ import math
 from collections.abc import Mapping
 from os import PathLike
 from pathlib import Path
+from typing import NamedTuple
 
 from tmo._core import Floor
 from tmo.errors import ConfigError
+from tmo.problem.codes import DestinationNames, check_codes, is_index
 from tmo.textfile import read_csv
 
-__all__ = ["Scenario", "chute_name", "read_disabled", "read_pinned", "read_scenarios", "read_volumes"]
+__all__ = [
+    "Scenario",
+    "VolumeTable",
+    "chute_name",
+    "read_disabled",
+    "read_pinned",
+    "read_scenarios",
+    "read_volume_table",
+    "read_volumes",
+]
 
 #: A volume scenario: its name, probability and volumes ``[N]``.
 Scenario = tuple[str, float, list[float]]
+
+
+class VolumeTable(NamedTuple):
+    """A volumes file: the volumes in destination order, and the destinations' codes if it names them so."""
+
+    volumes: list[float]
+    codes: tuple[str, ...] | None
 
 
 def _int(value: str, where: str) -> int:
@@ -67,15 +90,29 @@ def _every_destination(seen: Mapping[int, object], n: int, what: str, path: Path
 def read_volumes(path: str | PathLike[str], n_destinations: int | None = None) -> list[float]:
     """Reads destination volumes from a CSV with a header ``destination,volume``.
 
-    Destinations are the integers ``0 .. N-1``, each listed once; volumes are finite numbers >= 0, not all 0
-    (any scale: tmo normalises them).
+    The volumes of :func:`read_volume_table`, without the codes.
+
+    Raises:
+        TmoIOError: If the file cannot be read.
+        ConfigError: If the header, a row, a destination or a volume is wrong (the message names the row).
+    """
+    return read_volume_table(path, n_destinations).volumes
+
+
+def read_volume_table(path: str | PathLike[str], n_destinations: int | None = None) -> VolumeTable:
+    """Reads destination volumes, and their codes if the file names them so, from a CSV with a header.
+
+    The header is ``destination,volume``. Destinations are named by index, the integers ``0 .. N-1`` each
+    listed once, or by code (any string that is not a whole number, each listed once:
+    :mod:`tmo.problem.codes`), row ``k`` being destination ``k`` and the last row recirculation; never some
+    of each. Volumes are finite numbers >= 0, not all 0 (any scale: tmo normalises them).
 
     Args:
         path: The CSV file.
-        n_destinations: N, if known: every destination below it must be listed, none above.
+        n_destinations: N, if known: every destination below it must be listed, none above (by code: N rows).
 
     Returns:
-        The volumes in destination order.
+        The volumes in destination order, and the codes (None where the file names destinations by index).
 
     Raises:
         TmoIOError: If the file cannot be read.
@@ -85,11 +122,14 @@ def read_volumes(path: str | PathLike[str], n_destinations: int | None = None) -
     rows = read_csv(path, what)
     if [c.lower() for c in rows[0][1]] != ["destination", "volume"]:
         raise ConfigError(f"{what} {path}: the first row must be the header 'destination,volume'")
+    for line, row in rows[1:]:
+        if len(row) != 2:
+            raise ConfigError(f"{what} {path}, row {line}: expected 'destination,volume', got {row!r}")
+    if any(not is_index(row[0]) for _, row in rows[1:]):
+        return _coded_volumes(rows[1:], n_destinations, f"{what} {path}")
     volumes: dict[int, float] = {}
     for line, row in rows[1:]:
         where = f"{what} {path}, row {line}"
-        if len(row) != 2:
-            raise ConfigError(f"{where}: expected 'destination,volume', got {row!r}")
         d = _destination(row[0], n_destinations, where)
         if d in volumes:
             raise ConfigError(f"{where}: destination {d} is listed twice")
@@ -97,7 +137,36 @@ def read_volumes(path: str | PathLike[str], n_destinations: int | None = None) -
     _every_destination(volumes, n_destinations if n_destinations is not None else len(volumes), what, path)
     if not any(volumes.values()):
         raise ConfigError(f"{what} {path}: every volume is 0; give at least one destination a volume")
-    return [volumes[d] for d in range(len(volumes))]
+    return VolumeTable([volumes[d] for d in range(len(volumes))], None)
+
+
+def _coded_volumes(rows: list[tuple[int, list[str]]], n_destinations: int | None, what: str) -> VolumeTable:
+    """The volumes of a file that names its destinations by code (:func:`read_volume_table`)."""
+    first: dict[str, int] = {}
+    coded = next(line for line, row in rows if not is_index(row[0]))
+    for line, row in rows:
+        where = f"{what}, row {line}"
+        code = row[0]
+        if not code:
+            raise ConfigError(f"{where}: the destination is empty; give its code (or name them all by index)")
+        if is_index(code):
+            raise ConfigError(
+                f"{where}: {code!r} names a destination by index, but row {coded} names one by code: name "
+                f"every destination by code or every one by index (a code is never a whole number: write "
+                f"'D{code}')"
+            )
+        if code in first:
+            raise ConfigError(f"{where}: destination {code!r} is listed twice (also row {first[code]})")
+        first[code] = line
+    if n_destinations is not None and len(first) != n_destinations:
+        raise ConfigError(
+            f"{what}: {len(first)} destinations named by code, but the problem has N = {n_destinations}; "
+            "give one row per destination, recirculation last"
+        )
+    volumes = [_number(row[1], f"{what}, row {line}") for line, row in rows]
+    if not any(volumes):
+        raise ConfigError(f"{what}: every volume is 0; give at least one destination a volume")
+    return VolumeTable(volumes, check_codes(list(first), None, what))
 
 
 #: The ways a file may name a chute: its header's first columns.
@@ -180,14 +249,22 @@ def read_disabled(path: str | PathLike[str], floor: Floor) -> list[int]:
     return out
 
 
-def read_pinned(path: str | PathLike[str], floor: Floor) -> dict[int, int]:
+def read_pinned(
+    path: str | PathLike[str], floor: Floor, codes: tuple[str, ...] | None = None
+) -> dict[int, int]:
     """Reads a pinned-chutes file (module docs) and returns ``{chute index: destination}``.
 
-    Destinations are checked against the problem's N when the problem is built.
+    Destinations by index are checked against the problem's N when the problem is built.
+
+    Args:
+        path: The CSV file.
+        floor: The problem's floor.
+        codes: The problem's destination codes (None: it has none, and the file names destinations by index).
 
     Raises:
         TmoIOError: If the file cannot be read.
-        ConfigError: For a wrong header, a bad row, a chute the floor lacks or a chute pinned twice.
+        ConfigError: For a wrong header, a bad row, a chute the floor lacks, a chute pinned twice or an
+            unknown destination code.
     """
     path, what = Path(path), "pinned chutes"
     rows = read_csv(path, what)
@@ -198,6 +275,7 @@ def read_pinned(path: str | PathLike[str], floor: Floor) -> dict[int, int]:
             "'row,column,destination'"
         )
     out: dict[int, int] = {}
+    names = DestinationNames(None if codes is None else len(codes), codes, check_range=codes is not None)
     for line, row in rows[1:]:
         where = f"{what} {path}, row {line}"
         if len(row) != len(key) + 1:
@@ -205,12 +283,19 @@ def read_pinned(path: str | PathLike[str], floor: Floor) -> dict[int, int]:
         chute = _chute(key, row[:-1], floor, where)
         if chute in out:
             raise ConfigError(f"{where}: {chute_name(floor, chute)} is pinned twice")
-        out[chute] = _int(row[-1], where)
+        out[chute] = names.index(row[-1], where)
     return out
 
 
-def read_scenarios(path: str | PathLike[str], n_destinations: int) -> list[Scenario]:
+def read_scenarios(
+    path: str | PathLike[str], n_destinations: int, codes: tuple[str, ...] | None = None
+) -> list[Scenario]:
     """Reads a volume-scenarios file (module docs): ``(name, probability, volumes[N])`` per scenario.
+
+    Args:
+        path: The CSV file.
+        n_destinations: The problem's N.
+        codes: The problem's destination codes (None: it has none, and the file names destinations by index).
 
     Raises:
         TmoIOError: If the file cannot be read.
@@ -238,12 +323,18 @@ def read_scenarios(path: str | PathLike[str], n_destinations: int) -> list[Scena
         where = f"{what} {path}, row {line}"
         probabilities = [_number(c, where, positive=True) for c in cells(row, where)]
     volumes: dict[int, list[float]] = {}
+    destinations = DestinationNames(n_destinations, codes)
     for line, row in body:
         where = f"{what} {path}, row {line}"
-        d = _destination(row[0], n_destinations, where)
+        d = destinations.index(row[0], where)
         if d in volumes:
-            raise ConfigError(f"{where}: destination {d} is listed twice")
+            shown = d if is_index(row[0]) else repr(row[0])
+            raise ConfigError(f"{where}: destination {shown} is listed twice")
         volumes[d] = [_number(c, where) for c in cells(row, where)]
+    if codes is not None and any(not is_index(row[0]) for _, row in body):
+        missing = [codes[d] for d in range(n_destinations) if d not in volumes]
+        if missing:
+            raise ConfigError(f"{what} {path}: destinations {missing[:10]} have no row (give every code)")
     _every_destination(volumes, n_destinations, what, path)
     return [
         (name, probabilities[k], [volumes[d][k] for d in range(n_destinations)])

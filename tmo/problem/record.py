@@ -11,6 +11,7 @@ and the study's cache keys all use::
                 "layout_sha256": "...", "layout": ["..@e..", ...]},
       "n_destinations": 24, "n_agents": 600, "horizon": 5000,
       "weights": [0.2, ...],                 # N normalised weights, recirculation last
+      "destination_codes": ["LON", ...],     # only if the destinations have codes: N codes in order
       "config": {"alpha": 8.0, ...},         # every SimConfig field
       "disabled": [3, 17],                   # only if the problem has them: chutes out of service,
       "pinned": [[5, 0]],                    # [chute, destination] pins,
@@ -24,7 +25,9 @@ and the study's cache keys all use::
       "floor": "floors/hall-a.map",          # a floor file (.map or the study's JSON), relative to the file,
                                              # or {"bundled": NAME}, or inline {"name": ..., "layout": [...]}
       "n_destinations": 24, "n_agents": 600, "horizon": 5000,
-      "volumes": "volumes.csv",              # a CSV "destination,volume", or a list of N numbers
+      "volumes": "volumes.csv",              # a CSV "destination,volume" (by index or code: N is its rows,
+                                             # n_destinations may be left out), or a list of N numbers
+      "destination_codes": ["LON", ...],     # codes for volumes given as a list (tmo.problem.codes)
       "preset": "published",                 # the SimConfig preset (default "paper") ...
       "config": {"alpha": 6.0},              # ... and the fields that override it
       "disabled": "disabled.csv", "pinned": "pinned.csv", "scenarios": "scenarios.csv"   # CSV files
@@ -56,7 +59,8 @@ from tmo._core import Floor, Problem, SimConfig
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError
 from tmo.floors import bundled_floors, floor_from_rows, read_floor
-from tmo.problem.files import read_volumes
+from tmo.problem.codes import check_codes, destination_codes, with_codes
+from tmo.problem.files import read_volume_table
 from tmo.problem.rules import RULE_KEYS, rules_to_dict, with_extras
 from tmo.textfile import read_json
 
@@ -73,7 +77,7 @@ __all__ = [
 SCHEMA = 1
 
 _KEYS = {"schema", "setup", "floor", "n_destinations", "n_agents", "horizon", "volumes", "weights", "preset",
-         "config", *RULE_KEYS}  # fmt: skip
+         "config", "destination_codes", *RULE_KEYS}  # fmt: skip
 #: What a floor object may give: where the floor comes from, and facts about it that are checked.
 _FLOOR_SOURCES = ("path", "bundled", "layout")
 _FLOOR_CHECKS = ("rows", "cols", "n_chutes", "layout_sha256")
@@ -104,9 +108,11 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         problem: The problem.
 
     Returns:
-        A dict of JSON types; :func:`problem_from_dict` gives back an identical problem, and two problems
-        simulate identically if and only if their dicts are equal.
+        A dict of JSON types; :func:`problem_from_dict` gives back an identical problem (its destination codes
+        included), and two problems simulate identically if and only if their dicts are equal but for
+        ``destination_codes``, which name destinations and change no simulation.
     """
+    codes = destination_codes(problem)
     return {
         "schema": SCHEMA,
         "floor": _floor_record(problem.floor),
@@ -114,6 +120,7 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         "n_agents": problem.n_agents,
         "horizon": problem.horizon,
         "weights": [float(w) for w in problem.weights],
+        **({"destination_codes": list(codes)} if codes is not None else {}),
         "config": problem.config.to_dict(),
         **rules_to_dict(problem),
     }
@@ -240,15 +247,40 @@ def _count(data: MappingABC[str, Any], key: str) -> int | None:
     return value
 
 
-def _weights(data: MappingABC[str, Any], n: int | None, base: Path | None) -> list[float] | None:
+_WHERE = "a problem's destination_codes"
+
+
+def _codes(data: MappingABC[str, Any], from_file: tuple[str, ...] | None) -> tuple[str, ...] | None:
+    """The destination codes: of the volumes file, or the ``destination_codes`` field (not both)."""
+    given = data.get("destination_codes")
+    if given is None:
+        return from_file
+    if from_file is not None:
+        raise ConfigError(
+            "the problem's volumes file names its destinations by code: drop 'destination_codes' (or name "
+            "the destinations by index in the file)"
+        )
+    return check_codes(given, None, _WHERE)
+
+
+def _weights(
+    data: MappingABC[str, Any], n: int | None, base: Path | None
+) -> tuple[list[float] | None, tuple[str, ...] | None]:
+    """The volumes (None: the default weights) and the destination codes of a problem's data."""
     if "weights" in data and "volumes" in data:
         raise ConfigError("give a problem's 'volumes' or 'weights', not both")
     weights = data.get("weights", data.get("volumes"))
     if weights is None:
-        return None
+        return None, _codes(data, None)
     if isinstance(weights, str):
-        p = Path(weights)  # read_volumes checks that it is a regular file before opening it
-        return read_volumes(p if p.is_absolute() or base is None else base / p, n)
+        p = Path(weights)  # read_volume_table checks that it is a regular file before opening it
+        table = read_volume_table(p if p.is_absolute() or base is None else base / p, n)
+        return table.volumes, _codes(data, table.codes)
+    return _weight_list(weights), _codes(data, None)
+
+
+def _weight_list(weights: object) -> list[float]:
+    """A problem's volumes given as a JSON list."""
     if not isinstance(weights, list) or not all(
         isinstance(w, (int, float)) and not isinstance(w, bool) for w in weights
     ):
@@ -302,20 +334,23 @@ def problem_from_dict(data: MappingABC[str, Any], base: str | PathLike[str] | No
             raise ConfigError(f"a problem with 'setup' takes its floor and volumes from it; drop {extra}")
         problem = Problem.setup(int(_count(data, "setup") or 0), str(data.get("preset", "paper")))
         problem = problem.replace(config=_config(data)) if "config" in data else problem
-        return with_extras(problem.replace(n_agents=agents, horizon=horizon), data, folder)
+        problem = with_codes(problem.replace(n_agents=agents, horizon=horizon), _codes(data, None), _WHERE)
+        return with_extras(problem, data, folder)
+    given_volumes = "volumes" in data or "weights" in data
     for key in ("floor", "n_destinations", "n_agents"):
-        if key not in data:
+        if key not in data and not (key == "n_destinations" and given_volumes):
             raise ConfigError(f"a problem needs '{key}' (or 'setup' for one of the study's setups)")
     n = _count(data, "n_destinations")
+    weights, codes = _weights(data, n, folder)
     problem = Problem(
         _floor(data["floor"], folder),
-        int(n or 0),
+        int(n if n is not None else len(weights or ())),
         int(agents or 0),
         5000 if horizon is None else horizon,
-        weights=_weights(data, n, folder),
+        weights=weights,
         config=_config(data),
     )
-    return with_extras(problem, data, folder)
+    return with_extras(with_codes(problem, codes, _WHERE), data, folder)
 
 
 def load_problem(path: str | PathLike[str]) -> Problem:

@@ -16,6 +16,7 @@ from typing import Any
 
 from tmo._core import Problem
 from tmo.errors import ConfigError
+from tmo.problem.codes import destination_codes, replace_problem
 from tmo.problem.files import Scenario, read_disabled, read_pinned, read_scenarios
 
 __all__ = ["RULE_KEYS", "rules_to_dict", "with_extras"]
@@ -53,7 +54,7 @@ def _disabled(value: object, problem: Problem, path_of: PathOf) -> list[int]:
 
 def _pinned(value: object, problem: Problem, path_of: PathOf) -> dict[int, int]:
     if isinstance(value, str):
-        return read_pinned(path_of(value), problem.floor)
+        return read_pinned(path_of(value), problem.floor, destination_codes(problem))
     pairs = value if isinstance(value, list) else None
     if pairs is None or not all(
         isinstance(x, list) and len(x) == 2 and all(isinstance(v, int) and not isinstance(v, bool) for v in x)
@@ -67,7 +68,7 @@ def _pinned(value: object, problem: Problem, path_of: PathOf) -> dict[int, int]:
 
 def _scenarios(value: object, problem: Problem, path_of: PathOf) -> list[Scenario]:
     if isinstance(value, str):
-        return read_scenarios(path_of(value), problem.n_destinations)
+        return read_scenarios(path_of(value), problem.n_destinations, destination_codes(problem))
     if not isinstance(value, list) or not all(isinstance(x, MappingABC) for x in value):
         raise ConfigError(f"a problem's 'scenarios' must be a CSV file or a list of objects, got {value!r}")
     return [_scenario(k, x) for k, x in enumerate(value)]
@@ -103,7 +104,8 @@ def with_extras(
         base: The folder that file names are relative to (None: the current one).
 
     Returns:
-        The problem with the rules and scenarios given (``problem`` itself when there are none).
+        The problem with the rules and scenarios given (``problem`` itself when there are none), and
+        ``problem``'s destination codes (CSV files may name destinations by them).
 
     Raises:
         ConfigError: If an entry is malformed or does not fit the problem.
@@ -119,4 +121,4 @@ def with_extras(
     for key, read in (("disabled", _disabled), ("pinned", _pinned), ("scenarios", _scenarios)):
         if data.get(key) is not None:
             changes[key] = read(data[key], problem, path_of)
-    return problem.replace(**changes) if changes else problem
+    return replace_problem(problem, **changes) if changes else problem

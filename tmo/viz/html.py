@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from tmo.problem.codes import destination_label
 from tmo.viz.colors import (
     CELL_COLORS,
     DISABLED_COLOR,
@@ -64,12 +65,14 @@ def page_data(tr: Trace, *, top: int = 10) -> dict[str, Any]:
     weights = problem.weights
     tops = top_destinations(problem, top).tolist()
     legend = [
-        {"color": colors[d], "label": f"destination {d} ({100 * weights[d]:.1f}% of volume)"} for d in tops
+        {"color": colors[d], "label": f"{destination_label(problem, d)} ({100 * weights[d]:.1f}% of volume)"}
+        for d in tops
     ]
     n = problem.n_destinations
     if n - 1 > len(tops):
         legend.append({"color": colors[next(d for d in range(n - 1) if d not in tops)], "label": "other"})
-    legend.append({"color": RECIRCULATION_COLOR, "label": f"recirculation (destination {n - 1})"})
+    recirculation = f"recirculation ({destination_label(problem, n - 1)})"
+    legend.append({"color": RECIRCULATION_COLOR, "label": recirculation})
     if problem.disabled:
         legend.append({"color": DISABLED_COLOR, "label": "out of service"})
     carrying = np.where(tr.carrying < 0, 65535, tr.carrying).astype("<u2")
@@ -183,7 +186,9 @@ canvas { border: 1px solid #ccc; image-rendering: pixelated; }
   const lg = document.getElementById("legend");
   const item = (html) => { const e = document.createElement("div"); e.innerHTML = html; lg.appendChild(e); };
   item("<b>chutes</b>");
-  D.legend.forEach(l => item('<span class="sw" style="background:' + l.color + '"></span>' + l.label));
+  D.legend.forEach(l => { // the label as text: destination codes are the user's
+    item('<span class="sw" style="background:' + l.color + '"></span>');
+    lg.lastChild.appendChild(document.createTextNode(l.label)); });
   item('<span class="sw" style="background:#9a9a9a;position:relative"><svg width="14" height="14" ' +
        'style="position:absolute;left:-1px;top:-1px"><path d="M2 2L12 12M12 2L2 12" stroke="#000" ' +
        'stroke-width="2.5"/></svg></span>closed (full, emptying)');
