@@ -1,4 +1,7 @@
-"""Today's mapping outside the volume bounds: evaluated as it is with a warning, repaired chute by chute."""
+"""Today's mapping outside the volume bounds: evaluated as it is with a warning, repaired chute by chute.
+
+The floor is the walkthrough's (docs/your-floor.md), whose volumes and mappings name destinations by code.
+"""
 
 from __future__ import annotations
 
@@ -13,16 +16,16 @@ import pytest
 
 import tmo
 from tests.helpers import REPO
-from tmo.problem import load_problem
+from tmo.problem import destination_codes, load_problem
 from tmo.problem.files import read_disabled, read_pinned
 
-DATA = REPO / "docs" / "data" / "walkthrough"
-#: Two recirculation chutes (cells 95 and 99) where destination 3's bound allows one.
-TODAY = {"0": [35, 37], "1": [39], "2": [97], "3": [95, 99]}
+DATA = REPO / "docs" / "your-floor"
+#: Two recirculation chutes (cells 95 and 99) where REC's bound (destination 3) allows one.
+TODAY = {"LON": [35, 37], "MAN": [39], "LDS": [97], "REC": [95, 99]}
 #: Within the bounds.
-VALID = {"0": [35, 37], "1": [39, 95], "2": [97], "3": [99]}
+VALID = {"LON": [35, 37], "MAN": [39, 95], "LDS": [97], "REC": [99]}
 WARNING = (
-    "warning: today.json: destination 3 (recirculation) has 2 chutes, more than its volume bound U = 1 "
+    "warning: today.json: destination REC (recirculation) has 2 chutes, more than its volume bound U = 1 "
     "(delta 1.5); evaluated as it is"
 )
 
@@ -74,12 +77,21 @@ def test_repair_names_each_chute_it_changed_and_why(hall: Path) -> None:
     lines = out.stdout.splitlines()
     assert lines[0] == "today.json was invalid: 1 of 6 chutes changed (flow repair)"
     assert lines[1].startswith("  chute ")
-    assert lines[1].endswith(": destination 3 (recirculation) had 2 chutes, more than its volume bound U = 1")
-    out = _tmo(hall, "repair", "today.json", "--out", "fixed.json", "--json")
-    [change] = json.loads(out.stdout)["changes"]
+    assert ": destination REC -> destination " in lines[1]
+    assert lines[1].endswith(
+        ": destination REC (recirculation) had 2 chutes, more than its volume bound U = 1"
+    )
+    out = _tmo(hall, "repair", "today.json", "--out", "fixed-too.json", "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["problem"]["destination_codes"] == ["LON", "MAN", "LDS", "REC"]
+    [change] = report["changes"]
     assert change["cell"] in (95, 99)
     assert change["cell"] == change["row"] * 15 + change["col"]
-    assert change["from"] == 3
+    assert (change["from"], change["from_code"]) == (3, "REC")
+    assert change["to_code"] == ["LON", "MAN", "LDS", "REC"][change["to"]]
+    fixed = json.loads((hall / "fixed.json").read_text())
+    assert fixed["destination_codes"] == {"0": "LON", "1": "MAN", "2": "LDS", "3": "REC"}
     assert (
         f"chute {change['chute']} (cell {change['cell']}, row {change['row']}, column {change['col']})"
         in (lines[1])
@@ -90,8 +102,8 @@ def test_repair_says_why_a_disabled_chute_changed(hall: Path) -> None:
     (hall / "off.csv").write_text("cell\n37\n")
     out = _tmo(hall, "repair", "valid.json", "--disabled", "off.csv", "--out", "fixed.json")
     assert out.returncode == 0, out.stderr
-    assert "  chute 1 (cell 37, row 2, column 7): destination 0 -> no destination (out of service): it is " \
-        "disabled" in out.stdout  # fmt: skip
+    assert "  chute 1 (cell 37, row 2, column 7): destination LON -> no destination (out of service): it " \
+        "is disabled" in out.stdout  # fmt: skip
 
 
 def test_tradeoff_k0_is_today_as_it_is(hall: Path) -> None:
@@ -117,15 +129,18 @@ def test_a_disabled_chute_is_named_by_index_and_cell(hall: Path, text: str) -> N
     assert out.returncode == 2
     assert out.stderr.strip() == (
         "error: valid.json breaks the chute rules: chute 3 (cell 95, row 6, column 5) is disabled but has "
-        "destination 1; tmo repair valid.json --out FILE (with the same --disabled and --pinned) changes "
+        "destination MAN; tmo repair valid.json --out FILE (with the same --disabled and --pinned) changes "
         "the fewest chutes to keep them"
     )
 
 
 def test_chute_lists_take_rows_and_columns(hall: Path) -> None:
     floor = tmo.load_floor(hall / "hall.map")
-    (hall / "pins.csv").write_text("row,column,destination\n2,9,3\n6,5,0\n")
-    assert read_pinned(hall / "pins.csv", floor) == {2: 3, 3: 0}
+    codes = destination_codes(load_problem(hall / "problem.json"))
+    (hall / "pins.csv").write_text("row,column,destination\n2,9,REC\n6,5,LON\n")
+    assert read_pinned(hall / "pins.csv", floor, codes) == {2: 3, 3: 0}
+    (hall / "by-index.csv").write_text("row,column,destination\n2,9,3\n6,5,0\n")
+    assert read_pinned(hall / "by-index.csv", floor) == read_pinned(hall / "by-index.csv", floor, codes)
     (hall / "off.csv").write_text("row,column\n6,9\n2,5\n")
     assert read_disabled(hall / "off.csv", floor) == [5, 0]
     (hall / "bad.csv").write_text("row,column\n6,6\n")
