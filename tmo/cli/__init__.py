@@ -11,6 +11,8 @@ One module per command group:
 - :mod:`tmo.cli.common`: the options and helpers the commands share (problem and scheduler options, running a
   command as a program);
 - :mod:`tmo.cli.jsonout`: the ``--json`` output of ``evaluate``, ``greedy`` and ``repair``;
+- :mod:`tmo.cli.outputs`: the files the commands write, checked first (none replaces an input, or a file tmo
+  did not write, without ``--force``);
 - :mod:`tmo.cli.today`: today's mapping as the commands report it (chute names, volume-bound warnings, the
   reasons of a repair's changes).
 """

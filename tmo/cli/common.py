@@ -31,6 +31,7 @@ from tmo.floors import (
 from tmo.mapping import Mapping
 from tmo.parallel import dask_executor
 from tmo.problem import load_problem, read_volume_table, replace_problem, with_codes, with_extras
+from tmo.textfile import check_regular_file
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -204,6 +205,25 @@ def problem_file_given() -> bool:
     return any(key in meta for key in (_PROBLEM_KEY, _WEIGHTS_KEY, *_EXTRA_KEYS.values()))
 
 
+def problem_files_given() -> list[tuple[str, Path]]:
+    """The files given to the running command with ``--problem``, ``--weights`` and the operations options."""
+    meta = click.get_current_context().meta
+    keys = {"--problem": _PROBLEM_KEY, "--weights": _WEIGHTS_KEY}
+    keys |= {f"--{name}": key for name, key in _EXTRA_KEYS.items()}
+    return [(flag, Path(meta[key])) for flag, key in keys.items() if key in meta]
+
+
+def regular_floor_file(_ctx: click.Context, _param: click.Parameter, value: Path | None) -> Path | None:
+    """The callback of a ``--floor FILE`` option: refuses a FIFO, a socket or a device before it is opened.
+
+    Raises:
+        TmoIOError: If ``value`` is not a regular file (the core's reader would wait for a FIFO's writer).
+    """
+    if value is not None:
+        check_regular_file(value, "floor")
+    return value
+
+
 def _file_option(flag: str, key: str, help_text: str) -> Callable[[F], F]:
     """An option naming an existing file, kept in the context under ``key`` (:meth:`ProblemChoice.build`)."""
     return click.option(
@@ -261,7 +281,10 @@ def problem_options(f: F) -> F:
             help="A study setup (1-4); default: the small bundled floor.",
         ),
         click.option(
-            "--floor", type=click.Path(exists=True, dir_okay=False, path_type=Path), help="A floor file."
+            "--floor",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            callback=regular_floor_file,
+            help="A floor file.",
         ),
         click.option(
             "--map-reading",

@@ -16,6 +16,7 @@ from tmo.cli.common import (
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
+from tmo.cli.outputs import check_outputs, force_option
 from tmo.cli.today import load_mapping, warn_over_bounds
 from tmo.compare import compare as compare_mappings
 from tmo.extras import require
@@ -42,6 +43,7 @@ from tmo.extras import require
     type=click.Path(dir_okay=False, path_type=Path),
     help="Draw the last mapping with the chutes that differ from the first circled (.png).",
 )
+@force_option
 @json_option
 def compare(
     mappings: tuple[Path, ...],
@@ -51,6 +53,7 @@ def compare(
     threads: int | None,
     objective: str,
     plot: Path | None,
+    force: bool = False,
     as_json: bool = False,
 ) -> None:
     """Compare MAPPINGS (two or more; the first is the baseline) on the same random streams.
@@ -63,6 +66,7 @@ def compare(
         raise click.UsageError("give at least two mappings (the first is the baseline)")
     require("scipy", "tmo compare (its paired t-test)")
     if plot is not None:
+        check_outputs([("--plot", plot)], force=force)
         require_plots("tmo compare --plot")
     problem = choice.build()
     loaded = [load_mapping(p, problem) for p in mappings]

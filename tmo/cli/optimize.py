@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import os
 import sys
 import time
 from concurrent.futures import Executor
@@ -24,11 +25,13 @@ from tmo.cli.common import (
     open_executor,
     problem_file_given,
     problem_options,
+    regular_floor_file,
     save_figure,
     scheduler_options,
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
+from tmo.cli.outputs import check_outputs, force_option
 from tmo.extras import require
 from tmo.optim import DEFAULT_METHOD, METHODS, Method, StudyBudget, method_of_run
 from tmo.optim import method as named_method
@@ -405,10 +408,16 @@ def _resume(
 @click.option(
     "--floor",
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    callback=regular_floor_file,
     help="Check that the run's floor is this file's (the run folder records its layout).",
 )
-def plot(run_dir: Path, out: Path | None, floor: Path | None) -> None:
-    """Draw a run: progress.png, best_mapping.png and, for MAP-Elites, archive.png."""
+@force_option
+def plot(run_dir: Path, out: Path | None, floor: Path | None, force: bool) -> None:
+    """Draw a run: progress.png, best_mapping.png and, for MAP-Elites, archive.png.
+
+    The pictures of the run folder are replaced; in another --out folder, an existing picture only with
+    --force.
+    """
     import tmo.runs as runs
 
     config = runs.RunFolder.open(run_dir).config
@@ -417,6 +426,10 @@ def plot(run_dir: Path, out: Path | None, floor: Path | None) -> None:
     if not best.is_file():
         raise click.UsageError(f"{run_dir} has no best.json yet: has the run finished an iteration?")
     out = out if out is not None else run_dir
+    names = ["progress.png", "best_mapping.png"]
+    names += ["archive.png"] if (run_dir / "archive.csv").is_file() else []
+    in_run = out.is_dir() and os.path.samefile(out, run_dir)
+    check_outputs([("--out", out / name) for name in names], force=force, own=lambda _path: in_run)
     plt, plots = matplotlib_and_plots()
     written = []
     ax = plots.plot_progress(run_dir)

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from tmo.cli.common import ProblemChoice, problem_options, seed_option
+from tmo.cli.outputs import check_outputs, force_option
 from tmo.cli.today import load_mapping, warn_over_bounds
 from tmo.extras import require_all
 from tmo.mapping import min_dist
@@ -42,6 +43,7 @@ from tmo.mapping import min_dist
     type=click.IntRange(min=0),
     help="Destinations with their own colour.",
 )
+@force_option
 def replay(
     mapping: Path | None,
     choice: ProblemChoice,
@@ -53,6 +55,7 @@ def replay(
     fps: int,
     dpi: int,
     top: int,
+    force: bool,
 ) -> None:
     """Replay one simulation of MAPPING (JSON or .npy; default: the min-dist mapping).
 
@@ -63,6 +66,11 @@ def replay(
     """
     from tmo.viz.trace import trace
 
+    path = out if out is not None else Path("replay.gif" if gif else "replay.html")
+    written = [("--out", path)]
+    if planviz_dir is not None:
+        written += [("--planviz", planviz_dir / "run.json"), ("--planviz", planviz_dir / "run.map")]
+    check_outputs(written, force=force)
     if gif:
         require_all(("matplotlib", "PIL"), "tmo replay --gif")
     problem = choice.build()
@@ -72,12 +80,11 @@ def replay(
     if gif:
         from tmo.viz.replay import animate
 
-        path = out if out is not None else Path("replay.gif")
         animate(problem, tr.positions, path, every=every, fps=fps, mapping=m, dpi=dpi)
     else:
         from tmo.viz.html import to_html
 
-        path = to_html(tr, out if out is not None else Path("replay.html"), top=top)
+        path = to_html(tr, path, top=top)
     click.echo(
         f"{problem!r}\nthroughput {tr.throughput:.3f} tasks per step, {tr.counts['closures']} closures; "
         f"wrote {path}"

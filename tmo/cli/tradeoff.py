@@ -21,6 +21,7 @@ from tmo.cli.common import (
     threads_option,
 )
 from tmo.cli.jsonout import emit, json_option, problem_fields
+from tmo.cli.outputs import check_outputs, force_option
 from tmo.cli.today import warn_over_bounds
 from tmo.errors import MappingError
 from tmo.extras import require
@@ -101,6 +102,7 @@ def _budgets(_ctx: click.Context, _param: click.Parameter, value: tuple[str, ...
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), help="Draw the trade-off (.png).")
 @threads_option
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
+@force_option
 @json_option
 def tradeoff(**o: Any) -> None:
     """Throughput against the number of changed chutes.
@@ -111,6 +113,7 @@ def tradeoff(**o: Any) -> None:
     """
     require("scipy", "tmo tradeoff (its change budgets and paired re-scoring)")
     if o["plot"] is not None:
+        check_outputs([("--plot", o["plot"])], force=o["force"])
         require_plots("tmo tradeoff --plot")
     choice: ProblemChoice = o["choice"]
     problem = choice.build()
