@@ -348,6 +348,7 @@ def test_replay_page_and_picture_legends_name_the_codes(folder: Path) -> None:
     plt.close("all")
     assert "destination LON (50.0%)" in texts
     assert "destination Leeds 2 (15.0%)" in texts
+    assert "recirculation (destination REC)" in texts
 
 
 def _tmo(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
