@@ -48,8 +48,8 @@ class Floor:
     ``@`` chute, ``T`` obstacle; only ``.``, ``e`` and ``w`` are traversable. A floor is valid when it has at
     least one workstation and one chute, every chute has an ``e`` 4-neighbour, and all traversable cells are
     connected. A map in the League of Robot Runners' letters (``@`` and ``T`` obstacles, ``S`` and ``E``, no
-    chute letter) is read with ``reading="lorr"`` and its chutes named (:meth:`from_layout`, :func:`load_floor`);
-    the floor read is in tmo's letters.
+    chute letter) is read with ``reading="lorr"`` and its chutes named (:meth:`from_layout`,
+    :func:`load_floor`); the floor read is in tmo's letters.
 
     Floors are immutable, compare equal when their names and layouts are equal, hash accordingly and pickle by
     layout. There is no constructor: use :meth:`from_layout`, :meth:`from_json`, :meth:`generate`,
@@ -77,13 +77,13 @@ class Floor:
             layout: One string per row, all of the same length, written with ``. e w @ T`` (tmo's reading) or
                 with ``. @ T S E`` (the LoRR reading).
             name: Name of the floor.
-            reading: ``"tmo"`` (the default: ``@`` marks the chutes) or ``"lorr"``: the League of Robot Runners'
-                Start-Kit and PlanViz letters, ``@`` and ``T`` obstacles, ``S`` workstations, ``E`` endpoints,
-                ``.`` free, and the chutes named by ``chutes``.
+            reading: ``"tmo"`` (the default: ``@`` marks the chutes) or ``"lorr"``: the League of Robot
+                Runners' Start-Kit and PlanViz letters, ``@`` and ``T`` obstacles, ``S`` workstations, ``E``
+                endpoints, ``.`` free, and the chutes named by ``chutes``.
             chutes: With ``reading="lorr"``, and required there: which obstacles are chutes,
-                ``"obstacles-next-to-endpoints"`` (every ``@`` or ``T`` with an endpoint among its 4-neighbours)
-                or a list of cells, each a cell id (``row * cols + col``) or a ``(row, column)`` pair, in any
-                order.
+                ``"obstacles-next-to-endpoints"`` (every ``@`` or ``T`` with an endpoint among its
+                4-neighbours) or a list of cells, each a cell id (``row * cols + col``) or a ``(row, column)``
+                pair, in any order.
             workstation_letter: With ``reading="lorr"`` only, ``"S"`` (the default) or ``"E"``: the letter of
                 the workstations; the other letter marks the endpoints.
 

@@ -184,8 +184,8 @@ def _chutes(chutes: ChuteList | PathLike[str] | None, base: Path | None) -> tupl
         p = p if p.is_absolute() or base is None else base / p
         if not p.exists():
             raise ConfigError(
-                f"chutes {str(chutes)!r} is neither {OBSTACLES_NEXT_TO_ENDPOINTS!r} nor a chute list file that "
-                f"exists ({p}): give the rule, a CSV 'cell' or 'row,column', or a list of cells"
+                f"chutes {str(chutes)!r} is neither {OBSTACLES_NEXT_TO_ENDPOINTS!r} nor a chute list file "
+                f"that exists ({p}): give the rule, a CSV 'cell' or 'row,column', or a list of cells"
             )
         return read_chute_list(p), p
     return chutes, None  # a list of cells (or None), which the core checks
