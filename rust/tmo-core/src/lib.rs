@@ -38,6 +38,8 @@ pub mod dist;
 
 pub mod map_io;
 
+mod files;
+
 pub mod lorr;
 
 pub mod generator;

@@ -198,7 +198,7 @@ pub fn read_floor(path: impl AsRef<Path>) -> Result<Floor> {
 /// write one) skipped, text that is not UTF-8 named as such. Either reading ([`crate::lorr`]) opens files here.
 pub(crate) fn read_floor_text(path: &Path) -> Result<(String, String)> {
     let shown = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+    let bytes = crate::files::read_regular(path).map_err(|source| Error::Io {
         path: shown.clone(),
         source,
     })?;
