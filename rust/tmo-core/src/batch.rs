@@ -15,7 +15,7 @@ use crate::mapping::{check, MappingPlan};
 use crate::metrics::SimOutcome;
 use crate::problem::Problem;
 use crate::rng::sim_rng;
-use crate::sim::{simulate_with, Scratch, SimOptions};
+use crate::sim::{simulate_until, Scratch, SimOptions};
 
 /// How to run a batch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,8 +79,9 @@ pub fn evaluate_batch(
     evaluate_batch_until(problem, thetas, opts, &AtomicBool::new(false))
 }
 
-/// [`evaluate_batch`], stopped early when `cancel` is set: every simulation checks it before it starts, so a
-/// cancelled batch returns [`Error::Cancelled`] within about one simulation's time (its results are dropped).
+/// [`evaluate_batch`], stopped early when `cancel` is set: every simulation checks it before it starts and every
+/// [`crate::sim::CANCEL_EVERY`] timesteps ([`simulate_until`]), so a cancelled batch returns [`Error::Cancelled`]
+/// within a fraction of a second, however long its simulations (its results are dropped).
 pub fn evaluate_batch_until(
     problem: &Problem,
     thetas: &[i64],
@@ -163,7 +164,7 @@ pub fn evaluate_batch_until(
         }
         let (bi, s) = (k / n_sims, k % n_sims);
         let rng = sim_rng(opts.seed, opts.index_offset + bi as u64, s as u32);
-        simulate_with(problem, &plans[bi], rng, opts.sim, scratch)
+        simulate_until(problem, &plans[bi], rng, opts.sim, scratch, Some(cancel))
     };
     let outcomes: Vec<SimOutcome> = match &pool {
         None => {

@@ -10,10 +10,12 @@
 //! 4. In the chute update of a step, one exponential draw per closure in ascending chute index (none when
 //!    `closed_noise_mean = 0`).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use rand::seq::SliceRandom;
 
 use crate::chute::Chutes;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::fleet::{Fleet, Priority};
 use crate::floor::Floor;
 use crate::grid::CellKind;
@@ -268,13 +270,122 @@ pub fn simulate(
 pub fn simulate_with(
     problem: &Problem,
     plan: &MappingPlan,
-    mut rng: SimRng,
+    rng: SimRng,
     opts: SimOptions,
     scratch: &mut Scratch,
 ) -> Result<SimOutcome> {
+    simulate_until(problem, plan, rng, opts, scratch, None)
+}
+
+/// Timesteps between two reads of the cancel flag of [`simulate_until`]: a read costs about a nanosecond, a
+/// step a microsecond on a small floor and a few milliseconds on the largest halls, so a cancelled simulation
+/// stops within a fraction of a second and an uncancelled one does not notice.
+pub const CANCEL_EVERY: u32 = 128;
+
+/// [`simulate_with`], stopped early when `cancel` is set: the flag is read before the first step and every
+/// [`CANCEL_EVERY`] steps after it, and a cancelled simulation returns [`Error::Cancelled`] (its outcome is
+/// dropped). Not cancelled, the outcome is [`simulate_with`]'s, bit for bit (the flag draws nothing).
+pub fn simulate_until(
+    problem: &Problem,
+    plan: &MappingPlan,
+    mut rng: SimRng,
+    opts: SimOptions,
+    scratch: &mut Scratch,
+    cancel: Option<&AtomicBool>,
+) -> Result<SimOutcome> {
     let mut sim = Simulation::start(problem, plan, &mut rng, opts, scratch);
-    for t in 0..problem.horizon() {
-        sim.step(t, &mut rng)?;
+    let horizon = problem.horizon();
+    let mut t = 0;
+    while t < horizon {
+        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(Error::Cancelled);
+        }
+        let end = horizon.min(t.saturating_add(CANCEL_EVERY));
+        for s in t..end {
+            sim.step(s, &mut rng)?;
+        }
+        t = end;
     }
     Ok(sim.finish())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SimConfig;
+    use crate::problem::MAX_HORIZON;
+    use crate::rng::sim_rng;
+    use std::sync::Arc;
+
+    fn small(horizon: u32) -> (Problem, MappingPlan) {
+        let floor = Arc::new(crate::generator::small_spec().floor().unwrap());
+        let theta: Vec<u32> = (0..floor.n_chutes() as u32).map(|i| i % 5).collect();
+        let problem = Problem::new(floor, 5, 20, horizon, None, SimConfig::default()).unwrap();
+        let plan = MappingPlan::new(problem.floor(), &theta, 5);
+        (problem, plan)
+    }
+
+    #[test]
+    fn an_unset_flag_changes_nothing() {
+        // horizons below, at and past a multiple of CANCEL_EVERY
+        for horizon in [1, CANCEL_EVERY - 1, CANCEL_EVERY, 3 * CANCEL_EVERY + 5] {
+            let (problem, plan) = small(horizon);
+            let opts = SimOptions {
+                record_visits: true,
+                ..SimOptions::default()
+            };
+            let flag = AtomicBool::new(false);
+            let plain = simulate(&problem, &plan, sim_rng(4, 0, 1), opts).unwrap();
+            let mut scratch = Scratch::new();
+            let until = simulate_until(
+                &problem,
+                &plan,
+                sim_rng(4, 0, 1),
+                opts,
+                &mut scratch,
+                Some(&flag),
+            )
+            .unwrap();
+            assert_eq!(plain, until, "horizon {horizon}");
+        }
+    }
+
+    #[test]
+    fn a_set_flag_stops_before_the_first_step() {
+        let (problem, plan) = small(100);
+        let flag = AtomicBool::new(true);
+        let got = simulate_until(
+            &problem,
+            &plan,
+            sim_rng(0, 0, 0),
+            SimOptions::default(),
+            &mut Scratch::new(),
+            Some(&flag),
+        );
+        assert!(matches!(got, Err(Error::Cancelled)));
+    }
+
+    /// The longest simulation there is (minutes), cancelled from another thread once it runs: it stops with
+    /// `Cancelled` instead of running to its end.
+    #[test]
+    fn a_long_simulation_stops_when_cancelled() {
+        let (problem, plan) = small(MAX_HORIZON);
+        let flag = AtomicBool::new(false);
+        let got = std::thread::scope(|s| {
+            let run = s.spawn(|| {
+                simulate_until(
+                    &problem,
+                    &plan,
+                    sim_rng(0, 0, 0),
+                    SimOptions::default(),
+                    &mut Scratch::new(),
+                    Some(&flag),
+                )
+            });
+            std::thread::sleep(std::time::Duration::from_millis(200));
+            flag.store(true, Ordering::Relaxed);
+            run.join().unwrap()
+        });
+        assert!(matches!(got, Err(Error::Cancelled)), "{got:?}");
+    }
 }

@@ -85,7 +85,7 @@ pub fn evaluate_batch<'py>(
         },
     };
     // the simulations and the flattening of the recorded arrays run with the GIL released, on a thread of their
-    // own that Ctrl-C stops between two simulations
+    // own that Ctrl-C stops within a few hundred timesteps of a simulation
     let (res, visits, positions) = py_result(run_interruptible(py, move |cancel| {
         let res = evaluate_batch_until(&p, &flat, &opts, cancel)?;
         let flatten = |pick: fn(&tmo_core::SimOutcome) -> Option<&Vec<u32>>| -> Vec<u32> {

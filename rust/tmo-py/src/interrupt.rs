@@ -1,7 +1,8 @@
 //! Long core calls that Ctrl-C stops: the work runs on its own thread while the calling thread, with the GIL
 //! released between checks, asks Python every 50 ms whether a signal arrived. On `KeyboardInterrupt` (or any
 //! signal handler's exception) it sets the work's cancel flag, waits for the work to stop (the core checks the
-//! flag before every simulation) and raises the exception.
+//! flag before every simulation and every few hundred timesteps of one, `tmo_core::sim::CANCEL_EVERY`) and
+//! raises the exception.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
