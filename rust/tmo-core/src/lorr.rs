@@ -251,9 +251,8 @@ fn swap_hint(grid: &Grid, letters: WorkstationLetter) -> &'static str {
 
 /// The chute cell ids of `grid` (obstacles only so far), ascending, checked in the map's letters.
 fn chute_cells(grid: &Grid, reading: &LorrReading, source_name: &str) -> Result<Vec<u32>> {
-    let (rows, cols) = (grid.rows() as u64, grid.cols() as u64);
     let ep = reading.workstations.endpoint();
-    let mut chutes: Vec<u32> = match &reading.chutes {
+    let mut chutes = match &reading.chutes {
         Chutes::ObstaclesNextToEndpoints => {
             let found: Vec<u32> = (0..grid.len() as u32)
                 .filter(|&id| grid.kind(id) == CellKind::Obstacle && beside_endpoint(grid, id))
@@ -271,54 +270,7 @@ fn chute_cells(grid: &Grid, reading: &LorrReading, source_name: &str) -> Result<
             }
             found
         }
-        Chutes::Listed(listed) => {
-            if listed.is_empty() {
-                return Err(lorr_err(
-                    source_name,
-                    "the list of chutes is empty: name at least one '@' or 'T' cell beside an endpoint",
-                ));
-            }
-            let mut ids = Vec::with_capacity(listed.len());
-            for &cell in listed {
-                let id = match cell {
-                    ChuteCell::Id(id) if id < rows * cols => id,
-                    ChuteCell::Id(id) => {
-                        return Err(lorr_err(
-                            source_name,
-                            format!(
-                                "chute cell {id} is outside the map: its cells are 0 to {} (row * {cols} + column)",
-                                rows * cols - 1
-                            ),
-                        ))
-                    }
-                    ChuteCell::RowCol(r, c) if r < rows && c < cols => r * cols + c,
-                    ChuteCell::RowCol(r, c) => {
-                        return Err(lorr_err(
-                            source_name,
-                            format!(
-                                "chute at row {r}, column {c} is outside the map ({rows} rows, {cols} columns, \
-                                 counted from 0)"
-                            ),
-                        ))
-                    }
-                };
-                let id = id as u32;
-                let kind = grid.kind(id);
-                if kind != CellKind::Obstacle {
-                    let (r, c) = grid.coords(id);
-                    return Err(lorr_err(
-                        source_name,
-                        format!(
-                            "chute cell {id} (row {r}, column {c}) is '{}', not an obstacle: a chute is an '@' or \
-                             'T' cell (robots never enter it)",
-                            letter(kind, reading.workstations)
-                        ),
-                    ));
-                }
-                ids.push(id);
-            }
-            ids
-        }
+        Chutes::Listed(listed) => listed_cells(grid, listed, reading.workstations, source_name)?,
     };
     chutes.sort_unstable();
     if let Some(w) = chutes.windows(2).find(|w| w[0] == w[1]) {
@@ -341,6 +293,61 @@ fn chute_cells(grid: &Grid, reading: &LorrReading, source_name: &str) -> Result<
         }
     }
     Ok(chutes)
+}
+
+/// The cell ids of listed chutes, in the list's order, each inside the map and an obstacle.
+fn listed_cells(
+    grid: &Grid,
+    listed: &[ChuteCell],
+    letters: WorkstationLetter,
+    source_name: &str,
+) -> Result<Vec<u32>> {
+    if listed.is_empty() {
+        return Err(lorr_err(
+            source_name,
+            "the list of chutes is empty: name at least one '@' or 'T' cell beside an endpoint",
+        ));
+    }
+    let (rows, cols) = (grid.rows() as u64, grid.cols() as u64);
+    let mut ids = Vec::with_capacity(listed.len());
+    for &cell in listed {
+        let id = match cell {
+            ChuteCell::Id(id) if id < rows * cols => id as u32,
+            ChuteCell::Id(id) => {
+                return Err(lorr_err(
+                    source_name,
+                    format!(
+                        "chute cell {id} is outside the map: its cells are 0 to {} (row * {cols} + column)",
+                        rows * cols - 1
+                    ),
+                ))
+            }
+            ChuteCell::RowCol(r, c) if r < rows && c < cols => (r * cols + c) as u32,
+            ChuteCell::RowCol(r, c) => {
+                return Err(lorr_err(
+                    source_name,
+                    format!(
+                        "chute at row {r}, column {c} is outside the map ({rows} rows, {cols} columns, \
+                         counted from 0)"
+                    ),
+                ))
+            }
+        };
+        let kind = grid.kind(id);
+        if kind != CellKind::Obstacle {
+            let (r, c) = grid.coords(id);
+            return Err(lorr_err(
+                source_name,
+                format!(
+                    "chute cell {id} (row {r}, column {c}) is '{}', not an obstacle: a chute is an '@' or 'T' \
+                     cell (robots never enter it)",
+                    letter(kind, letters)
+                ),
+            ));
+        }
+        ids.push(id);
+    }
+    Ok(ids)
 }
 
 /// Reads a floor from row strings in the Start-Kit's letters, with the chutes `reading` names.
@@ -573,23 +580,5 @@ mod tests {
             read_floor("no/such/hall.map", &rule()),
             Err(Error::Io { .. })
         ));
-    }
-
-    #[test]
-    fn letters_know_their_roles() {
-        assert_eq!(
-            (
-                WorkstationLetter::S.workstation(),
-                WorkstationLetter::S.endpoint()
-            ),
-            ('S', 'E')
-        );
-        assert_eq!(
-            (
-                WorkstationLetter::E.workstation(),
-                WorkstationLetter::E.endpoint()
-            ),
-            ('E', 'S')
-        );
     }
 }

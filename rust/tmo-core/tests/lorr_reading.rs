@@ -225,6 +225,15 @@ fn a_140_by_500_start_kit_hall_loads_and_simulates() {
 }
 
 #[test]
+fn the_workstation_letter_gives_the_other_letter_to_the_endpoints() {
+    let s = WorkstationLetter::S;
+    assert_eq!((s.workstation(), s.endpoint()), ('S', 'E'));
+    let e = WorkstationLetter::E;
+    assert_eq!((e.workstation(), e.endpoint()), ('E', 'S'));
+    assert_eq!(WorkstationLetter::default(), s);
+}
+
+#[test]
 fn a_study_floor_written_for_planviz_reads_back_the_lorr_way() {
     let floor = generator::study_floor(2).unwrap();
     let text = to_movingai_letters(&floor, MapLetters::Lorr);
