@@ -430,12 +430,16 @@ class Problem:
         pinned: ``{chute: destination}``: chutes whose destination every valid mapping keeps.
         scenarios: Volume scenarios ``(name, probability, weights[N])`` the problem is evaluated under (see
             :func:`tmo.evaluate_batch`); probabilities of any positive scale, normalised to sum 1.
+        destination_codes: The names a floor team gives the destinations (``LON``, ``Leeds 2``): N strings in
+            destination order, recirculation last, or None (an empty list too) for none. A code is non-empty,
+            without leading or trailing spaces, unique (case-sensitive) and never a whole number (``7`` reads
+            as destination index 7: write ``D7``). They only name destinations (:attr:`destination_codes`).
 
     Raises:
         ConfigError: For a bad N, too many or zero robots, a zero horizon, weights of the wrong length or with
             negative, NaN or infinite entries, all-zero package weights, chute rules that do not fit the floor
             (an unknown chute, a chute listed twice or both pinned and disabled, fewer chutes in service than
-            destinations) or bad scenarios.
+            destinations), bad scenarios or destination codes that break the rules or are not N.
     """
 
     def __new__(
@@ -449,6 +453,8 @@ class Problem:
         disabled: Sequence[int] | None = None,
         pinned: Mapping[int, int] | None = None,
         scenarios: Sequence[tuple[str, float, Sequence[float] | NDArray[np.floating[Any]]]] | None = None,
+        *,
+        destination_codes: Sequence[str] | None = None,
     ) -> Problem: ...
     @staticmethod
     def setup(k: int, preset: str = "paper") -> Problem:
@@ -516,8 +522,18 @@ class Problem:
         Empty by default.
         """
 
+    @property
+    def destination_codes(self) -> tuple[str, ...] | None:
+        """The destinations' codes (``("LON", "MAN", ..., "REC")``), N in destination order, or None.
+
+        Codes name destinations in the files people write and the outputs they read; they change no
+        simulation. ``Problem`` compares by identity; :func:`tmo.evaluate_batch` simulates the mappings of two
+        problems that differ only in their codes as one problem, and :meth:`replace`,
+        :meth:`scenario_problem`, pickling and the problem record (:meth:`to_dict`) keep them.
+        """
+
     def scenario_problem(self, k: int) -> Problem:
-        """The problem of scenario ``k``: this one with the scenario's weights and no scenarios.
+        """The problem of scenario ``k``: this one with the scenario's weights and no scenarios (its codes kept).
 
         Raises:
             ConfigError: If there is no scenario ``k``.
@@ -533,6 +549,7 @@ class Problem:
         disabled: Sequence[int] | None = None,
         pinned: Mapping[int, int] | None = None,
         scenarios: Sequence[tuple[str, float, Sequence[float] | NDArray[np.floating[Any]]]] | None = None,
+        destination_codes: Sequence[str] | None = None,
     ) -> Problem:
         """A copy with some parts replaced; the floor and N are kept, and so is every part not given.
 
@@ -544,6 +561,7 @@ class Problem:
             disabled: New disabled chutes (give ``[]`` to clear them; the pins are kept unless given too).
             pinned: New pinned chutes (give ``{}`` to clear them; the disabled chutes are kept unless given).
             scenarios: New volume scenarios (``[]`` removes them).
+            destination_codes: New destination codes (N strings, as for the constructor; ``[]`` removes them).
 
         Returns:
             The new problem.

@@ -1,9 +1,11 @@
 //! `tmo._core.Problem`: floor, destinations, robots, horizon, weights and configuration.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
 
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyInt, PySequence, PyString, PyTuple, PyType};
 use tmo_core::scenario::Scenario;
 use tmo_core::Problem;
 
@@ -25,24 +27,31 @@ use crate::floor::PyFloor;
 ///     pinned: ``{chute: destination}``: chutes whose destination every valid mapping keeps.
 ///     scenarios: Volume scenarios ``(name, probability, weights[N])`` the problem is evaluated under (see
 ///         :func:`tmo.evaluate_batch`); probabilities of any positive scale, normalised to sum 1.
+///     destination_codes: The names a floor team gives the destinations (``LON``, ``Leeds 2``): N strings in
+///         destination order, recirculation last, or None (an empty list too) for none. A code is non-empty,
+///         without leading or trailing spaces, unique (case-sensitive) and never a whole number (``7`` reads
+///         as destination index 7: write ``D7``). They only name destinations (:attr:`destination_codes`).
 ///
 /// Raises:
 ///     ConfigError: For a bad N, too many or zero robots, a zero horizon, weights of the wrong length or with
 ///         negative, NaN or infinite entries, all-zero package weights, chute rules that do not fit the floor
 ///         (an unknown chute, a chute listed twice or both pinned and disabled, fewer chutes in service than
-///         destinations) or bad scenarios.
+///         destinations), bad scenarios or destination codes that break the rules or are not N.
 #[pyclass(frozen, module = "tmo._core", name = "Problem")]
 pub struct PyProblem {
+    /// The core problem: everything a simulation uses.
     pub inner: Problem,
+    /// The destinations' codes (N, in destination order), or None: names, which change no simulation.
+    pub codes: Option<Arc<[String]>>,
 }
 
 #[pymethods]
 impl PyProblem {
     #[new]
     #[pyo3(signature = (floor, n_destinations, n_agents, horizon = Int(5000), weights = None, config = None,
-                        disabled = None, pinned = None, scenarios = None),
+                        disabled = None, pinned = None, scenarios = None, *, destination_codes = None),
            text_signature = "(floor, n_destinations, n_agents, horizon=5000, weights=None, config=None, \
-                             disabled=None, pinned=None, scenarios=None)")]
+                             disabled=None, pinned=None, scenarios=None, *, destination_codes=None)")]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -55,6 +64,7 @@ impl PyProblem {
         disabled: Option<Vec<Int>>,
         pinned: Option<BTreeMap<Int, Int>>,
         scenarios: Option<Vec<(String, f64, Vec<f64>)>>,
+        destination_codes: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let n_destinations = param("n_destinations", n_destinations)?;
         let n_agents = param("n_agents", n_agents)?;
@@ -71,7 +81,12 @@ impl PyProblem {
                 cfg,
             )
         }))?;
-        with_extras(py, inner, disabled, pinned, scenarios).map(|inner| PyProblem { inner })
+        let inner = with_extras(py, inner, disabled, pinned, scenarios)?;
+        let codes = match destination_codes {
+            Some(given) => read_codes(given, inner.n_destinations())?,
+            None => None,
+        };
+        Ok(PyProblem { inner, codes })
     }
 
     /// The study's setup ``k``: its floor, N, N_a, the 7:2:1 weights and T = 5000.
@@ -90,7 +105,7 @@ impl PyProblem {
     #[pyo3(signature = (k, preset = "paper"))]
     fn setup(py: Python<'_>, k: Int, preset: &str) -> PyResult<Self> {
         let k = crate::floor::setup_number(k)?;
-        py_result(py.detach(|| Problem::setup(k, preset))).map(|inner| PyProblem { inner })
+        py_result(py.detach(|| Problem::setup(k, preset))).map(|inner| PyProblem { inner, codes: None })
     }
 
     /// The floor.
@@ -177,13 +192,30 @@ impl PyProblem {
             .collect()
     }
 
-    /// The problem of scenario ``k``: this one with the scenario's weights and no scenarios.
+    /// The destinations' codes (``("LON", "MAN", ..., "REC")``), N in destination order, or None.
+    ///
+    /// Codes name destinations in the files people write and the outputs they read; they change no
+    /// simulation. ``Problem`` compares by identity; :func:`tmo.evaluate_batch` simulates the mappings of two
+    /// problems that differ only in their codes as one problem, and :meth:`replace`,
+    /// :meth:`scenario_problem`, pickling and the problem record (:meth:`to_dict`) keep them.
+    #[getter]
+    fn destination_codes<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        self.codes
+            .as_deref()
+            .map(|codes| PyTuple::new(py, codes))
+            .transpose()
+    }
+
+    /// The problem of scenario ``k``: this one with the scenario's weights and no scenarios (its codes kept).
     ///
     /// Raises:
     ///     ConfigError: If there is no scenario ``k``.
     fn scenario_problem(&self, py: Python<'_>, k: Int) -> PyResult<Self> {
         let k: usize = param("scenario", k)?;
-        py_result(py.detach(|| self.inner.scenario_problem(k))).map(|inner| PyProblem { inner })
+        py_result(py.detach(|| self.inner.scenario_problem(k))).map(|inner| PyProblem {
+            inner,
+            codes: self.codes.clone(),
+        })
     }
 
     /// A copy with some parts replaced; the floor and N are kept, and so is every part not given.
@@ -196,6 +228,7 @@ impl PyProblem {
     ///     disabled: New disabled chutes (give ``[]`` to clear them; the pins are kept unless given too).
     ///     pinned: New pinned chutes (give ``{}`` to clear them; the disabled chutes are kept unless given).
     ///     scenarios: New volume scenarios (``[]`` removes them).
+    ///     destination_codes: New destination codes (N strings, as for the constructor; ``[]`` removes them).
     ///
     /// Returns:
     ///     The new problem.
@@ -203,7 +236,7 @@ impl PyProblem {
     /// Raises:
     ///     ConfigError: If a new value is invalid.
     #[pyo3(signature = (*, n_agents = None, horizon = None, config = None, weights = None, disabled = None,
-                        pinned = None, scenarios = None))]
+                        pinned = None, scenarios = None, destination_codes = None))]
     #[allow(clippy::too_many_arguments)]
     fn replace(
         &self,
@@ -215,8 +248,13 @@ impl PyProblem {
         disabled: Option<Vec<Int>>,
         pinned: Option<BTreeMap<Int, Int>>,
         scenarios: Option<Vec<(String, f64, Vec<f64>)>>,
+        destination_codes: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let p = &self.inner;
+        let codes = match destination_codes {
+            Some(given) => read_codes(given, p.n_destinations())?,
+            None => self.codes.clone(),
+        };
         let n_agents: Option<usize> = n_agents.map(|n| param("n_agents", n)).transpose()?;
         let horizon: Option<u32> = horizon.map(|h| param("horizon", h)).transpose()?;
         let cfg = config.map_or_else(|| p.config().clone(), |c| c.inner.clone());
@@ -241,7 +279,7 @@ impl PyProblem {
                 })),
             ),
         };
-        with_extras(py, inner, disabled, pinned, scenarios).map(|inner| PyProblem { inner })
+        with_extras(py, inner, disabled, pinned, scenarios).map(|inner| PyProblem { inner, codes })
     }
 
     /// The problem as self-contained JSON data (:func:`tmo.problem.problem_to_dict`).
@@ -306,7 +344,16 @@ impl PyProblem {
                 .map(|s| (s.name.clone(), s.probability, s.weights.clone()))
                 .collect::<Vec<_>>(),
         );
-        (slf.get_type(), args)
+        let Some(codes) = slf.get().codes.as_deref() else {
+            return (slf.get_type(), args)
+                .into_pyobject(py)
+                .map(|t| t.into_any());
+        };
+        // The codes are keyword-only: `copyreg.__newobj_ex__(cls, args, kwargs)` calls `cls(*args, **kwargs)`.
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("destination_codes", PyTuple::new(py, codes)?)?;
+        let rebuild = py.import("copyreg")?.getattr("__newobj_ex__")?;
+        (rebuild, (slf.get_type(), args, kwargs))
             .into_pyobject(py)
             .map(|t| t.into_any())
     }
@@ -326,6 +373,11 @@ impl PyProblem {
         }
         if !p.scenarios().is_empty() {
             extra += &format!(", scenarios={}", p.scenarios().len());
+        }
+        if let Some(codes) = self.codes.as_deref() {
+            let shown: Vec<&str> = codes.iter().take(4).map(String::as_str).collect();
+            let more = if codes.len() > shown.len() { ", ..." } else { "" };
+            extra += &format!(", destination_codes=[{}{more}]", shown.join(", "));
         }
         format!(
             "Problem(floor={:?}, n_destinations={}, n_agents={}, horizon={}{extra})",
@@ -374,6 +426,76 @@ fn with_extras(
         inner = py_result(inner.with_scenarios(sc))?;
     }
     Ok(inner)
+}
+
+/// Where [`read_codes`] finds a fault, for messages.
+const CODES: &str = "a problem's destination_codes";
+
+/// A `tmo.ConfigError` with the message `msg`.
+fn config_error(py: Python<'_>, msg: String) -> PyErr {
+    match py
+        .import("tmo.errors")
+        .and_then(|m| m.getattr("ConfigError"))
+        .and_then(|c| Ok(c.cast_into::<PyType>()?))
+    {
+        Ok(class) => PyErr::from_type(class, msg),
+        Err(e) => e,
+    }
+}
+
+/// `given` as N destination codes, or None for an empty sequence (no codes).
+///
+/// A code is a non-empty string without leading or trailing spaces (as Python's `str.strip` sees them), given
+/// to one destination only, and never a whole number (what Python's `int` reads: it would be taken for a
+/// destination index). The rules and messages are those of the files that name destinations
+/// (`tmo.problem.codes`).
+fn read_codes(given: &Bound<'_, PyAny>, n: usize) -> PyResult<Option<Arc<[String]>>> {
+    let py = given.py();
+    let fault = |msg: String| Err(config_error(py, msg));
+    let seq = match given.cast::<PySequence>() {
+        Ok(seq) if !given.is_instance_of::<PyString>() => seq,
+        _ => return fault(format!("{CODES} must be a list of N strings, got {}", given.repr()?)),
+    };
+    let int = py.get_type::<PyInt>();
+    let mut codes = Vec::with_capacity(n);
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    for (k, item) in seq.try_iter()?.enumerate() {
+        let item = item?;
+        let Ok(text) = item.cast::<PyString>() else {
+            return fault(format!("{CODES}: code {k} is {}, not a string", item.repr()?));
+        };
+        let code = text.to_str()?.to_owned();
+        if code.is_empty() || text.call_method0("strip")?.ne(text)? {
+            return fault(format!(
+                "{CODES}: code {k} is {}; a code is a non-empty string without leading or trailing spaces",
+                item.repr()?
+            ));
+        }
+        if int.call1((text,)).is_ok() {
+            return fault(format!(
+                "{CODES}: code {k} is {}, a whole number, which reads as a destination index; give codes \
+                 that are not numbers (e.g. 'D{code}')",
+                item.repr()?
+            ));
+        }
+        if let Some(first) = seen.insert(code.clone(), k) {
+            return fault(format!(
+                "{CODES}: destinations {first} and {k} both have the code {}",
+                item.repr()?
+            ));
+        }
+        codes.push(code);
+    }
+    if codes.is_empty() {
+        return Ok(None);
+    }
+    if codes.len() != n {
+        return fault(format!(
+            "{CODES}: {} codes for N = {n} destinations; give one code per destination, recirculation last",
+            codes.len()
+        ));
+    }
+    Ok(Some(codes.into()))
 }
 
 /// A function of `tmo.problem.record`, where the problem's JSON form and its files are handled.
