@@ -105,7 +105,8 @@ impl PyProblem {
     #[pyo3(signature = (k, preset = "paper"))]
     fn setup(py: Python<'_>, k: Int, preset: &str) -> PyResult<Self> {
         let k = crate::floor::setup_number(k)?;
-        py_result(py.detach(|| Problem::setup(k, preset))).map(|inner| PyProblem { inner, codes: None })
+        py_result(py.detach(|| Problem::setup(k, preset)))
+            .map(|inner| PyProblem { inner, codes: None })
     }
 
     /// The floor.
@@ -376,7 +377,11 @@ impl PyProblem {
         }
         if let Some(codes) = self.codes.as_deref() {
             let shown: Vec<&str> = codes.iter().take(4).map(String::as_str).collect();
-            let more = if codes.len() > shown.len() { ", ..." } else { "" };
+            let more = if codes.len() > shown.len() {
+                ", ..."
+            } else {
+                ""
+            };
             extra += &format!(", destination_codes=[{}{more}]", shown.join(", "));
         }
         format!(
@@ -454,7 +459,12 @@ fn read_codes(given: &Bound<'_, PyAny>, n: usize) -> PyResult<Option<Arc<[String
     let fault = |msg: String| Err(config_error(py, msg));
     let seq = match given.cast::<PySequence>() {
         Ok(seq) if !given.is_instance_of::<PyString>() => seq,
-        _ => return fault(format!("{CODES} must be a list of N strings, got {}", given.repr()?)),
+        _ => {
+            return fault(format!(
+                "{CODES} must be a list of N strings, got {}",
+                given.repr()?
+            ))
+        }
     };
     let int = py.get_type::<PyInt>();
     let mut codes = Vec::with_capacity(n);
@@ -462,7 +472,10 @@ fn read_codes(given: &Bound<'_, PyAny>, n: usize) -> PyResult<Option<Arc<[String
     for (k, item) in seq.try_iter()?.enumerate() {
         let item = item?;
         let Ok(text) = item.cast::<PyString>() else {
-            return fault(format!("{CODES}: code {k} is {}, not a string", item.repr()?));
+            return fault(format!(
+                "{CODES}: code {k} is {}, not a string",
+                item.repr()?
+            ));
         };
         let code = text.to_str()?.to_owned();
         if code.is_empty() || text.call_method0("strip")?.ne(text)? {
