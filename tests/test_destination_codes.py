@@ -6,8 +6,8 @@ Integer ids keep working as before: the same volumes by index give the same prob
 from __future__ import annotations
 
 import csv
-import gc
 import json
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -16,10 +16,9 @@ import numpy as np
 import pytest
 
 import tmo
+from tests.helpers import CrashError, fail_after
 from tmo.operations.work_order import CODED_COLUMNS, COLUMNS, changed_chutes, write_work_order
-from tmo.problem import codes as codes_module
 from tmo.problem import (
-    destination_codes,
     destination_label,
     load_problem,
     problem_from_dict,
@@ -28,9 +27,7 @@ from tmo.problem import (
     read_scenarios,
     read_volume_table,
     read_volumes,
-    replace_problem,
     save_problem,
-    with_codes,
     with_extras,
 )
 
@@ -131,24 +128,24 @@ def test_volumes_by_code_must_match_n(tmp_path: Path) -> None:
 def test_a_problem_file_keeps_the_codes_through_its_record(folder: Path, tmp_path: Path) -> None:
     problem = load_problem(folder / "coded.json")
     assert problem.n_destinations == 4  # n_destinations left out: the volumes' rows give it
-    assert destination_codes(problem) == CODES
+    assert problem.destination_codes == CODES
     data = problem_to_dict(problem)
     assert data["destination_codes"] == list(CODES)
     assert list(data)[list(data).index("weights") + 1] == "destination_codes"
     again = problem_from_dict(json.loads(json.dumps(data)))
-    assert destination_codes(again) == CODES
+    assert again.destination_codes == CODES
     assert problem_to_dict(again) == data
     save_problem(problem, tmp_path / "saved.json")
-    assert destination_codes(tmo.Problem.load(tmp_path / "saved.json")) == CODES
-    assert destination_codes(tmo.Problem.from_dict(problem.to_dict())) == CODES
+    assert tmo.Problem.load(tmp_path / "saved.json").destination_codes == CODES
+    assert tmo.Problem.from_dict(problem.to_dict()).destination_codes == CODES
 
 
 def test_a_record_without_codes_loads_and_writes_none(folder: Path) -> None:
     problem = load_problem(folder / "plain.json")
-    assert destination_codes(problem) is None
+    assert problem.destination_codes is None
     data = problem_to_dict(problem)
     assert "destination_codes" not in data
-    assert destination_codes(problem_from_dict(data)) is None
+    assert problem_from_dict(data).destination_codes is None
 
 
 def test_the_same_volumes_by_index_and_by_code_are_the_same_problem(folder: Path) -> None:
@@ -170,9 +167,9 @@ def test_the_same_volumes_by_index_and_by_code_are_the_same_problem(folder: Path
 def test_codes_given_as_a_list_beside_a_list_of_volumes() -> None:
     data = {"floor": {"bundled": "sortation_small"}, "volumes": [4, 3, 2, 1], "n_agents": 10, "horizon": 50,
             "destination_codes": ["A", "B", "C", "R"]}  # fmt: skip
-    assert destination_codes(problem_from_dict(data)) == ("A", "B", "C", "R")
+    assert problem_from_dict(data).destination_codes == ("A", "B", "C", "R")
     setup = problem_from_dict({"setup": 2, "destination_codes": [f"D{k}" for k in range(42)]})
-    assert destination_codes(setup) == tuple(f"D{k}" for k in range(42))
+    assert setup.destination_codes == tuple(f"D{k}" for k in range(42))
 
 
 @pytest.mark.parametrize(
@@ -201,30 +198,84 @@ def test_codes_in_the_volumes_file_and_the_record_are_refused(folder: Path) -> N
         problem_from_dict(data, base=folder)
 
 
-def test_replace_problem_and_with_extras_keep_the_codes(folder: Path) -> None:
+def test_the_problem_holds_the_codes_and_every_problem_derived_from_it_keeps_them(folder: Path) -> None:
     problem = load_problem(folder / "coded.json")
-    assert destination_codes(problem.replace(horizon=10)) is None  # the native replace knows no codes
-    assert destination_codes(replace_problem(problem, horizon=10)) == CODES
+    assert problem.replace(horizon=10).destination_codes == CODES
+    assert problem.replace(weights=[1, 1, 1, 1], n_agents=4).destination_codes == CODES
+    assert problem.replace(destination_codes=["A", "B", "C", "R"]).destination_codes == ("A", "B", "C", "R")
+    assert problem.replace(destination_codes=[]).destination_codes is None  # [] removes them
+    assert problem.destination_codes == CODES  # replace leaves its problem alone
     (folder / "pins.csv").write_text("cell,destination\n99,REC\n")
     pinned = with_extras(problem, {"pinned": "pins.csv"}, folder)
     assert pinned.pinned == {5: 3}
-    assert destination_codes(pinned) == CODES
-    assert destination_codes(load_problem(folder / "plain.json")) is None
+    assert pinned.destination_codes == CODES
+    assert pinned.replace(disabled=[], pinned={}).destination_codes == CODES
+    assert load_problem(folder / "plain.json").destination_codes is None
 
 
-def test_with_codes_leaves_its_problem_alone_and_the_codes_go_with_their_problem() -> None:
+def test_codes_given_to_the_constructor() -> None:
     plain = tmo.Problem(tmo.Floor.small(), 3, 10, 50)
-    coded = with_codes(plain, ["A", "B", "R"])
-    assert destination_codes(plain) is None
-    assert destination_codes(coded) == ("A", "B", "R")
+    coded = tmo.Problem(tmo.Floor.small(), 3, 10, 50, destination_codes=["A", "B", "R"])
+    assert plain.destination_codes is None
+    assert coded.destination_codes == ("A", "B", "R")
     assert destination_label(coded, 1) == "destination B"
     assert destination_label(plain, 1) == "destination 1"
-    gc.collect()
-    before = len(codes_module._KEPT)
-    for k in range(50):
-        with_codes(plain, ["A", "B", f"R{k}"])  # each dropped at once
-    assert len(codes_module._KEPT) <= before + 1  # forgotten once nothing else holds their problem
-    assert destination_codes(coded) == ("A", "B", "R")
+    assert problem_to_dict(coded) == problem_to_dict(plain) | {"destination_codes": ["A", "B", "R"]}
+    with pytest.raises(TypeError):
+        tmo.Problem(tmo.Floor.small(), 3, 10, 50, None, None, None, None, None, ["A", "B", "R"])  # type: ignore[call-arg]
+
+
+@pytest.mark.parametrize(
+    ("codes", "match"),
+    [
+        (["A", "B", "C"], "3 codes for N = 4 destinations; give one code per destination, recirculation"),
+        (("A", "B", "A", "R"), "destinations 0 and 2 both have the code 'A'"),
+        (["A", "", "C", "R"], "code 1 is ''; a code is a non-empty string"),
+        (["A", "B\t", "C", "R"], r"code 1 is 'B\\t'; .* without leading or trailing spaces"),
+        (["A", "-3", "C", "R"], r"code 1 is '-3', a whole number, .* \(e.g. 'D-3'\)"),
+        (["A", b"B", "C", "R"], "code 1 is b'B', not a string"),
+        ({"A": 1}, "must be a list of N strings"),
+    ],
+)
+def test_bad_codes_given_to_the_constructor_or_replace_are_config_errors(codes: object, match: str) -> None:
+    plain = tmo.Problem(tmo.Floor.small(), 4, 10, 50)
+    with pytest.raises(tmo.ConfigError, match=match):
+        tmo.Problem(tmo.Floor.small(), 4, 10, 50, destination_codes=codes)  # type: ignore[arg-type]
+    with pytest.raises(tmo.ConfigError, match=match):
+        plain.replace(destination_codes=codes)  # type: ignore[arg-type]
+
+
+def test_scenario_problems_keep_the_codes(folder: Path) -> None:
+    (folder / "scenarios.csv").write_text("destination,week,peak\nREC,1,1\nLON,5,9\nMAN,3,3\nLeeds 2,1,2\n")
+    problem = with_extras(load_problem(folder / "coded.json"), {"scenarios": "scenarios.csv"}, folder)
+    assert [name for name, _, _ in problem.scenarios] == ["week", "peak"]
+    for k in range(2):
+        assert problem.scenario_problem(k).destination_codes == CODES
+    assert problem.replace(scenarios=[]).destination_codes == CODES
+
+
+def test_pickled_problems_keep_their_codes(folder: Path) -> None:
+    problem = load_problem(folder / "coded.json")
+    (folder / "pins.csv").write_text("cell,destination\n99,REC\n")
+    pinned = with_extras(problem, {"pinned": "pins.csv"}, folder)
+    for protocol in range(pickle.HIGHEST_PROTOCOL + 1):
+        again = pickle.loads(pickle.dumps(pinned, protocol=protocol))
+        assert again.destination_codes == CODES
+        assert problem_to_dict(again) == problem_to_dict(pinned)
+    plain = load_problem(folder / "plain.json")
+    assert pickle.loads(pickle.dumps(plain)).destination_codes is None
+    assert problem_to_dict(pickle.loads(pickle.dumps(plain))) == problem_to_dict(plain)
+
+
+def test_mappings_of_problems_that_differ_only_in_codes_are_one_batch(folder: Path) -> None:
+    coded, plain = load_problem(folder / "coded.json"), load_problem(folder / "plain.json")
+    theta = tmo.Mapping.load(folder / "today-by-index.json", plain).theta
+    mixed = tmo.evaluate_batch([tmo.Mapping(theta, coded), tmo.Mapping(theta, plain)], n_sims=2, seed=1)
+    alone = tmo.evaluate_batch(np.stack([theta, theta]), plain, n_sims=2, seed=1)
+    assert np.array_equal(np.asarray(mixed.throughput), np.asarray(alone.throughput))
+    other = tmo.Mapping(theta, coded.replace(horizon=100))
+    with pytest.raises(tmo.InputError, match=r"they differ in horizon \(200, 100\)"):
+        tmo.evaluate_batch([tmo.Mapping(theta, coded), other], n_sims=1)
 
 
 # --- other files that name destinations ---------------------------------------------------------------------
@@ -374,7 +425,7 @@ def test_json_outputs_carry_the_codes(folder: Path) -> None:
     config = json.loads((folder / "run" / "config.json").read_text())
     assert config["problem"]["destination_codes"] == list(CODES)
     assert json.loads((folder / "run" / "best.json").read_text())["destination_codes"]["3"] == "REC"
-    assert destination_codes(tmo.RunFolder.open(folder / "run").problem()) == CODES
+    assert tmo.RunFolder.open(folder / "run").problem().destination_codes == CODES
 
 
 def test_the_command_line_reads_volumes_by_code_without_a_problem_file(folder: Path) -> None:
@@ -386,3 +437,22 @@ def test_the_command_line_reads_volumes_by_code_without_a_problem_file(folder: P
                "--destinations", "5", "--sims", "1")  # fmt: skip
     assert out.returncode == 2
     assert "by-code.csv: 4 destinations named by code, but the problem has N = 5" in out.stderr
+
+
+def test_a_resumed_run_folder_keeps_the_codes(folder: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    problem, config = load_problem(folder / "coded.json"), tmo.EAConfig(lam=4, n_evals=24, n_sims=1, seed=3)
+    whole = tmo.run_ea(problem, config, out=folder / "whole", progress=False)
+    fail_after(monkeypatch, 2)
+    with pytest.raises(CrashError):
+        tmo.run_ea(problem, config, out=folder / "cut", progress=False)
+    monkeypatch.undo()
+    assert tmo.RunFolder.open(folder / "cut").problem().destination_codes == CODES
+    out = _tmo(folder, "optimize", "--resume", "cut", "--no-progress", "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["problem"]["destination_codes"] == list(CODES)
+    assert result["n_evals"] == whole.n_evals
+    best = json.loads((folder / "cut" / "best.json").read_text())
+    assert best == whole.best.to_dict() == json.loads((folder / "whole" / "best.json").read_text())
+    assert best["destination_codes"] == dict(zip("0123", CODES, strict=True))
+    assert tmo.RunFolder.open(folder / "cut").problem().destination_codes == CODES

@@ -533,7 +533,9 @@ class Problem:
         """
 
     def scenario_problem(self, k: int) -> Problem:
-        """The problem of scenario ``k``: this one with the scenario's weights and no scenarios (its codes kept).
+        """The problem of scenario ``k``: this one with the scenario's weights and no scenarios.
+
+        Its destination codes are kept.
 
         Raises:
             ConfigError: If there is no scenario ``k``.

@@ -265,7 +265,8 @@ def _short(value: object) -> str:
 def _problem_difference(a: Problem, b: Problem, records: dict[int, dict[str, Any]]) -> str | None:
     """The first field (in the problem record's order) where two problems differ, with both values.
 
-    ``records`` caches problem records by ``id`` for a batch (its problems stay alive while it is checked).
+    Destination codes are left out: they name destinations and change no simulation. ``records`` caches
+    problem records by ``id`` for a batch (its problems stay alive while it is checked).
     """
     if a is b:
         return None
@@ -277,7 +278,7 @@ def _problem_difference(a: Problem, b: Problem, records: dict[int, dict[str, Any
     da, db = records[id(a)], records[id(b)]
     for key in [*da, *(k for k in db if k not in da)]:
         va, vb = da.get(key), db.get(key)
-        if key == "floor" or va == vb:
+        if key in ("floor", "destination_codes") or va == vb:
             continue
         if isinstance(va, dict) and isinstance(vb, dict):
             sub = next(k for k in [*va, *vb] if va.get(k) != vb.get(k))
@@ -350,9 +351,9 @@ def evaluate_batch(
 
     A batch is simulated under one problem. A list of :class:`tmo.Mapping` without ``problem`` is simulated
     under their problem, which must be the same for all (equal robots, horizon, weights, settings, chute rules
-    and scenarios): mappings of different problems are refused, naming the first field that differs, rather
-    than simulated under the first one's. With ``problem`` given, every mapping is simulated under it (their
-    own problems must share its floor).
+    and scenarios; their destination codes may differ, as codes change no simulation): mappings of different
+    problems are refused, naming the first field that differs, rather than simulated under the first one's.
+    With ``problem`` given, every mapping is simulated under it (their own problems must share its floor).
 
     What is recorded besides the counts is sized first (:func:`recorded_bytes`) and refused past
     :func:`memory_budget` before anything is simulated: visits, positions and usage together.

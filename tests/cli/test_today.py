@@ -16,7 +16,7 @@ import pytest
 
 import tmo
 from tests.helpers import REPO
-from tmo.problem import destination_codes, load_problem
+from tmo.problem import load_problem
 from tmo.problem.files import read_disabled, read_pinned
 
 DATA = REPO / "docs" / "your-floor"
@@ -136,7 +136,7 @@ def test_a_disabled_chute_is_named_by_index_and_cell(hall: Path, text: str) -> N
 
 def test_chute_lists_take_rows_and_columns(hall: Path) -> None:
     floor = tmo.load_floor(hall / "hall.map")
-    codes = destination_codes(load_problem(hall / "problem.json"))
+    codes = load_problem(hall / "problem.json").destination_codes
     (hall / "pins.csv").write_text("row,column,destination\n2,9,REC\n6,5,LON\n")
     assert read_pinned(hall / "pins.csv", floor, codes) == {2: 3, 3: 0}
     (hall / "by-index.csv").write_text("row,column,destination\n2,9,3\n6,5,0\n")

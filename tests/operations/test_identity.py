@@ -181,12 +181,12 @@ def test_an_interrupted_run_with_rules_resumes_to_the_same_result(
     with pytest.raises(tmo.Interrupted):
         run_with_rules(tmp_path / "cut")
     monkeypatch.setattr(Session, "checkpoint", original)
-    checkpoint = tmo.RunFolder.open(tmp_path / "cut").load_checkpoint()
-    assert checkpoint is not None
+    kept = tmo.RunFolder.open(tmp_path / "cut").load_checkpoint()
+    assert kept is not None
     # the second checkpoint stands for the first two rows of history.csv (it counts them, not carries them)
-    assert checkpoint_meta(tmp_path / "cut")["history_rows"] == len(checkpoint.history) == 2
+    assert checkpoint_meta(tmp_path / "cut")["history_rows"] == len(kept.history) == 2
     again = run_with_rules(None, resume=tmp_path / "cut")
-    assert again.history[:2] == checkpoint.history  # the checkpoint's rows are kept as they were
+    assert again.history[:2] == kept.history  # the checkpoint's rows are kept as they were
     assert again.best == whole.best
     assert again.best_throughput == whole.best_throughput
     assert (again.n_evals, again.timesteps) == (whole.n_evals, whole.timesteps)

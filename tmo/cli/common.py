@@ -30,7 +30,7 @@ from tmo.floors import (
 )
 from tmo.mapping import Mapping
 from tmo.parallel import dask_executor
-from tmo.problem import load_problem, read_volume_table, replace_problem, with_codes, with_extras
+from tmo.problem import load_problem, read_volume_table, with_extras
 from tmo.textfile import check_regular_file
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -105,15 +105,15 @@ class ProblemChoice:
         if volumes_file is not None:
             weights, codes = read_volume_table(volumes_file, destinations)
             destinations = len(weights)
-        problem = Problem(
+        return Problem(
             fl,
             destinations if destinations is not None else max(2, fl.n_chutes // 3),
             self.agents if self.agents is not None else max(1, fl.n_traversable // 6),
             self.horizon if self.horizon is not None else 1000,
             weights=weights,
             config=SimConfig.preset(self.preset),
+            destination_codes=codes,
         )
-        return with_codes(problem, codes, f"volumes {volumes_file}")
 
     def _from_file(self, problem_file: Path, with_weights: bool) -> Problem:
         """``--problem FILE``, which fixes everything but the robots and the horizon."""
@@ -126,7 +126,7 @@ class ProblemChoice:
             extra.append("--weights")
         if extra:
             raise click.UsageError(f"--problem fixes the problem; drop {', '.join(extra)}")
-        return replace_problem(load_problem(problem_file), n_agents=self.agents, horizon=self.horizon)
+        return load_problem(problem_file).replace(n_agents=self.agents, horizon=self.horizon)
 
     def _setup(self, volumes_file: Path | None) -> Problem:
         """``--setup K``, with ``--weights`` if given."""
@@ -139,7 +139,7 @@ class ProblemChoice:
         if volumes_file is None:
             return prob
         weights, codes = read_volume_table(volumes_file, prob.n_destinations)
-        return with_codes(prob.replace(weights=weights), codes, f"volumes {volumes_file}")
+        return prob.replace(weights=weights, destination_codes=codes)
 
 
 _PROBLEM_KEY, _WEIGHTS_KEY = "tmo.problem_file", "tmo.weights_file"
@@ -345,7 +345,7 @@ def load_current(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
         return Mapping.load(path, problem).to_array()
     except MappingError as first:
         ruled = problem.disabled or problem.pinned
-        bare = replace_problem(problem, disabled=[], pinned={}) if ruled else None
+        bare = problem.replace(disabled=[], pinned={}) if ruled else None
         if bare is None:
             raise
         try:

@@ -14,7 +14,6 @@ import numpy as np
 
 from tmo._core import Problem
 from tmo.evaluate import BatchResult
-from tmo.problem.codes import destination_codes
 
 __all__ = ["emit", "evaluation", "json_option", "problem_fields"]
 
@@ -29,7 +28,7 @@ def problem_fields(problem: Problem) -> dict[str, Any]:
     Where the destinations have codes, ``destination_codes`` lists them in destination order (the code of
     destination ``d`` is entry ``d``: the indices in ``theta`` and elsewhere are positions in it).
     """
-    codes = destination_codes(problem)
+    codes = problem.destination_codes
     return {
         "floor": problem.floor.name,
         "n_chutes": problem.n_chutes,

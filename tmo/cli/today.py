@@ -18,7 +18,7 @@ import numpy.typing as npt
 from tmo._core import Problem
 from tmo.errors import MappingError
 from tmo.mapping import DEFAULT_DELTA, Mapping, Violation, violations
-from tmo.problem.codes import destination_codes, destination_label, destination_name, replace_problem
+from tmo.problem.codes import destination_label, destination_name
 from tmo.problem.files import chute_name
 
 __all__ = ["chute_name", "load_mapping", "repair_changes", "warn_over_bounds"]
@@ -37,7 +37,7 @@ def load_mapping(path: Path, problem: Problem) -> Mapping:
         if not (problem.disabled or problem.pinned):
             raise
         try:
-            theta = Mapping.load(path, replace_problem(problem, disabled=[], pinned={})).theta
+            theta = Mapping.load(path, problem.replace(disabled=[], pinned={})).theta
         except MappingError:
             raise first from None
         fl = problem.floor
@@ -131,7 +131,7 @@ def repair_changes(
     """
     found = violations(theta, problem, delta=delta)
     fl = problem.floor
-    codes = destination_codes(problem)
+    codes = problem.destination_codes
     rows = []
     for i in np.flatnonzero(np.asarray(fixed) != np.asarray(theta)):
         index = int(i)

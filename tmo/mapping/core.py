@@ -4,10 +4,10 @@ A mapping is an integer array ``theta[M]``: ``theta[i]`` is the destination of c
 i.e. ascending cell id), ``-1`` for a disabled chute. The study's JSON format is
 ``{"<destination>": [chute cell id, ...], ...}``; a disabled chute is in no list.
 
-Where the problem's destinations have codes (:mod:`tmo.problem.codes`), a mapping file may name them by code
-(``{"LON": [35, 37], ...}``) or by index, never some of each; tmo writes the indices, which the study's
-readers take, and adds the codes as one more entry, ``"destination_codes": {"0": "LON", ...}``, which tmo
-checks against the problem's when it reads the file back.
+Where the problem's destinations have codes (:attr:`tmo.Problem.destination_codes`), a mapping file may name
+them by code (``{"LON": [35, 37], ...}``) or by index, never some of each; tmo writes the indices, which the
+study's readers take, and adds the codes as one more entry, ``"destination_codes": {"0": "LON", ...}``, which
+tmo checks against the problem's when it reads the file back.
 """
 
 from __future__ import annotations
@@ -23,13 +23,7 @@ import numpy.typing as npt
 
 from tmo._core import Problem, mapping_violations
 from tmo.errors import ConfigError, MappingError, TmoError, TmoIOError
-from tmo.problem.codes import (
-    DestinationNames,
-    destination_codes,
-    destination_label,
-    destination_name,
-    is_index,
-)
+from tmo.problem.codes import DestinationNames, destination_label, destination_name, is_index
 from tmo.textfile import check_regular_file, parse_json, read_text
 
 __all__ = ["CODES_KEY", "Mapping", "destination_entries", "random_valid"]
@@ -44,7 +38,7 @@ def _check_stated_codes(stated: object, problem: Problem) -> None:
         raise MappingError(
             f'a mapping\'s "{CODES_KEY}" is an object {{"<index>": "<code>", ...}}, got {stated!r}'
         )
-    codes = destination_codes(problem)
+    codes = problem.destination_codes
     if codes is None:
         return  # the problem has no codes to compare them with: they only label the file
     mine = {str(d): code for d, code in enumerate(codes)}
@@ -68,7 +62,7 @@ def destination_entries(data: MappingABC[Any, Any], problem: Problem) -> list[tu
         MappingError: For a key that is neither, a mapping that names destinations both ways, an unknown code
             or a ``destination_codes`` entry that disagrees with the problem.
     """
-    codes = destination_codes(problem)
+    codes = problem.destination_codes
     names = DestinationNames(problem.n_destinations, codes, check_range=False)
     out = []
     for key, cells in data.items():
@@ -112,7 +106,7 @@ def _describe(problem: Problem, theta: npt.NDArray[np.int64]) -> str | None:
         return f"it breaks the chute rules: {', '.join(broken[:5])}{more} (pins: {pins or 'none'}); repair it"
     missing = [d for k, _, d in found if k == "no_chute"]
     more = f" ... ({len(missing) - 8} more)" if len(missing) > 8 else ""
-    if destination_codes(problem) is not None:
+    if problem.destination_codes is not None:
         named = ", ".join(destination_label(problem, d) for d in missing[:8])
         return f"{named}{more} have no chute; every destination needs at least one (repair the mapping)"
     return (
@@ -181,7 +175,7 @@ class Mapping:
         out: dict[str, Any] = {
             str(d): chutes[self.chutes_of(d)].tolist() for d in range(self._problem.n_destinations)
         }
-        named = destination_codes(self._problem) if codes else None
+        named = self._problem.destination_codes if codes else None
         if named is not None:
             out[CODES_KEY] = {str(d): code for d, code in enumerate(named)}
         return out

@@ -29,7 +29,6 @@ from tmo.atomic import atomic_write
 from tmo.compare import compare
 from tmo.errors import ConfigError
 from tmo.mapping import Mapping, is_valid
-from tmo.problem.codes import destination_codes
 
 __all__ = ["CODED_COLUMNS", "COLUMNS", "Change", "changed_chutes", "work_order", "write_work_order"]
 
@@ -126,7 +125,7 @@ def changed_chutes(current: Mapping | npt.ArrayLike, new: Mapping) -> list[Chang
     cells = new.problem.floor.chutes
     nw = new.theta
     ruled = set(new.problem.disabled) | set(new.problem.pinned)
-    codes = destination_codes(new.problem)
+    codes = new.problem.destination_codes
 
     def code(d: int) -> str | None:
         return None if codes is None else codes[d] if 0 <= d < len(codes) else ""

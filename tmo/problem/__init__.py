@@ -9,9 +9,9 @@ base modules):
   :func:`save_problem`);
 - :mod:`tmo.problem.rules`: the chute rules and scenarios within it (:func:`with_extras`);
 - :mod:`tmo.problem.files`: the CSV files (volumes, disabled chutes, pinned chutes, volume scenarios);
-- :mod:`tmo.problem.codes`: destination codes (``LON``, ``Leeds 2``), by which volumes files may name
-  destinations, kept beside the problem (:func:`with_codes`, :func:`destination_codes`,
-  :func:`destination_label`);
+- :mod:`tmo.problem.codes`: destination codes (``LON``, ``Leeds 2``), by which files may name destinations
+  (the problem keeps them: :attr:`tmo.Problem.destination_codes`), and the names messages give destinations
+  (:func:`destination_label`);
 - :mod:`tmo.problem.objective`: the objective over volume scenarios (mean, worst, CVaR).
 
 ``Problem.to_dict``, ``Problem.from_dict``, ``Problem.save`` and ``Problem.load`` call these functions.
@@ -26,13 +26,7 @@ Example:
     True
 """
 
-from tmo.problem.codes import (
-    destination_codes,
-    destination_label,
-    destination_name,
-    replace_problem,
-    with_codes,
-)
+from tmo.problem.codes import destination_label, destination_name
 from tmo.problem.files import (
     Scenario,
     VolumeTable,
@@ -59,7 +53,6 @@ __all__ = [
     "Objective",
     "Scenario",
     "VolumeTable",
-    "destination_codes",
     "destination_label",
     "destination_name",
     "layout_sha256",
@@ -71,8 +64,6 @@ __all__ = [
     "read_scenarios",
     "read_volume_table",
     "read_volumes",
-    "replace_problem",
     "save_problem",
-    "with_codes",
     "with_extras",
 ]

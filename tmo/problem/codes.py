@@ -14,17 +14,17 @@ The rules for codes are the same in every file:
   (write ``D7``);
 - one file names every destination by code or every one by index, never some of each.
 
-The native :class:`tmo.Problem` holds no codes: this module keeps them beside the problem object they were
-given to (:func:`with_codes`) for as long as that object lives. ``Problem.replace`` and
-``Problem.scenario_problem`` give new problems without them; :func:`replace_problem` keeps them. The problem
-record (:mod:`tmo.problem.record`) writes them as ``"destination_codes"`` and reads them back, so problem
-files and run folders carry them.
+A problem carries its codes (:attr:`tmo.Problem.destination_codes`, given to the constructor or to
+``Problem.replace`` as ``destination_codes=``, which checks them by these rules); ``replace``,
+``scenario_problem``, pickling and the problem record (:mod:`tmo.problem.record`, ``"destination_codes"``)
+keep them, so problem files and run folders carry them. This module reads the names a file gives
+destinations (:class:`DestinationNames`) and names destinations in messages (:func:`destination_label`).
 
 Example:
     >>> import tmo
-    >>> from tmo.problem.codes import destination_label, replace_problem, with_codes
-    >>> problem = with_codes(tmo.Problem(tmo.Floor.small(), 3, 10, 50), ["LON", "MAN", "REC"])
-    >>> destination_label(problem, 0), destination_label(replace_problem(problem, horizon=20), 2)
+    >>> from tmo.problem.codes import destination_label
+    >>> problem = tmo.Problem(tmo.Floor.small(), 3, 10, 50, destination_codes=["LON", "MAN", "REC"])
+    >>> destination_label(problem, 0), destination_label(problem.replace(horizon=20), 2)
     ('destination LON', 'destination REC')
     >>> destination_label(tmo.Problem(tmo.Floor.small(), 3, 10, 50), 0)
     'destination 0'
@@ -32,44 +32,10 @@ Example:
 
 from __future__ import annotations
 
-import sys
-import threading
-from collections.abc import Sequence
-from typing import Any
-
 from tmo._core import Problem
 from tmo.errors import ConfigError
 
-__all__ = [
-    "DestinationNames",
-    "check_codes",
-    "destination_codes",
-    "destination_label",
-    "destination_name",
-    "is_index",
-    "replace_problem",
-    "with_codes",
-]
-
-#: The problems that have codes, by ``id``: ``(problem, codes)``; the entry holds the problem, so an ``id`` is
-#: never reused while its entry exists, and :func:`_forget_unused` drops entries that only this table holds.
-_KEPT: dict[int, tuple[Problem, tuple[str, ...]]] = {}
-_LOCK = threading.Lock()
-
-
-def _refs(entry: tuple[Any, ...]) -> int:
-    return sys.getrefcount(entry[0])
-
-
-#: What :func:`_refs` counts for an object only its entry holds (measured, not assumed: interpreters differ).
-_ONLY_KEPT = _refs((object(),))
-
-
-def _forget_unused() -> None:
-    """Drops the entries whose problem nothing but :data:`_KEPT` holds (nobody can look them up any more)."""
-    for key, entry in list(_KEPT.items()):
-        if _refs(entry) <= _ONLY_KEPT:
-            del _KEPT[key]
+__all__ = ["DestinationNames", "destination_label", "destination_name", "is_index"]
 
 
 def is_index(text: str) -> bool:
@@ -81,91 +47,9 @@ def is_index(text: str) -> bool:
     return True
 
 
-def check_codes(codes: Sequence[object], n_destinations: int | None, where: str) -> tuple[str, ...]:
-    """``codes`` as a tuple if they follow the rules of codes (module docs), one per destination.
-
-    Args:
-        codes: The codes, in destination order.
-        n_destinations: N, if known: there must be N codes.
-        where: Where the codes come from, for messages (``"a problem's destination_codes"``).
-
-    Raises:
-        ConfigError: For a code that is not a string, is empty, has leading or trailing spaces or is a whole
-            number, a code given twice, or the wrong number of codes.
-    """
-    if isinstance(codes, str) or not isinstance(codes, Sequence):
-        raise ConfigError(f"{where} must be a list of N strings, got {codes!r}")
-    seen: dict[str, int] = {}
-    for k, code in enumerate(codes):
-        if not isinstance(code, str):
-            raise ConfigError(f"{where}: code {k} is {code!r}, not a string")
-        if not code or code != code.strip():
-            raise ConfigError(
-                f"{where}: code {k} is {code!r}; a code is a non-empty string without leading or trailing "
-                "spaces"
-            )
-        if is_index(code):
-            raise ConfigError(
-                f"{where}: code {k} is {code!r}, a whole number, which reads as a destination index; give "
-                f"codes that are not numbers (e.g. 'D{code}')"
-            )
-        if code in seen:
-            raise ConfigError(f"{where}: destinations {seen[code]} and {k} both have the code {code!r}")
-        seen[code] = k
-    if n_destinations is not None and len(codes) != n_destinations:
-        raise ConfigError(
-            f"{where}: {len(codes)} codes for N = {n_destinations} destinations; give one code per "
-            "destination, recirculation last"
-        )
-    return tuple(seen)
-
-
-def _keep(problem: Problem, codes: tuple[str, ...]) -> Problem:
-    with _LOCK:
-        _forget_unused()
-        _KEPT[id(problem)] = (problem, codes)
-    return problem
-
-
-def with_codes(problem: Problem, codes: Sequence[str] | None, where: str = "destination codes") -> Problem:
-    """A problem equal to ``problem`` whose destinations have ``codes`` (None: ``problem`` itself).
-
-    ``problem`` is not changed: the codes belong to the copy returned.
-
-    Args:
-        problem: The problem.
-        codes: N codes in destination order, recirculation last (the rules in the module docs), or None.
-        where: Where the codes come from, for messages.
-
-    Raises:
-        ConfigError: If the codes break the rules or are not N.
-    """
-    if codes is None:
-        return problem
-    checked = check_codes(codes, problem.n_destinations, where)
-    return _keep(problem.replace(), checked)
-
-
-def destination_codes(problem: Problem) -> tuple[str, ...] | None:
-    """The codes of ``problem``'s destinations in destination order, or None if it has none."""
-    entry = _KEPT.get(id(problem))
-    return entry[1] if entry is not None and entry[0] is problem else None
-
-
-def replace_problem(problem: Problem, **changes: Any) -> Problem:
-    """``problem.replace(**changes)``, keeping ``problem``'s destination codes.
-
-    Raises:
-        ConfigError: If a new value is invalid (as ``Problem.replace``).
-    """
-    new = problem.replace(**changes)
-    codes = destination_codes(problem)
-    return new if codes is None else _keep(new, codes)
-
-
 def destination_name(problem: Problem, d: int) -> str:
     """Destination ``d`` as a person names it: its code, or its index where the problem has no codes."""
-    codes = destination_codes(problem)
+    codes = problem.destination_codes
     return codes[d] if codes is not None and 0 <= d < len(codes) else str(d)
 
 

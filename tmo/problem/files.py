@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 from tmo._core import Floor
 from tmo.errors import ConfigError
-from tmo.problem.codes import DestinationNames, check_codes, is_index
+from tmo.problem.codes import DestinationNames, is_index
 from tmo.textfile import read_csv
 
 __all__ = [
@@ -166,7 +166,7 @@ def _coded_volumes(rows: list[tuple[int, list[str]]], n_destinations: int | None
     volumes = [_number(row[1], f"{what}, row {line}") for line, row in rows]
     if not any(volumes):
         raise ConfigError(f"{what}: every volume is 0; give at least one destination a volume")
-    return VolumeTable(volumes, check_codes(list(first), None, what))
+    return VolumeTable(volumes, tuple(first))
 
 
 #: The ways a file may name a chute: its header's first columns.

@@ -59,7 +59,6 @@ from tmo._core import Floor, Problem, SimConfig
 from tmo.atomic import atomic_write
 from tmo.errors import ConfigError
 from tmo.floors import bundled_floors, floor_from_rows, read_floor
-from tmo.problem.codes import check_codes, destination_codes, with_codes
 from tmo.problem.files import read_volume_table
 from tmo.problem.rules import RULE_KEYS, rules_to_dict, with_extras
 from tmo.textfile import read_json
@@ -112,7 +111,7 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         included), and two problems simulate identically if and only if their dicts are equal but for
         ``destination_codes``, which name destinations and change no simulation.
     """
-    codes = destination_codes(problem)
+    codes = problem.destination_codes
     return {
         "schema": SCHEMA,
         "floor": _floor_record(problem.floor),
@@ -247,11 +246,11 @@ def _count(data: MappingABC[str, Any], key: str) -> int | None:
     return value
 
 
-_WHERE = "a problem's destination_codes"
+def _codes(data: MappingABC[str, Any], from_file: tuple[str, ...] | None) -> Any:
+    """The destination codes: of the volumes file, or the ``destination_codes`` field (not both).
 
-
-def _codes(data: MappingABC[str, Any], from_file: tuple[str, ...] | None) -> tuple[str, ...] | None:
-    """The destination codes: of the volumes file, or the ``destination_codes`` field (not both)."""
+    The field is returned as given: ``Problem`` checks it (a ConfigError naming ``destination_codes``).
+    """
     given = data.get("destination_codes")
     if given is None:
         return from_file
@@ -260,12 +259,10 @@ def _codes(data: MappingABC[str, Any], from_file: tuple[str, ...] | None) -> tup
             "the problem's volumes file names its destinations by code: drop 'destination_codes' (or name "
             "the destinations by index in the file)"
         )
-    return check_codes(given, None, _WHERE)
+    return given
 
 
-def _weights(
-    data: MappingABC[str, Any], n: int | None, base: Path | None
-) -> tuple[list[float] | None, tuple[str, ...] | None]:
+def _weights(data: MappingABC[str, Any], n: int | None, base: Path | None) -> tuple[list[float] | None, Any]:
     """The volumes (None: the default weights) and the destination codes of a problem's data."""
     if "weights" in data and "volumes" in data:
         raise ConfigError("give a problem's 'volumes' or 'weights', not both")
@@ -334,7 +331,7 @@ def problem_from_dict(data: MappingABC[str, Any], base: str | PathLike[str] | No
             raise ConfigError(f"a problem with 'setup' takes its floor and volumes from it; drop {extra}")
         problem = Problem.setup(int(_count(data, "setup") or 0), str(data.get("preset", "paper")))
         problem = problem.replace(config=_config(data)) if "config" in data else problem
-        problem = with_codes(problem.replace(n_agents=agents, horizon=horizon), _codes(data, None), _WHERE)
+        problem = problem.replace(n_agents=agents, horizon=horizon, destination_codes=_codes(data, None))
         return with_extras(problem, data, folder)
     given_volumes = "volumes" in data or "weights" in data
     for key in ("floor", "n_destinations", "n_agents"):
@@ -349,8 +346,9 @@ def problem_from_dict(data: MappingABC[str, Any], base: str | PathLike[str] | No
         5000 if horizon is None else horizon,
         weights=weights,
         config=_config(data),
+        destination_codes=codes,
     )
-    return with_extras(with_codes(problem, codes, _WHERE), data, folder)
+    return with_extras(problem, data, folder)
 
 
 def load_problem(path: str | PathLike[str]) -> Problem:

@@ -16,7 +16,6 @@ from typing import Any
 
 from tmo._core import Problem
 from tmo.errors import ConfigError
-from tmo.problem.codes import destination_codes, replace_problem
 from tmo.problem.files import Scenario, read_disabled, read_pinned, read_scenarios
 
 __all__ = ["RULE_KEYS", "rules_to_dict", "with_extras"]
@@ -54,7 +53,7 @@ def _disabled(value: object, problem: Problem, path_of: PathOf) -> list[int]:
 
 def _pinned(value: object, problem: Problem, path_of: PathOf) -> dict[int, int]:
     if isinstance(value, str):
-        return read_pinned(path_of(value), problem.floor, destination_codes(problem))
+        return read_pinned(path_of(value), problem.floor, problem.destination_codes)
     pairs = value if isinstance(value, list) else None
     if pairs is None or not all(
         isinstance(x, list) and len(x) == 2 and all(isinstance(v, int) and not isinstance(v, bool) for v in x)
@@ -68,7 +67,7 @@ def _pinned(value: object, problem: Problem, path_of: PathOf) -> dict[int, int]:
 
 def _scenarios(value: object, problem: Problem, path_of: PathOf) -> list[Scenario]:
     if isinstance(value, str):
-        return read_scenarios(path_of(value), problem.n_destinations, destination_codes(problem))
+        return read_scenarios(path_of(value), problem.n_destinations, problem.destination_codes)
     if not isinstance(value, list) or not all(isinstance(x, MappingABC) for x in value):
         raise ConfigError(f"a problem's 'scenarios' must be a CSV file or a list of objects, got {value!r}")
     return [_scenario(k, x) for k, x in enumerate(value)]
@@ -121,4 +120,4 @@ def with_extras(
     for key, read in (("disabled", _disabled), ("pinned", _pinned), ("scenarios", _scenarios)):
         if data.get(key) is not None:
             changes[key] = read(data[key], problem, path_of)
-    return replace_problem(problem, **changes) if changes else problem
+    return problem.replace(**changes) if changes else problem

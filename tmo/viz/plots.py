@@ -42,7 +42,7 @@ from matplotlib.patches import Patch
 from tmo._core import Floor, Problem
 from tmo.evaluate import evaluate_batch
 from tmo.mapping import Mapping
-from tmo.problem.codes import destination_codes, destination_label
+from tmo.problem.codes import destination_label
 from tmo.runs import RunFolder
 from tmo.textfile import read_json
 from tmo.viz.legend import place_legend
@@ -224,7 +224,7 @@ def plot_mapping(
             Patch(facecolor=CELL_COLORS["T"], label="obstacle"),
         ]
         last = problem.n_destinations - 1  # named by its code where the destinations have codes
-        coded = destination_codes(problem) is not None
+        coded = problem.destination_codes is not None
         recirculation = f"recirculation ({destination_label(problem, last)})" if coded else "recirculation"
         labels = [h.get_label() if not isinstance(h, tuple) else recirculation for h in handles]
         ax.legend(

@@ -25,7 +25,6 @@ from tmo import _core
 from tmo._core import Problem
 from tmo.evaluate import check_memory
 from tmo.mapping import Mapping
-from tmo.problem.codes import replace_problem
 
 __all__ = ["Trace", "trace", "trace_bytes"]
 
@@ -120,7 +119,7 @@ def trace(mapping: Mapping, *, horizon: int | None = None, seed: int = 0) -> Tra
             allowed), or ``(T + 1) x max(N_a, M)`` is too large to keep.
     """
     if horizon is not None:
-        mapping = Mapping(mapping.theta, replace_problem(mapping.problem, horizon=horizon))
+        mapping = Mapping(mapping.theta, mapping.problem.replace(horizon=horizon))
     problem = mapping.problem
     check_memory(
         f"a trace of {problem.horizon} steps of {problem.n_agents} robots and {problem.n_chutes} chutes",

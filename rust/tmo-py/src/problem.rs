@@ -207,7 +207,9 @@ impl PyProblem {
             .transpose()
     }
 
-    /// The problem of scenario ``k``: this one with the scenario's weights and no scenarios (its codes kept).
+    /// The problem of scenario ``k``: this one with the scenario's weights and no scenarios.
+    ///
+    /// Its destination codes are kept.
     ///
     /// Raises:
     ///     ConfigError: If there is no scenario ``k``.
@@ -374,15 +376,6 @@ impl PyProblem {
         }
         if !p.scenarios().is_empty() {
             extra += &format!(", scenarios={}", p.scenarios().len());
-        }
-        if let Some(codes) = self.codes.as_deref() {
-            let shown: Vec<&str> = codes.iter().take(4).map(String::as_str).collect();
-            let more = if codes.len() > shown.len() {
-                ", ..."
-            } else {
-                ""
-            };
-            extra += &format!(", destination_codes=[{}{more}]", shown.join(", "));
         }
         format!(
             "Problem(floor={:?}, n_destinations={}, n_agents={}, horizon={}{extra})",
