@@ -11,7 +11,8 @@ Every floor runs in a fresh subprocess, so that its peak resident memory is its 
 cells, chutes, destinations and robots, the bytes of the distance tables (``Floor.table_bytes()``, stated
 before they are built), the time to build them on all cores (the first query of a distance builds them), the
 best of ``--repeat`` single-thread simulations of a random valid mapping (preset ``paper``, ``--steps``
-steps), and the process's peak resident memory. The halls follow the study's sparse pattern
+steps) with its throughput (packages per step, a check that the simulation did its work), and the process's
+peak resident memory. Both memory figures are in MB of 10^6 bytes. The halls follow the study's sparse pattern
 (``Floor.generate`` with pitch 3, the pattern of setups 2 and 4) with 40% as many destinations as chutes (as
 in setups 2 and 4) and one robot per 7 cells (10,000 on 140 x 500). The 140 x 500 hall's tables need about 4.7
 GiB, more than tmo's default memory budget of 2 GiB: this script gives the halls' processes a budget of 8 GiB
@@ -87,7 +88,7 @@ def measure(hall: Hall, steps: int, repeat: int) -> dict[str, object]:
         "table_mb": floor.table_bytes() / 1e6,
         "tables_s": t_tables,
         "sim_s": best,
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6,
         "throughput": throughput,
     }
 
@@ -124,13 +125,17 @@ def main() -> None:
         f"tmo {tmo.__version__}, Python {platform.python_version()}, {platform.machine()}, "
         f"{os.cpu_count()} CPUs, {args.steps} steps, best of {args.repeat}"
     )
-    print("| floor | cells | chutes | N | robots | tables MB | tables s | s per simulation | peak RSS MB |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| floor | cells | chutes | N | robots | steps | tables MB | tables s | s per simulation "
+        "| throughput | peak RSS MB |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in args.floors:
         r = run_one(by_name[name], args.steps, args.repeat)
         print(
             f"| {r['name']} | {r['cells']:,} | {r['chutes']:,} | {r['destinations']:,} | {r['robots']:,} "
-            f"| {r['table_mb']:,.1f} | {r['tables_s']:.2f} | {r['sim_s']:.2f} | {r['peak_rss_mb']:,.0f} |",
+            f"| {r['steps']:,} | {r['table_mb']:,.1f} | {r['tables_s']:.2f} | {r['sim_s']:.2f} "
+            f"| {r['throughput']:.2f} | {r['peak_rss_mb']:,.0f} |",
             flush=True,
         )
 
