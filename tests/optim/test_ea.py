@@ -298,6 +298,7 @@ def slow(*args, **kwargs):
     time.sleep(0.2)
     return real(*args, **kwargs)
 tmo.optim.session.evaluate_batch = slow
+tmo.optim.session.CHECKPOINT_EVERY_S = 0  # every iteration checkpointed: killed between two
 problem = tmo.Problem(tmo.Floor.small(), 6, 20, 200)
 config = tmo.optim.ea.EAConfig(lam=8, n_evals=60, n_sims=2, seed=3)
 folder = Path(sys.argv[1])

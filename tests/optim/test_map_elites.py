@@ -269,6 +269,7 @@ def slow(*args, **kwargs):
     time.sleep(0.1)
     return real(*args, **kwargs)
 tmo.optim.session.evaluate_batch = slow
+tmo.optim.session.CHECKPOINT_EVERY_S = 0  # every iteration checkpointed: killed between two
 problem = tmo.Problem(tmo.Floor.small(), 6, 20, 200)
 config = qd.MapElitesConfig.from_dict(json.loads(sys.argv[2]))
 if sys.argv[3:] == ["resume"]:

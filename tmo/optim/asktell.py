@@ -199,7 +199,11 @@ class Optimizer(ABC, Generic[_C]):
 
     @abstractmethod
     def _state(self) -> OptimizerState:
-        """The state between iterations (plain data and arrays)."""
+        """The state between iterations (plain data and arrays), built anew: nothing in it is changed later.
+
+        A run may hold a checkpoint in memory for a while before writing it (:mod:`tmo.optim.session`), so
+        the optimiser must not keep references into what it returns.
+        """
 
     @abstractmethod
     def _load(self, state: OptimizerState) -> None:

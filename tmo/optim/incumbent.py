@@ -29,7 +29,7 @@ from tmo.optim.space import SearchSpace
 from tmo.problem.objective import Objective
 from tmo.runs import RunFolder
 
-__all__ = ["IncumbentSearch", "ScreenedResult", "Simulations", "incumbents_csv"]
+__all__ = ["IncumbentSearch", "ScreenedResult", "Simulations"]
 
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
@@ -106,11 +106,34 @@ class Simulations:
         return adjusted
 
 
-def incumbents_csv(incumbents: list[tuple[int, int, IntArray]]) -> str:
-    """``incumbents.csv``: the timesteps, evaluations and mapping of each incumbent."""
-    lines = ["timesteps,evaluations,theta"]
-    lines += [f"{t},{e},{' '.join(str(int(x)) for x in th)}" for t, e, th in incumbents]
-    return "\n".join(lines) + "\n"
+_CSV_HEADER = "timesteps,evaluations,theta\n"
+
+
+def _csv_row(t: int, e: int, theta: IntArray) -> str:
+    """One incumbent's line of ``incumbents.csv``."""
+    return f"{t},{e},{' '.join(str(int(x)) for x in theta)}\n"
+
+
+class _Incumbents:
+    """The incumbents in the two forms a run writes, each entry converted once (the list only grows).
+
+    A run writes its incumbents at every checkpoint and ``incumbents.csv`` whenever the incumbent changes:
+    converting the whole list each time would make both cost more the longer the run.
+    """
+
+    def __init__(self) -> None:
+        self.data: list[tuple[int, int, list[int]]] = []
+        self.rows: list[str] = []
+
+    def state(self, incumbents: list[tuple[int, int, IntArray]]) -> list[tuple[int, int, list[int]]]:
+        """``incumbents`` as plain data, a new list (its entries are never changed)."""
+        self.data += [(int(t), int(e), [int(x) for x in th]) for t, e, th in incumbents[len(self.data) :]]
+        return self.data[: len(incumbents)]
+
+    def csv(self, incumbents: list[tuple[int, int, IntArray]]) -> str:
+        """``incumbents.csv``: the timesteps, evaluations and mapping of each incumbent."""
+        self.rows += [_csv_row(t, e, th) for t, e, th in incumbents[len(self.rows) :]]
+        return _CSV_HEADER + "".join(self.rows[: len(incumbents)])
 
 
 class IncumbentSearch(Optimizer[_C]):
@@ -148,6 +171,7 @@ class IncumbentSearch(Optimizer[_C]):
         self.incumbents: list[tuple[int, int, IntArray]] = []
         self.done = 0
         self.accepted = False
+        self._converted = _Incumbents()
         super().__init__(problem, config, state=state, space=space, clock=clock)
 
     @abstractmethod
@@ -163,6 +187,7 @@ class IncumbentSearch(Optimizer[_C]):
         self.incumbents = [
             (int(t), int(e), np.asarray(th, dtype=np.int64)) for t, e, th in data["incumbents"]
         ]
+        self._converted = _Incumbents()
 
     def _state(self) -> OptimizerState:
         return OptimizerState(
@@ -173,7 +198,7 @@ class IncumbentSearch(Optimizer[_C]):
                 "next_index": self.sims.next_index,
                 "timesteps": self.sims.timesteps,
                 "n_evals": self.done,
-                "incumbents": [(t, e, [int(x) for x in th]) for t, e, th in self.incumbents],
+                "incumbents": self._converted.state(self.incumbents),
                 "controls": None if self.sims.cv is None else self.sims.cv.state(),
             }
         )
@@ -213,7 +238,7 @@ class IncumbentSearch(Optimizer[_C]):
     def write_outputs(self, folder: RunFolder, final: bool) -> None:
         """Writes the incumbent (every iteration) and ``incumbents.csv`` (when it changed, and at the end)."""
         if self.accepted or final:
-            folder.write_text("incumbents.csv", incumbents_csv(self.incumbents))
+            folder.write_text("incumbents.csv", self._converted.csv(self.incumbents))
         folder.write_best(self.best.mapping, self.estimate())
 
     def result(self, run_dir: Path, history: list[dict[str, Any]]) -> ScreenedResult:

@@ -3,8 +3,9 @@
 :func:`run` makes or reopens the run folder (:class:`tmo.optim.session.Session`), restores the optimiser from
 its last checkpoint, and then, until the budget is spent, asks for a batch, evaluates it with
 :func:`tmo.evaluate_batch` as the optimiser's :attr:`~tmo.optim.asktell.Optimizer.request` says, tells the
-result, and after every iteration appends the history row, checkpoints the optimiser's state and writes its
-files. A resumed run therefore ends with exactly the result of an uninterrupted one.
+result, and after every iteration appends the history row, checkpoints the optimiser's state (written at most
+every :data:`~tmo.optim.session.CHECKPOINT_EVERY_S` seconds, and always at the end) and writes its files. A
+resumed run therefore ends with exactly the result of an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -90,6 +91,7 @@ def run(
                 bar.update(opt.spent - spent)
                 bar.set_postfix(opt.postfix(), refresh=False)
             bar.update(opt.total - opt.spent)  # the budget is spent: what is left cannot pay for an iteration
+        session.save_held()  # the last iteration's checkpoint, if it came too soon after the one before
         opt.write_outputs(session.folder, final=True)
         session.folder.sync()  # the finished run's files are all on disk
         return opt.result(session.folder.path, session.history)

@@ -21,6 +21,7 @@ resumes.
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -42,7 +43,15 @@ from tmo.optim.lock import RunLock
 from tmo.runs import History, RunFolder
 from tmo.runs.checkpoint import RESULT_NEUTRAL, Checkpoint
 
-__all__ = ["RESULT_NEUTRAL", "Session", "resume_config", "run_outputs"]
+__all__ = ["CHECKPOINT_EVERY_S", "RESULT_NEUTRAL", "Session", "resume_config", "run_outputs"]
+
+#: The least seconds between two checkpoints that a run writes. An iteration's checkpoint that comes sooner is
+#: held back (a copy, in memory) and written when the next one is due, when the run ends, or when its session
+#: ends for any other reason (Ctrl-C, an error): a run stopped in its process loses nothing, and one killed
+#: (``kill -9``, a power cut) resumes from at most this many seconds earlier, with the same result. A
+#: checkpoint forced to disk costs milliseconds; on a small floor, once per iteration, that was a tenth of the
+#: run.
+CHECKPOINT_EVERY_S = 2.0
 
 _C = TypeVar("_C", bound=OptimConfig)
 #: The options that new runs store as changing their other outputs (:func:`run_outputs`).
@@ -130,6 +139,9 @@ class Session:
         self.executor, self.n_threads = executor, n_threads
         self._prior_s = float(state["elapsed_s"]) if state is not None and "elapsed_s" in state else 0.0
         self._start = time.monotonic()
+        # a checkpoint held back (state, arrays, history rows), and when the last one was written
+        self._held: tuple[dict[str, Any], dict[str, Any] | None, int] | None = None
+        self._saved_at = -math.inf
 
     @classmethod
     def start(
@@ -233,7 +245,13 @@ class Session:
         return self
 
     def __exit__(self, exc_type: object, exc: BaseException | None, tb: object) -> None:
-        self.lock.release()
+        try:
+            self.save_held()  # the last iteration's checkpoint, if it was held back, before the lock goes
+        except TmoIOError:
+            if exc is None:
+                raise
+        finally:
+            self.lock.release()
         if isinstance(exc, KeyboardInterrupt) and not isinstance(exc, Interrupted):
             hint = self.folder.resume_hint(self.checkpointed())
             raise Interrupted(f"interrupted; {hint}", run_dir=self.folder.path) from exc
@@ -280,14 +298,39 @@ class Session:
         return int(self.history[-1]["evaluations"]) if self.history else 0
 
     def checkpoint(self, state: dict[str, Any], arrays: dict[str, Any] | None = None) -> None:
-        """Saves ``state`` (with ``elapsed_s`` added), its arrays and :attr:`history`; rewrites history.csv.
+        """Saves ``state`` (with ``elapsed_s`` added), its arrays and :attr:`history`; history.csv follows.
+
+        The save waits until :data:`CHECKPOINT_EVERY_S` seconds have passed since the last one: until then
+        a copy is held back, and written by the next save that is due, by :meth:`save_held` or when the
+        session ends.
 
         Raises:
             TmoIOError: If a file cannot be written.
         """
         # the run's time is its last history row's, so that the two never disagree
         elapsed = float(self.history[-1]["elapsed_s"]) if self.history else self.elapsed()
-        self.folder.save_checkpoint({**state, "elapsed_s": elapsed}, self.history, arrays)
+        state = {**state, "elapsed_s": elapsed}
+        if time.monotonic() - self._saved_at < CHECKPOINT_EVERY_S:
+            # held as it is: an optimiser's state is built anew for each checkpoint and never changed after
+            # (tmo.optim.asktell.Optimizer._state), so no copy is needed
+            self._held = (state, arrays, len(self.history))
+            return
+        self._save(state, arrays, len(self.history))
+
+    def save_held(self) -> None:
+        """Writes the checkpoint that :meth:`checkpoint` held back, if there is one.
+
+        Raises:
+            TmoIOError: If a file cannot be written.
+        """
+        if self._held is not None:
+            self._save(*self._held)
+
+    def _save(self, state: dict[str, Any], arrays: dict[str, Any] | None, rows: int) -> None:
+        """Saves a checkpoint that stands for the first ``rows`` rows of :attr:`history`."""
+        self._held = None
+        self.folder.save_checkpoint(state, self.history[:rows], arrays)
+        self._saved_at = time.monotonic()
 
     @contextmanager
     def progress(self, total: int, initial: int, *, unit: str, desc: str, enabled: bool) -> Iterator[tqdm]:  # type: ignore[type-arg]

@@ -7,8 +7,8 @@ folder::
                      tmo.problem.problem_to_dict), package versions, git revision, and the options that
                      change the run's other outputs (``outputs``: the work order's simulations), written once
     checkpoint.npz   the optimiser's state as JSON and numpy arrays, with the run's identity and the number of
-                     history rows it stands for (:mod:`tmo.runs.checkpoint`; every iteration; loading it runs
-                     no code)
+                     history rows it stands for (:mod:`tmo.runs.checkpoint`; after an iteration, at most
+                     every 2 s (tmo.optim.session.CHECKPOINT_EVERY_S) and at the end; loading it runs no code)
     history.csv      one row per iteration, appended to before every checkpoint
     best.json        best mapping so far, in the study's JSON format; best.npy the same as an int64 array
     summary.json     best mean throughput so far
@@ -172,6 +172,7 @@ class RunFolder:
         self._written: _Written | None = None  # what history.csv holds, once this object wrote or cut it
         self._synced = False  # whether the folder's names were forced to disk since history.csv was made
         self._derived: dict[str, bytes] = {}  # the derived files this object wrote, by name
+        self._best: npt.NDArray[np.int64] | None = None  # the mapping of the best.npy this object wrote
         self._summary: float | None = None  # the throughput summary.json is to hold
         self._summary_at = -math.inf  # when summary.json was last written (time.monotonic)
 
@@ -642,9 +643,13 @@ class RunFolder:
         Raises:
             TmoIOError: If a file cannot be written.
         """
-        buf = io.BytesIO()
-        np.save(buf, np.asarray(mapping.theta, dtype=np.int64))
-        moved = self._derive("best.npy", buf.getvalue())
+        theta = np.asarray(mapping.theta, dtype=np.int64)
+        moved = self._best is None or not np.array_equal(theta, self._best)
+        if moved:
+            buf = io.BytesIO()
+            np.save(buf, theta)
+            moved = self._derive("best.npy", buf.getvalue())
+            self._best = theta.copy()
         if moved:
             self._derive("best.json", (mapping.to_json() + "\n").encode(), force=True)
         self._summary = float(throughput)

@@ -38,6 +38,22 @@ __all__ = ["OPERATORS", "Operators"]
 OPERATORS = ("uniform", "move", "swap", "closer")
 
 IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
+
+
+def _cdf(p: npt.ArrayLike) -> FloatArray:
+    """The cumulative distribution that ``Generator.choice(len(p), p=p)`` searches, computed as it does."""
+    cdf = np.asarray(p, dtype=np.float64).cumsum()
+    cdf /= cdf[-1]
+    return cdf
+
+
+def _draw(cdf: FloatArray, rng: np.random.Generator) -> int:
+    """One index drawn from ``cdf``: the value and generator state of ``choice(len(p), p=p)``.
+
+    The same draw, without the argument checks that made ``choice`` most of an operator's time.
+    """
+    return int(cdf.searchsorted(rng.random(), side="right"))
 
 
 class Operators:
@@ -69,6 +85,7 @@ class Operators:
         self.m, self.n, self.p = problem.n_chutes, problem.n_destinations, float(p)
         w = np.asarray(problem.weights, dtype=np.float64)
         self.v = w / w.sum()
+        self.v_cdf = _cdf(self.v)
         xy = np.array([floor.coords(int(c)) for c in floor.chutes], dtype=np.float64)
         d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
         np.fill_diagonal(d2, np.inf)
@@ -115,13 +132,13 @@ class Operators:
 
     def _move(self, child: IntArray, rng: np.random.Generator) -> None:
         counts = np.bincount(child[child >= 0], minlength=self.n)
-        j = int(rng.choice(self.n, p=self.v))
+        j = _draw(self.v_cdf, rng)
         surplus = counts / (self.v * self.m + 1.0)
         surplus[(counts < 2) | (np.arange(self.n) == j)] = 0.0
         total = surplus.sum()
         if total <= 0:
             return
-        d = int(rng.choice(self.n, p=surplus / total))
+        d = _draw(_cdf(surplus / total), rng)
         chutes = np.flatnonzero(child == d) if self.free is None else np.flatnonzero((child == d) & self.free)
         if chutes.size == 0:
             return
@@ -143,7 +160,7 @@ class Operators:
         child[a], child[b] = child[b], child[a]
 
     def _closer(self, child: IntArray, rng: np.random.Generator) -> None:
-        j = int(rng.choice(self.n, p=self.v))
+        j = _draw(self.v_cdf, rng)
         own = np.flatnonzero(child == j) if self.free is None else np.flatnonzero((child == j) & self.free)
         if own.size == 0:
             return
@@ -158,4 +175,4 @@ class Operators:
     def choose(self, weights: Sequence[float], rng: np.random.Generator) -> int:
         """Draws an operator index with probability proportional to ``weights`` (one per operator)."""
         w = np.asarray(weights, dtype=np.float64)
-        return int(rng.choice(len(OPERATORS), p=w / w.sum()))
+        return _draw(_cdf(w / w.sum()), rng)
