@@ -86,6 +86,7 @@ class Operators:
         w = np.asarray(problem.weights, dtype=np.float64)
         self.v = w / w.sum()
         self.v_cdf = _cdf(self.v)
+        self._operator_cdf: dict[tuple[float, ...], FloatArray] = {}
         xy = np.array([floor.coords(int(c)) for c in floor.chutes], dtype=np.float64)
         d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
         np.fill_diagonal(d2, np.inf)
@@ -174,5 +175,9 @@ class Operators:
 
     def choose(self, weights: Sequence[float], rng: np.random.Generator) -> int:
         """Draws an operator index with probability proportional to ``weights`` (one per operator)."""
-        w = np.asarray(weights, dtype=np.float64)
-        return _draw(_cdf(w / w.sum()), rng)
+        key = tuple(float(x) for x in weights)
+        cdf = self._operator_cdf.get(key)
+        if cdf is None:  # a run draws with the same weights throughout: computed once
+            w = np.asarray(key, dtype=np.float64)
+            cdf = self._operator_cdf[key] = _cdf(w / w.sum())
+        return _draw(cdf, rng)
