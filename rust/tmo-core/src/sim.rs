@@ -294,17 +294,11 @@ pub fn simulate_until(
     cancel: Option<&AtomicBool>,
 ) -> Result<SimOutcome> {
     let mut sim = Simulation::start(problem, plan, &mut rng, opts, scratch);
-    let horizon = problem.horizon();
-    let mut t = 0;
-    while t < horizon {
-        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+    for t in 0..problem.horizon() {
+        if t % CANCEL_EVERY == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return Err(Error::Cancelled);
         }
-        let end = horizon.min(t.saturating_add(CANCEL_EVERY));
-        for s in t..end {
-            sim.step(s, &mut rng)?;
-        }
-        t = end;
+        sim.step(t, &mut rng)?;
     }
     Ok(sim.finish())
 }
