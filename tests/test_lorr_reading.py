@@ -382,3 +382,57 @@ def test_a_problem_file_states_the_reading_not_the_command_line(tmp_path: Path) 
     out = runner.invoke(cli, ["evaluate", "--problem", str(tmp_path / "p.json"), "--map-reading", "lorr"])
     assert out.exit_code == 2
     assert "--problem states its floor's reading in its floor section; drop --map-reading" in out.output
+
+
+def test_floors_show_reads_a_lorr_map_with_its_chute_list(tmp_path: Path) -> None:
+    path = write_map(tmp_path / "hall.map", HALL)
+    runner = CliRunner()
+    out = runner.invoke(
+        cli,
+        ["floors", "--show", str(path), "--map-reading", "lorr", "--chute-list", OBSTACLES_NEXT_TO_ENDPOINTS],
+    )
+    assert out.exit_code == 0, out.output
+    assert "7 x 9 = 63 cells" in out.output
+    assert "chutes 3, endpoints 10, workstations 6" in out.output
+    table = runner.invoke(
+        cli,
+        [
+            "floors",
+            "--show",
+            str(path),
+            "--map-reading",
+            "lorr",
+            "--chute-list",
+            OBSTACLES_NEXT_TO_ENDPOINTS,
+            "--chutes",
+            "--json",
+        ],
+    )
+    assert table.exit_code == 0, table.output
+    assert [r["cell"] for r in json.loads(table.output)["chute_table"]] == HALL_CHUTES
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--map-reading", "lorr"], "needs the chutes"),
+        (["--chute-list", OBSTACLES_NEXT_TO_ENDPOINTS], "go with --map-reading lorr"),
+        (["--workstation-letter", "E"], "go with --map-reading lorr"),
+    ],
+)
+def test_floors_refuses_incomplete_reading_options(tmp_path: Path, args: list[str], message: str) -> None:
+    path = write_map(tmp_path / "hall.map", HALL)
+    out = CliRunner().invoke(cli, ["floors", "--show", str(path), *args])
+    assert out.exit_code == 2
+    assert message in out.output
+
+
+def test_floors_refuses_reading_options_for_a_bundled_floor_or_without_a_floor() -> None:
+    runner = CliRunner()
+    lorr = ["--map-reading", "lorr", "--chute-list", OBSTACLES_NEXT_TO_ENDPOINTS]
+    bundled = runner.invoke(cli, ["floors", "--show", "sortation_small", *lorr])
+    assert bundled.exit_code == 2
+    assert "bundled floor" in bundled.output
+    bare = runner.invoke(cli, ["floors", *lorr])
+    assert bare.exit_code == 2
+    assert "--show FILE or --plot FILE" in bare.output

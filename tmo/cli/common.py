@@ -354,13 +354,31 @@ def load_current(path: Path, problem: Problem) -> npt.NDArray[np.int64]:
             raise first from None
 
 
-def floor_named(name: str) -> Floor:
-    """A bundled floor by name, or a floor file."""
+def floor_named(
+    name: str, *, reading: str = "tmo", chutes: str | None = None, workstation_letter: str | None = None
+) -> Floor:
+    """A bundled floor by name, or a floor file read as ``reading`` states (:func:`tmo.floors.read_floor`).
+
+    Raises:
+        click.UsageError: If the LoRR reading's options are given with a bundled floor, or the LoRR reading
+            without ``chutes``.
+        click.BadParameter: If ``name`` is neither a bundled floor nor a file.
+    """
     bundled = bundled_floors()
+    lorr_options = reading != "tmo" or chutes is not None or workstation_letter is not None
     if name in bundled:
+        if lorr_options:
+            raise click.UsageError(f"{name} is a bundled floor, in tmo's letters: drop the reading options")
         return bundled[name]
     if Path(name).is_file():
-        return load_floor(name)
+        if reading == "lorr" and chutes is None:
+            raise click.UsageError(
+                "the LoRR reading needs the chutes: a CSV 'cell' or 'row,column' naming them, or "
+                f"{OBSTACLES_NEXT_TO_ENDPOINTS} (the Start-Kit's letters mark no chute)"
+            )
+        if not lorr_options:
+            return load_floor(name)
+        return read_floor(name, reading=reading, chutes=chutes, workstation_letter=workstation_letter)
     raise click.BadParameter(
         f"unknown floor {name!r}; choose one of {', '.join(bundled)} or give a floor file"
     )

@@ -44,7 +44,15 @@ from tmo.cli.today import chute_name, load_mapping, repair_changes, warn_over_bo
 from tmo.cli.tradeoff import tradeoff
 from tmo.errors import TmoError
 from tmo.extras import require
-from tmo.floors import bundled_floors, chute_table, floor_counts, write_maps
+from tmo.floors import (
+    OBSTACLES_NEXT_TO_ENDPOINTS,
+    READINGS,
+    WORKSTATION_LETTERS,
+    bundled_floors,
+    chute_table,
+    floor_counts,
+    write_maps,
+)
 from tmo.mapping import DEFAULT_DELTA, Mapping, cluster, is_valid, min_dist, random_valid, repair, sampled
 from tmo.mapping.core import destination_entries
 from tmo.problem.codes import destination_label, destination_name
@@ -79,6 +87,25 @@ def cli() -> None:
     is_flag=True,
     help="--show: also the chute table (index, cell id, row, column, nearest workstation).",
 )
+@click.option(
+    "--map-reading",
+    type=click.Choice(READINGS),
+    default="tmo",
+    show_default=True,
+    help="How a floor file's letters are read, as --floor's elsewhere: tmo or lorr (the Start-Kit's and "
+    "PlanViz's letters; give --chute-list).",
+)
+@click.option(
+    "--chute-list",
+    metavar="FILE|" + OBSTACLES_NEXT_TO_ENDPOINTS,
+    help="With --map-reading lorr: the chutes, a CSV 'cell' or 'row,column' (one chute a row), or "
+    f"{OBSTACLES_NEXT_TO_ENDPOINTS} (the --chutes of the other commands).",
+)
+@click.option(
+    "--workstation-letter",
+    type=click.Choice(WORKSTATION_LETTERS),
+    help="With --map-reading lorr: the letter of the workstations, S (default) or E.",
+)
 @force_option
 @json_option
 def floors(
@@ -88,6 +115,9 @@ def floors(
     out: Path | None,
     bare: bool = False,
     chutes: bool = False,
+    map_reading: str = "tmo",
+    chute_list: str | None = None,
+    workstation_letter: str | None = None,
     force: bool = False,
     as_json: bool = False,
 ) -> None:
@@ -96,6 +126,8 @@ def floors(
     --show NAME prints the floor's counts (cells, chutes, endpoints, workstations, free cells, obstacles) and
     its letters; with --chutes, one row per chute: its index (its position in a mapping), its cell id
     (row * columns + column), row, column and the fewest moves from a workstation to one of its endpoints.
+    A floor file in the Start-Kit's or PlanViz's letters is read with --map-reading lorr and --chute-list
+    (--chutes is taken here by the chute table); the letters shown are then tmo's.
     --write replaces the floor files it wrote before (a bundled floor's name holding that floor's name); any
     other existing file only with --force.
     """
@@ -105,6 +137,10 @@ def floors(
         raise click.UsageError("--out goes with --plot NAME")
     if (chutes or as_json) and show is None:
         raise click.UsageError("--chutes and --json go with --show NAME")
+    if map_reading != "lorr" and (chute_list is not None or workstation_letter is not None):
+        raise click.UsageError("--chute-list and --workstation-letter go with --map-reading lorr")
+    if (map_reading != "tmo" or chute_list is not None) and show is None and plot is None:
+        raise click.UsageError("--map-reading and --chute-list go with --show FILE or --plot FILE")
     bundled = bundled_floors()
     if write is not None:
         check_outputs([("--write", write / f"{name}.json") for name in bundled], force=force, own=_floor_file)
@@ -112,14 +148,15 @@ def floors(
             click.echo(f"wrote {p}")
         return
     if show is not None:
-        _show_floor(floor_named(show), chutes=chutes, as_json=as_json)
+        fl = floor_named(show, reading=map_reading, chutes=chute_list, workstation_letter=workstation_letter)
+        _show_floor(fl, chutes=chutes, as_json=as_json)
         return
     if plot is not None:
         if out is None:
             raise click.UsageError("--plot needs --out FILE.png")
         check_outputs([("--out", out)], force=force)
         require_plots("tmo floors --plot")
-        fl = floor_named(plot)
+        fl = floor_named(plot, reading=map_reading, chutes=chute_list, workstation_letter=workstation_letter)
         _plot_floor(fl, out, bare=bare)
         click.echo(f"wrote {out}")
         return
