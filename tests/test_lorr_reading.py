@@ -436,3 +436,23 @@ def test_floors_refuses_reading_options_for_a_bundled_floor_or_without_a_floor()
     bare = runner.invoke(cli, ["floors", *lorr])
     assert bare.exit_code == 2
     assert "--show FILE or --plot FILE" in bare.output
+
+
+def test_optimize_resume_checks_a_lorr_map_under_its_own_reading(tmp_path: Path) -> None:
+    # a shelf '@' with no emitter beside it (row 5, column 0): an obstacle under the LoRR reading, a chute
+    # without an endpoint under tmo's
+    rows = [*HALL[:5], "@........", HALL[6]]
+    path = write_map(tmp_path / "hall.map", rows)
+    reading = ["--floor", str(path), "--map-reading", "lorr", "--chutes", OBSTACLES_NEXT_TO_ENDPOINTS]
+    run = tmp_path / "run"
+    runner = CliRunner()
+    tiny = ["--destinations", "3", "--agents", "6", "--horizon", "50", "--lam", "4", "--evals", "60"]
+    first = runner.invoke(
+        cli, ["optimize", *reading, *tiny, "--sims", "1", "--out", str(run), "--no-progress"]
+    )
+    assert first.exit_code == 0, first.output
+    again = runner.invoke(cli, ["optimize", "--resume", str(run), *reading, "--no-progress"])
+    assert again.exit_code == 0, again.output
+    plain = runner.invoke(cli, ["optimize", "--resume", str(run), "--floor", str(path), "--no-progress"])
+    assert isinstance(plain.exception, tmo.FloorError)
+    assert "has no endpoint" in str(plain.exception)

@@ -199,6 +199,19 @@ def _map_reading(meta: Mapping_[str, Any]) -> dict[str, Any]:
     }
 
 
+def read_given_floor(path: Path) -> Floor:
+    """``--floor FILE`` read as the running command's reading options state (tmo's reading by default).
+
+    The options are ``--map-reading``, ``--chutes`` and ``--workstation-letter``.
+
+    Raises:
+        ConfigError: If the reading's options are incomplete (the LoRR reading without chutes).
+        FloorError: If the file is not a valid floor under that reading.
+        TmoIOError: If it cannot be read.
+    """
+    return read_floor(path, **_map_reading(click.get_current_context().meta))
+
+
 def problem_file_given() -> bool:
     """Whether ``--problem``, ``--weights`` or an operations file was given to the running command."""
     meta = click.get_current_context().meta

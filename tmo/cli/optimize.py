@@ -15,7 +15,7 @@ from typing import Any
 import click
 import numpy as np
 
-from tmo._core import Problem, load_floor
+from tmo._core import Problem
 from tmo.cli.common import (
     ProblemChoice,
     checked_objective,
@@ -25,6 +25,7 @@ from tmo.cli.common import (
     open_executor,
     problem_file_given,
     problem_options,
+    read_given_floor,
     regular_floor_file,
     save_figure,
     scheduler_options,
@@ -333,12 +334,13 @@ def _report(result: Any, n_sims: int, elapsed: float, *, resumed: bool) -> None:
 def _run_problem(config: dict[str, Any], floor_file: Path | None) -> Problem:
     """Rebuilds a run's problem from its config.json (which records the floor's layout).
 
-    A ``--floor FILE`` given too must have the run's layout (a check, not a source).
+    A ``--floor FILE`` given too, read as the command's reading options state, must have the run's layout (a
+    check, not a source).
     """
     from tmo.runs import recorded_problem
 
     problem = recorded_problem(config["problem"])
-    if floor_file is not None and load_floor(floor_file).layout != problem.floor.layout:
+    if floor_file is not None and read_given_floor(floor_file).layout != problem.floor.layout:
         raise click.UsageError(
             f"{floor_file} is not the run's floor {problem.floor.name!r} (its layout differs)"
         )
