@@ -42,7 +42,10 @@ def summary_rows(result: Any) -> list[tuple[str, str]]:
         rows.append(("mappings x simulations", f"{b} x {s}"))
         per_mapping = np.asarray(tp, dtype=np.float64).mean(axis=1)
         rows.append(
-            ("throughput (tasks per step)", f"mean {per_mapping.mean():.3f}, best {per_mapping.max():.3f}")
+            (
+                "throughput (tasks per timestep)",
+                f"mean {per_mapping.mean():.3f}, best {per_mapping.max():.3f}",
+            )
         )
         rr = getattr(result, "recirculation_rate", None)
         if rr is not None:
@@ -50,7 +53,7 @@ def summary_rows(result: Any) -> list[tuple[str, str]]:
             rows.append(("recirculation rate", f"{100 * m:.2f}%"))
     best = getattr(result, "best_throughput", None)
     if best is not None:
-        rows.append(("best throughput (tasks per step)", f"{float(best):.4f}"))
+        rows.append(("best throughput (tasks per timestep)", f"{float(best):.4f}"))
     for name in ("n_evals", "timesteps", "horizon", "seed", "elapsed_s", "coverage"):
         v = getattr(result, name, None)
         if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):

@@ -471,7 +471,7 @@ def test_replay_writes_html_gif_and_planviz(tmp_path: Path) -> None:
         "replay", "--horizon", "30", "--out", str(tmp_path / "r.html"), "--planviz", str(tmp_path / "pv")
     )
     assert out.returncode == 0, out.stderr
-    assert "tasks per step" in out.stdout
+    assert "tasks per timestep" in out.stdout
     page = (tmp_path / "r.html").read_text()
     assert page.startswith("<!DOCTYPE html>")
     assert "window.tmoReplay" in page

@@ -22,4 +22,4 @@ def test_summaries_of_a_batch_result() -> None:
         best_throughput = 1.5
         n_evals = 10
 
-    assert repr(Shown()) == "Shown(best throughput (tasks per step): 1.5000, n_evals: 10)"
+    assert repr(Shown()) == "Shown(best throughput (tasks per timestep): 1.5000, n_evals: 10)"

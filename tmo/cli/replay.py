@@ -86,7 +86,7 @@ def replay(
 
         path = to_html(tr, path, top=top)
     click.echo(
-        f"{problem!r}\nthroughput {tr.throughput:.3f} tasks per step, {tr.counts['closures']} closures; "
+        f"{problem!r}\nthroughput {tr.throughput:.3f} tasks per timestep, {tr.counts['closures']} closures; "
         f"wrote {path}"
     )
     if planviz_dir is not None:

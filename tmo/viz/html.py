@@ -227,7 +227,7 @@ canvas { border: 1px solid #ccc; image-rendering: pixelated; }
     const s = state();
     scrub.value = t;
     stats.textContent = "t = " + t + " of " + T + " | tasks finished " + s.finished + " | throughput " +
-      s.throughput.toFixed(3) + " tasks per step | closed chutes " + s.closed.length + " of " + M;
+      s.throughput.toFixed(3) + " tasks per timestep | closed chutes " + s.closed.length + " of " + M;
     stateEl.textContent = JSON.stringify(s);
   }
   function seek(k) { t = Math.max(0, Math.min(T, Math.floor(Number(k)) || 0)); draw(); }

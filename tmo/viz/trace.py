@@ -49,7 +49,7 @@ class Trace:
         task_finished: ``[K]`` row at which its robot reached the goal, -1 if not by T.
         counts: The run's counts (``pickups``, ``sorted``, ``recirculated``, ``closures``,
             ``closed_chute_steps``), as :func:`tmo.evaluate_batch` gives them.
-        throughput: (pickups + sorted) / T, the study's objective in tasks per step.
+        throughput: (pickups + sorted) / T, the study's objective in tasks per timestep.
     """
 
     mapping: Mapping
@@ -87,7 +87,7 @@ class Trace:
         return np.asarray(np.cumsum(per_row), dtype=np.int64)
 
     def running_throughput(self) -> npt.NDArray[np.float64]:
-        """``[T + 1]`` tasks per step so far (row 0: 0); the last entry is :attr:`throughput`."""
+        """``[T + 1]`` tasks per timestep so far (row 0: 0); the last entry is :attr:`throughput`."""
         done = self.finished_by_row().astype(np.float64)
         steps = np.arange(self.horizon + 1, dtype=np.float64)
         return np.divide(done, steps, out=np.zeros_like(done), where=steps > 0)
