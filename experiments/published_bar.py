@@ -51,6 +51,8 @@ TARGETS = {1: 19.010, 2: 19.228, 3: 27.231, 4: 26.694}
 MEAN_GAIN = 0.05
 #: ... and every run at least this much.
 RUN_GAIN = 0.03
+#: ... and every run first past the target within this fraction of its budget.
+PASS_BY = 0.25
 
 
 def first_pass(curve: list[tuple[float, float]], target: float) -> float | None:
@@ -97,7 +99,9 @@ def verdicts(rows: list[dict[str, Any]]) -> dict[int, dict[str, Any]]:
         mean = float(np.mean([r["rescored"] for r in runs]))
         target = TARGETS[setup]
         low = min(r["gain_pct"] for r in runs)
-        met = mean >= (1 + MEAN_GAIN) * target and low >= 100 * RUN_GAIN
+        passed = [r["first_pass_fraction"] for r in runs]
+        early = all(f is not None and f <= PASS_BY for f in passed)
+        met = mean >= (1 + MEAN_GAIN) * target and low >= 100 * RUN_GAIN and early
         out[setup] = {"runs": len(runs), "mean": mean, "mean_gain_pct": 100 * (mean / target - 1)}
         out[setup] |= {"lowest_gain_pct": low, "bar_met": met}
     return out
