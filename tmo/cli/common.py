@@ -17,7 +17,7 @@ import click
 import numpy as np
 import numpy.typing as npt
 
-from tmo._core import Floor, Problem, SimConfig, load_floor
+from tmo._core import Floor, Problem, SimConfig
 from tmo.errors import Interrupted, MappingError, TmoError, TmoIOError
 from tmo.evaluate import BatchResult, evaluate_batch
 from tmo.extras import require
@@ -373,24 +373,16 @@ def floor_named(
     """A bundled floor by name, or a floor file read as ``reading`` states (:func:`tmo.floors.read_floor`).
 
     Raises:
-        click.UsageError: If the LoRR reading's options are given with a bundled floor, or the LoRR reading
-            without ``chutes``.
+        click.UsageError: If the LoRR reading's options are given with a bundled floor.
         click.BadParameter: If ``name`` is neither a bundled floor nor a file.
+        ConfigError: If the reading's options do not go together (:func:`tmo.floors.read_floor`).
     """
     bundled = bundled_floors()
-    lorr_options = reading != "tmo" or chutes is not None or workstation_letter is not None
     if name in bundled:
-        if lorr_options:
+        if reading != "tmo" or chutes is not None or workstation_letter is not None:
             raise click.UsageError(f"{name} is a bundled floor, in tmo's letters: drop the reading options")
         return bundled[name]
     if Path(name).is_file():
-        if reading == "lorr" and chutes is None:
-            raise click.UsageError(
-                "the LoRR reading needs the chutes: a CSV 'cell' or 'row,column' naming them, or "
-                f"{OBSTACLES_NEXT_TO_ENDPOINTS} (the Start-Kit's letters mark no chute)"
-            )
-        if not lorr_options:
-            return load_floor(name)
         return read_floor(name, reading=reading, chutes=chutes, workstation_letter=workstation_letter)
     raise click.BadParameter(
         f"unknown floor {name!r}; choose one of {', '.join(bundled)} or give a floor file"

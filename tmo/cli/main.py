@@ -139,6 +139,11 @@ def floors(
         raise click.UsageError("--chutes and --json go with --show NAME")
     if map_reading != "lorr" and (chute_list is not None or workstation_letter is not None):
         raise click.UsageError("--chute-list and --workstation-letter go with --map-reading lorr")
+    if map_reading == "lorr" and chute_list is None:
+        raise click.UsageError(
+            "--map-reading lorr needs the chutes: --chute-list FILE (a CSV 'cell' or 'row,column') or "
+            f"--chute-list {OBSTACLES_NEXT_TO_ENDPOINTS} (the Start-Kit's letters mark no chute)"
+        )
     if (map_reading != "tmo" or chute_list is not None) and show is None and plot is None:
         raise click.UsageError("--map-reading and --chute-list go with --show FILE or --plot FILE")
     bundled = bundled_floors()

@@ -46,7 +46,7 @@ from tmo.runs.checkpoint import RESULT_NEUTRAL, Checkpoint
 __all__ = ["CHECKPOINT_EVERY_S", "RESULT_NEUTRAL", "Session", "resume_config", "run_outputs"]
 
 #: The least seconds between two checkpoints that a run writes. An iteration's checkpoint that comes sooner is
-#: held back (a copy, in memory) and written when the next one is due, when the run ends, or when its session
+#: held back in memory and written when the next one is due, when the run ends, or when its session
 #: ends for any other reason (Ctrl-C, an error): a run stopped in its process loses nothing, and one killed
 #: (``kill -9``, a power cut) resumes from at most this many seconds earlier, with the same result. A
 #: checkpoint forced to disk costs milliseconds; on a small floor, once per iteration, that was a tenth of the
@@ -301,7 +301,7 @@ class Session:
         """Saves ``state`` (with ``elapsed_s`` added), its arrays and :attr:`history`; history.csv follows.
 
         The save waits until :data:`CHECKPOINT_EVERY_S` seconds have passed since the last one: until then
-        a copy is held back, and written by the next save that is due, by :meth:`save_held` or when the
+        it is held back, and written by the next save that is due, by :meth:`save_held` or when the
         session ends.
 
         Raises:
